@@ -25,6 +25,17 @@
     )
 )]
 
+pub mod config;
+pub mod control;
+pub mod drivers;
+pub mod error;
+pub mod field;
 pub mod geometry;
+pub mod grid;
+pub mod improve;
+pub mod memory;
+pub mod planner;
+pub mod sensing;
+pub mod solver;
 
 pub use geometry::{Pose, Vec2};

@@ -9,3 +9,22 @@
 //! default `std` feature adds files, CLI, baselines, metrics and pictures.
 #![cfg_attr(not(feature = "std"), no_std)]
 #![forbid(unsafe_code)]
+
+pub mod devices;
+pub mod map;
+pub mod rng;
+pub mod robot;
+pub mod sim;
+pub mod sonar;
+pub mod world;
+
+#[cfg(feature = "std")]
+pub mod baseline;
+#[cfg(feature = "std")]
+pub mod bench;
+#[cfg(feature = "std")]
+pub mod report;
+#[cfg(feature = "std")]
+pub mod scenario;
+#[cfg(feature = "std")]
+pub mod svg;

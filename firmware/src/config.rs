@@ -1,0 +1,1 @@
+//! Configuration of the whole firmware: one plain struct with documented defaults and `validate()`.

@@ -1,0 +1,1 @@
+//! The fixed-rate sense-plan-act control loop.

@@ -1,0 +1,1 @@
+//! H-bridge motor driver over SetDutyCycle and direction pins.

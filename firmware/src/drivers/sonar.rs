@@ -1,0 +1,1 @@
+//! SRF08-class I2C ultrasonic ranger driver.

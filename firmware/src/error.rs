@@ -1,0 +1,1 @@
+//! The firmware's error values.

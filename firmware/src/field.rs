@@ -1,0 +1,1 @@
+//! Gradient of the potential and the streamline tracer from q_s to q_p.

@@ -1,0 +1,1 @@
+//! The robot-centred local grid: cell kinds, potentials and world↔cell transforms.

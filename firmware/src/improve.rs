@@ -1,0 +1,1 @@
+//! Path improvements over repeated attempts (§2.3, cases 1–4).

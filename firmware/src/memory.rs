@@ -1,0 +1,1 @@
+//! Path memory: the whole path of each attempt (Eq. 4).

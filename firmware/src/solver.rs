@@ -1,0 +1,1 @@
+//! SOR solver for the local Laplace problem of Eq. 3.

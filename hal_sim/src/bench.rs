@@ -1,0 +1,1 @@
+//! The machine-readable benchmark suite behind `ehpf-sim bench`.

@@ -1,0 +1,1 @@
+//! Seeded, deterministic random numbers for simulated noise and faults.

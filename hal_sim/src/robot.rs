@@ -1,0 +1,1 @@
+//! Differential-drive robot kinematics integrated at a fixed simulation step.

@@ -1,0 +1,1 @@
+//! Pictures of worlds and runs, like the paper's figures.
