@@ -1,1 +1,701 @@
 //! Simulated devices behind embedded-hal 1.0: SRF08 rangers on an I2C bus, H-bridge motor channels, clock and delay.
+//!
+//! Where it sits: this is the whole of the robot the firmware can see. Its `drivers` talk to
+//! these devices exactly as to hardware: the sonar ring over [`SimI2c`], the wheels through
+//! [`SimPwm`] duty cycles and [`SimPin`] direction inputs, time through [`SimClock`] and
+//! [`SimDelay`]. Behind them one [`SimCore`] — owned by the caller in a
+//! `core::cell::RefCell`, shared by reference, no allocation — integrates the kinematics
+//! ([`crate::robot`]), checks collisions against the [`World`], and answers rangings by ray
+//! casting ([`crate::sonar`]) with seeded noise and dropouts.
+//!
+//! # Usage
+//! ```
+//! use core::cell::RefCell;
+//! use embedded_hal::i2c::I2c;
+//! use firmware::geometry::{Pose, Vec2};
+//! use hal_sim::devices::{Devices, SimCore};
+//! use hal_sim::{robot::DiffDrive, sonar::SonarModel, world::World};
+//!
+//! let world = World::new(Vec2::new(12.0, 12.0)).unwrap();
+//! let core = RefCell::new(SimCore::new(
+//!     &world, DiffDrive::default(), SonarModel::default(), Pose::new(6.0, 6.0, 0.0), 1,
+//! ));
+//! let mut dev = Devices::new(&core);
+//! dev.i2c.write(0x70, &[0x00, 0x51]).unwrap(); // transducer 0: range in cm
+//! let mut b = [0u8; 2];
+//! dev.i2c.write_read(0x70, &[0x02], &mut b).unwrap();
+//! assert_eq!(b, [0xFF, 0xFF]); // still ranging
+//! core.borrow_mut().advance(65_000);
+//! dev.i2c.write_read(0x70, &[0x02], &mut b).unwrap();
+//! assert_eq!(u16::from_be_bytes(b), 0); // nothing within 3 m of the room's centre
+//! assert!(dev.i2c.write(0x6F, &[0x00, 0x51]).is_err()); // no ranger there: NACK
+//! ```
+//!
+//! # SRF08 protocol (7-bit address 0x70 + transducer index)
+//! - Write `[0x00, cmd]`: `0x51` ranges in centimetres (`0x50` inches, `0x52` µs); the echo
+//!   is taken at the pose when the command arrives and is ready `ranging_time_us` later.
+//!   Writes `[0x01, gain]` and `[0x02, range]` set the gain (stored, no effect) and the
+//!   reach (range + 1) × 43 mm (power-on 255; the model's ε caps it). Writes while ranging
+//!   are ignored, as the real ranger does not listen then.
+//! - A read returns registers from the pointer set by the last write's first byte,
+//!   auto-incrementing. While ranging every byte reads 0xFF. After it: register 0 = software
+//!   revision ([`SRF08_SOFTWARE_REVISION`]), 1 = light sensor ([`SRF08_LIGHT`]), 2–3 = first
+//!   echo high/low byte, 0 = no echo; 4–35 (further echoes) read 0.
+//! - An address with no ranger NACKs: `ErrorKind::NoAcknowledge(NoAcknowledgeSource::Address)`.
+//! - A lost measurement (probability `dropout`, seeded) makes every read of that ranger NACK
+//!   on data (`NoAcknowledge(Data)`) until its next ranging, as a faulty transducer would.
+//! - Bus transfers take no simulated time.
+//!
+//! # Motors (TB6612-style, per channel)
+//! IN1 = H, IN2 = L: forward; L, H: reverse; H, H: short brake (target 0 at the full
+//! acceleration limit); L, L: coast (target 0, decelerating at [`COAST_DECEL_FRACTION`] of
+//! it). Wheel speed target = duty / [`MAX_DUTY`] × `max_wheel_speed_mps` in that direction,
+//! reached under `max_wheel_accel_mps2`. Both channels count "forward" as driving the robot
+//! forward. At power-on both pins are low and duty 0 (coasting, stopped).
+//!
+//! No-panic contract: device calls never panic; a `RefCell` already borrowed elsewhere makes
+//! the call fail with the trait's `Other` error (the delay and clock then do nothing / read 0).
+#![deny(clippy::indexing_slicing, clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+use core::cell::RefCell;
+
+use embedded_hal::delay::DelayNs;
+use embedded_hal::digital::{self, OutputPin, StatefulOutputPin};
+use embedded_hal::i2c::{self, I2c, NoAcknowledgeSource, Operation, SevenBitAddress};
+use embedded_hal::pwm::{self, SetDutyCycle};
+use firmware::config::MAX_SONARS;
+use firmware::geometry::Pose;
+
+use crate::rng::Rng;
+use crate::robot::{DiffDrive, RobotState};
+use crate::sonar::{Measurement, SonarModel};
+use crate::world::World;
+
+/// Kinematic sub-step of [`SimCore::advance`], µs (collisions are checked after each).
+pub const SUBSTEP_US: u32 = 2_000;
+/// `max_duty_cycle()` of every [`SimPwm`].
+pub const MAX_DUTY: u16 = 1000;
+/// 7-bit I2C address of transducer 0; transducer i answers at this + i.
+pub const SRF08_BASE_ADDRESS: u8 = 0x70;
+/// What register 0 reads once a ranging is done.
+pub const SRF08_SOFTWARE_REVISION: u8 = 6;
+/// What register 1 (light sensor) reads once a ranging is done.
+pub const SRF08_LIGHT: u8 = 0x80;
+/// Power-on value of the range register (reach (255 + 1) × 43 mm ≈ 11 m).
+pub const SRF08_DEFAULT_RANGE_REG: u8 = 255;
+/// Share of the acceleration limit a coasting wheel decelerates at.
+pub const COAST_DECEL_FRACTION: f32 = 0.25;
+/// How far the robot must back away from a contact before a new collision counts, metres.
+pub const CONTACT_RELEASE_M: f32 = 0.005;
+/// Speed of sound used for µs results (command 0x52), m/s.
+pub const SPEED_OF_SOUND_MPS: f32 = 343.0;
+
+/// Bisection steps used to stop the robot at the point of contact.
+const CONTACT_BISECTIONS: usize = 12;
+/// Number of SRF08 registers.
+const SRF08_REGISTERS: u8 = 36;
+
+/// Which wheel a motor channel drives.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Side {
+    /// The left wheel.
+    Left,
+    /// The right wheel.
+    Right,
+}
+
+/// Which direction input of an H-bridge channel a [`SimPin`] is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BridgePin {
+    /// IN1 (high with IN2 low = forward).
+    In1,
+    /// IN2 (high with IN1 low = reverse).
+    In2,
+}
+
+/// Units of an SRF08 ranging command.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Unit {
+    Inches,
+    Centimetres,
+    Microseconds,
+}
+
+/// A finished ranging as the registers hold it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Result16 {
+    /// First echo in the command's unit, 0 = none.
+    Value(u16),
+    /// Lost: reads NACK on data.
+    Dropped,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Phase {
+    Idle,
+    Ranging { done_us: u64, result: Result16 },
+    Ready(Result16),
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct Ranger {
+    phase: Phase,
+    pointer: u8,
+    gain: u8,
+    range_reg: u8,
+    present: bool,
+}
+
+impl Ranger {
+    const POWER_ON: Self = Self {
+        phase: Phase::Idle,
+        pointer: 0,
+        gain: 31,
+        range_reg: SRF08_DEFAULT_RANGE_REG,
+        present: true,
+    };
+}
+
+/// State of one H-bridge channel.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub struct MotorChannel {
+    /// Duty cycle, 0..=[`MAX_DUTY`].
+    pub duty: u16,
+    /// IN1 level.
+    pub in1: bool,
+    /// IN2 level.
+    pub in2: bool,
+}
+
+impl MotorChannel {
+    /// (wheel speed target m/s, acceleration limit m/s²) for this channel.
+    fn target(&self, drive: &DiffDrive) -> (f32, f32) {
+        let a = drive.max_wheel_accel_mps2;
+        let v =
+            f32::from(self.duty.min(MAX_DUTY)) / f32::from(MAX_DUTY) * drive.max_wheel_speed_mps;
+        match (self.in1, self.in2) {
+            (true, false) => (v, a),
+            (false, true) => (-v, a),
+            (true, true) => (0.0, a),
+            (false, false) => (0.0, a * COAST_DECEL_FRACTION),
+        }
+    }
+}
+
+/// The shared simulation behind every device: world, robot, sonar, motors and time.
+#[derive(Debug)]
+pub struct SimCore<'w, 'm> {
+    world: &'w World<'m>,
+    drive: DiffDrive,
+    state: RobotState,
+    sonar: SonarModel,
+    rangers: [Ranger; MAX_SONARS],
+    motors: [MotorChannel; 2],
+    time_us: u64,
+    pending_ns: u64,
+    rng: Rng,
+    collisions: u32,
+    in_contact: bool,
+}
+
+impl<'w, 'm> SimCore<'w, 'm> {
+    /// The robot standing at `start` in `world` at time 0, motors coasting, rangers idle,
+    /// noise and dropouts drawn from `seed`. Transducers past [`MAX_SONARS`] do not exist.
+    pub fn new(
+        world: &'w World<'m>,
+        drive: DiffDrive,
+        sonar: SonarModel,
+        start: Pose,
+        seed: u64,
+    ) -> Self {
+        Self {
+            world,
+            drive,
+            state: RobotState::at(start),
+            sonar,
+            rangers: [Ranger::POWER_ON; MAX_SONARS],
+            motors: [MotorChannel::default(); 2],
+            time_us: 0,
+            pending_ns: 0,
+            rng: Rng::new(seed),
+            collisions: 0,
+            in_contact: false,
+        }
+    }
+
+    /// The world the robot lives in.
+    pub fn world(&self) -> &'w World<'m> {
+        self.world
+    }
+
+    /// The robot's drive geometry and limits.
+    pub fn drive(&self) -> &DiffDrive {
+        &self.drive
+    }
+
+    /// The sonar ring model.
+    pub fn sonar(&self) -> &SonarModel {
+        &self.sonar
+    }
+
+    /// The robot's true pose (the firmware never sees it).
+    pub fn pose(&self) -> Pose {
+        self.state.pose
+    }
+
+    /// The robot's true pose and wheel speeds.
+    pub fn state(&self) -> RobotState {
+        self.state
+    }
+
+    /// Simulated time since start, µs.
+    pub fn time_us(&self) -> u64 {
+        self.time_us
+    }
+
+    /// Collision events so far (each contact counts once, however long it lasts).
+    pub fn collisions(&self) -> u32 {
+        self.collisions
+    }
+
+    /// Whether the robot is touching an obstacle it ran into.
+    pub fn in_contact(&self) -> bool {
+        self.in_contact
+    }
+
+    /// Current state of the `side` motor channel.
+    pub fn motor(&self, side: Side) -> MotorChannel {
+        self.motors.get(side as usize).copied().unwrap_or_default()
+    }
+
+    /// Puts the robot at `pose`, standing still, for a new attempt: rangings in flight are
+    /// cancelled; time, motor inputs, the collision count and the random stream go on.
+    pub fn reset_pose(&mut self, pose: Pose) {
+        self.state = RobotState::at(pose);
+        self.in_contact = false;
+        for r in &mut self.rangers {
+            r.phase = Phase::Idle;
+        }
+    }
+
+    /// Sets the collision count back to zero (e.g. per attempt).
+    pub fn clear_collisions(&mut self) {
+        self.collisions = 0;
+    }
+
+    /// Connects or disconnects transducer `index` from the bus (a missing ranger NACKs its
+    /// address). Out-of-range indices are ignored.
+    pub fn set_ranger_present(&mut self, index: usize, present: bool) {
+        if let Some(r) = self.rangers.get_mut(index) {
+            r.present = present;
+        }
+    }
+
+    /// Moves simulated time on by `dt_us`: integrates the wheels and pose in sub-steps of
+    /// [`SUBSTEP_US`], stopping the robot at contact with an obstacle (counted once per
+    /// event), and completes rangings whose time has come. Work is dt_us / SUBSTEP_US steps.
+    pub fn advance(&mut self, dt_us: u64) {
+        let mut left = dt_us;
+        while left > 0 {
+            let h = left.min(u64::from(SUBSTEP_US));
+            self.substep(h);
+            left -= h;
+        }
+    }
+
+    /// Like [`SimCore::advance`] in nanoseconds; sub-µs remainders accumulate.
+    pub fn advance_ns(&mut self, dt_ns: u64) {
+        let total = self.pending_ns.saturating_add(dt_ns);
+        self.pending_ns = total % 1000;
+        self.advance(total / 1000);
+    }
+
+    fn substep(&mut self, h_us: u64) {
+        self.time_us = self.time_us.saturating_add(h_us);
+        let dt = h_us as f32 * 1e-6;
+        let (lt, la) = self.motor(Side::Left).target(&self.drive);
+        let (rt, ra) = self.motor(Side::Right).target(&self.drive);
+        let next = self.drive.step_limited(&self.state, lt, rt, la, ra, dt);
+        let r = self.drive.radius_m;
+        let moved = next.pose.position != self.state.pose.position;
+        if !moved || !self.world.disk_collides(next.pose.position, r) {
+            self.state = next;
+            if self.in_contact
+                && !self.world.disk_collides(self.state.pose.position, r + CONTACT_RELEASE_M)
+            {
+                self.in_contact = false;
+            }
+        } else if self.world.disk_collides(self.state.pose.position, r)
+            && self.world.clearance(next.pose.position)
+                > self.world.clearance(self.state.pose.position)
+        {
+            // Starting in contact (e.g. placed there): moving out is allowed.
+            self.state = next;
+        } else {
+            if !self.in_contact {
+                self.collisions = self.collisions.saturating_add(1);
+                self.in_contact = true;
+                log::warn!(
+                    "collision at ({:.3}, {:.3}), t = {} us",
+                    next.pose.position.x,
+                    next.pose.position.y,
+                    self.time_us
+                );
+            }
+            // Stop at the last free point of this step, found by bisection.
+            let (mut lo, mut hi) = (0.0_f32, 1.0_f32);
+            let mut best = self.state;
+            for _ in 0..CONTACT_BISECTIONS {
+                let mid = 0.5 * (lo + hi);
+                let cand = self.drive.step_limited(&self.state, lt, rt, la, ra, dt * mid);
+                if self.world.disk_collides(cand.pose.position, r) {
+                    hi = mid;
+                } else {
+                    lo = mid;
+                    best = cand;
+                }
+            }
+            self.state = RobotState { pose: best.pose, left_mps: 0.0, right_mps: 0.0 };
+        }
+        let now = self.time_us;
+        for rg in &mut self.rangers {
+            if let Phase::Ranging { done_us, result } = rg.phase {
+                if now >= done_us {
+                    rg.phase = Phase::Ready(result);
+                }
+            }
+        }
+    }
+
+    fn ranger_index(&self, address: SevenBitAddress) -> Option<usize> {
+        let index = usize::from(address.checked_sub(SRF08_BASE_ADDRESS)?);
+        let present = self.rangers.get(index)?.present;
+        (index < self.sonar.count && present).then_some(index)
+    }
+
+    /// Starts a ranging on transducer `index` at the current pose.
+    fn start_ranging(&mut self, index: usize, unit: Unit) {
+        let Some(range_reg) = self.rangers.get(index).map(|r| r.range_reg) else {
+            return;
+        };
+        let reach = (f32::from(range_reg) + 1.0) * 0.043;
+        let m = self.sonar.measure(self.world, self.state.pose, index, reach, &mut self.rng);
+        let result = match m {
+            Measurement::Dropped => Result16::Dropped,
+            Measurement::NoEcho => Result16::Value(0),
+            Measurement::Echo(d) => {
+                let v = match unit {
+                    Unit::Centimetres => d * 100.0,
+                    Unit::Inches => d / 0.0254,
+                    Unit::Microseconds => 2.0 * d / SPEED_OF_SOUND_MPS * 1e6,
+                };
+                // An echo is never 0, which means "none": contact reads as 1.
+                Result16::Value(libm::roundf(v).clamp(1.0, 65_535.0) as u16)
+            }
+        };
+        let done_us = self.time_us.saturating_add(u64::from(self.sonar.ranging_time_us));
+        if let Some(r) = self.rangers.get_mut(index) {
+            r.phase = Phase::Ranging { done_us, result };
+        }
+    }
+
+    fn i2c_write(&mut self, index: usize, bytes: &[u8]) {
+        let Some((&reg, data)) = bytes.split_first() else {
+            return; // an address-only probe
+        };
+        let Some(r) = self.rangers.get_mut(index) else {
+            return;
+        };
+        if matches!(r.phase, Phase::Ranging { .. }) {
+            return;
+        }
+        r.pointer = reg;
+        let mut command = None;
+        for (k, &b) in data.iter().enumerate() {
+            match reg.wrapping_add(k as u8) {
+                0 => {
+                    command = match b {
+                        0x50 => Some(Unit::Inches),
+                        0x51 => Some(Unit::Centimetres),
+                        0x52 => Some(Unit::Microseconds),
+                        _ => command,
+                    }
+                }
+                1 => r.gain = b,
+                2 => r.range_reg = b,
+                _ => {}
+            }
+        }
+        if let Some(unit) = command {
+            self.start_ranging(index, unit);
+        }
+    }
+
+    fn i2c_read(&mut self, index: usize, buf: &mut [u8]) -> Result<(), i2c::ErrorKind> {
+        let now = self.time_us;
+        let Some(r) = self.rangers.get_mut(index) else {
+            return Err(i2c::ErrorKind::NoAcknowledge(NoAcknowledgeSource::Address));
+        };
+        if let Phase::Ranging { done_us, result } = r.phase {
+            if now >= done_us {
+                r.phase = Phase::Ready(result);
+            }
+        }
+        let value = match r.phase {
+            Phase::Ranging { .. } => {
+                buf.fill(0xFF);
+                return Ok(());
+            }
+            Phase::Ready(Result16::Dropped) => {
+                return Err(i2c::ErrorKind::NoAcknowledge(NoAcknowledgeSource::Data));
+            }
+            Phase::Ready(Result16::Value(v)) => v,
+            Phase::Idle => 0,
+        };
+        let [hi, lo] = value.to_be_bytes();
+        for b in buf.iter_mut() {
+            *b = match r.pointer {
+                0 => SRF08_SOFTWARE_REVISION,
+                1 => SRF08_LIGHT,
+                2 => hi,
+                3 => lo,
+                _ => 0,
+            };
+            r.pointer = if r.pointer + 1 >= SRF08_REGISTERS { 0 } else { r.pointer + 1 };
+        }
+        Ok(())
+    }
+}
+
+/// The simulated I2C bus carrying the SRF08-compatible rangers (see the module docs).
+#[derive(Debug)]
+pub struct SimI2c<'a, 'w, 'm> {
+    core: &'a RefCell<SimCore<'w, 'm>>,
+}
+
+impl<'a, 'w, 'm> SimI2c<'a, 'w, 'm> {
+    /// The bus of the robot in `core`.
+    pub fn new(core: &'a RefCell<SimCore<'w, 'm>>) -> Self {
+        Self { core }
+    }
+}
+
+impl i2c::ErrorType for SimI2c<'_, '_, '_> {
+    type Error = i2c::ErrorKind;
+}
+
+impl I2c<SevenBitAddress> for SimI2c<'_, '_, '_> {
+    fn transaction(
+        &mut self,
+        address: SevenBitAddress,
+        operations: &mut [Operation<'_>],
+    ) -> Result<(), Self::Error> {
+        let mut core = self.core.try_borrow_mut().map_err(|_| i2c::ErrorKind::Other)?;
+        let index = core
+            .ranger_index(address)
+            .ok_or(i2c::ErrorKind::NoAcknowledge(NoAcknowledgeSource::Address))?;
+        for op in operations {
+            match op {
+                Operation::Write(bytes) => core.i2c_write(index, bytes),
+                Operation::Read(buf) => core.i2c_read(index, buf)?,
+            }
+        }
+        Ok(())
+    }
+}
+
+/// One H-bridge channel's PWM input (duty 0..=[`MAX_DUTY`]).
+#[derive(Debug)]
+pub struct SimPwm<'a, 'w, 'm> {
+    core: &'a RefCell<SimCore<'w, 'm>>,
+    side: Side,
+}
+
+impl<'a, 'w, 'm> SimPwm<'a, 'w, 'm> {
+    /// The PWM input of the `side` channel.
+    pub fn new(core: &'a RefCell<SimCore<'w, 'm>>, side: Side) -> Self {
+        Self { core, side }
+    }
+
+    /// The left channel's PWM input.
+    pub fn left(core: &'a RefCell<SimCore<'w, 'm>>) -> Self {
+        Self::new(core, Side::Left)
+    }
+
+    /// The right channel's PWM input.
+    pub fn right(core: &'a RefCell<SimCore<'w, 'm>>) -> Self {
+        Self::new(core, Side::Right)
+    }
+}
+
+impl pwm::ErrorType for SimPwm<'_, '_, '_> {
+    type Error = pwm::ErrorKind;
+}
+
+impl SetDutyCycle for SimPwm<'_, '_, '_> {
+    fn max_duty_cycle(&self) -> u16 {
+        MAX_DUTY
+    }
+
+    /// Sets the duty; above [`MAX_DUTY`] is refused with `ErrorKind::Other`.
+    fn set_duty_cycle(&mut self, duty: u16) -> Result<(), Self::Error> {
+        if duty > MAX_DUTY {
+            return Err(pwm::ErrorKind::Other);
+        }
+        let mut core = self.core.try_borrow_mut().map_err(|_| pwm::ErrorKind::Other)?;
+        if let Some(ch) = core.motors.get_mut(self.side as usize) {
+            ch.duty = duty;
+        }
+        Ok(())
+    }
+}
+
+/// One H-bridge direction input (IN1 or IN2 of a channel).
+#[derive(Debug)]
+pub struct SimPin<'a, 'w, 'm> {
+    core: &'a RefCell<SimCore<'w, 'm>>,
+    side: Side,
+    pin: BridgePin,
+}
+
+impl<'a, 'w, 'm> SimPin<'a, 'w, 'm> {
+    /// Input `pin` of the `side` channel.
+    pub fn new(core: &'a RefCell<SimCore<'w, 'm>>, side: Side, pin: BridgePin) -> Self {
+        Self { core, side, pin }
+    }
+
+    fn set(&mut self, high: bool) -> Result<(), digital::ErrorKind> {
+        let mut core = self.core.try_borrow_mut().map_err(|_| digital::ErrorKind::Other)?;
+        if let Some(ch) = core.motors.get_mut(self.side as usize) {
+            match self.pin {
+                BridgePin::In1 => ch.in1 = high,
+                BridgePin::In2 => ch.in2 = high,
+            }
+        }
+        Ok(())
+    }
+
+    fn get(&self) -> Result<bool, digital::ErrorKind> {
+        let core = self.core.try_borrow().map_err(|_| digital::ErrorKind::Other)?;
+        let ch = core.motor(self.side);
+        Ok(match self.pin {
+            BridgePin::In1 => ch.in1,
+            BridgePin::In2 => ch.in2,
+        })
+    }
+}
+
+impl digital::ErrorType for SimPin<'_, '_, '_> {
+    type Error = digital::ErrorKind;
+}
+
+impl OutputPin for SimPin<'_, '_, '_> {
+    fn set_low(&mut self) -> Result<(), Self::Error> {
+        self.set(false)
+    }
+
+    fn set_high(&mut self) -> Result<(), Self::Error> {
+        self.set(true)
+    }
+}
+
+impl StatefulOutputPin for SimPin<'_, '_, '_> {
+    fn is_set_high(&mut self) -> Result<bool, Self::Error> {
+        self.get()
+    }
+
+    fn is_set_low(&mut self) -> Result<bool, Self::Error> {
+        self.get().map(|h| !h)
+    }
+}
+
+/// The simulated monotonic clock.
+#[derive(Debug, Clone, Copy)]
+pub struct SimClock<'a, 'w, 'm> {
+    core: &'a RefCell<SimCore<'w, 'm>>,
+}
+
+impl<'a, 'w, 'm> SimClock<'a, 'w, 'm> {
+    /// The clock of `core`.
+    pub fn new(core: &'a RefCell<SimCore<'w, 'm>>) -> Self {
+        Self { core }
+    }
+
+    /// Simulated time since start, µs (0 if the core is mutably borrowed elsewhere).
+    pub fn now_us(&self) -> u64 {
+        self.core.try_borrow().map(|c| c.time_us()).unwrap_or(0)
+    }
+}
+
+/// A `DelayNs` that moves simulated time on (the robot keeps moving meanwhile).
+#[derive(Debug)]
+pub struct SimDelay<'a, 'w, 'm> {
+    core: &'a RefCell<SimCore<'w, 'm>>,
+}
+
+impl<'a, 'w, 'm> SimDelay<'a, 'w, 'm> {
+    /// The delay of `core`.
+    pub fn new(core: &'a RefCell<SimCore<'w, 'm>>) -> Self {
+        Self { core }
+    }
+}
+
+impl DelayNs for SimDelay<'_, '_, '_> {
+    fn delay_ns(&mut self, ns: u32) {
+        if let Ok(mut c) = self.core.try_borrow_mut() {
+            c.advance_ns(u64::from(ns));
+        }
+    }
+
+    fn delay_us(&mut self, us: u32) {
+        if let Ok(mut c) = self.core.try_borrow_mut() {
+            c.advance(u64::from(us));
+        }
+    }
+
+    fn delay_ms(&mut self, ms: u32) {
+        if let Ok(mut c) = self.core.try_borrow_mut() {
+            c.advance(u64::from(ms) * 1000);
+        }
+    }
+}
+
+/// Every device of the simulated robot, all sharing one [`SimCore`].
+#[derive(Debug)]
+pub struct Devices<'a, 'w, 'm> {
+    /// The sonar ring's I2C bus.
+    pub i2c: SimI2c<'a, 'w, 'm>,
+    /// Left channel PWM.
+    pub left_pwm: SimPwm<'a, 'w, 'm>,
+    /// Left channel IN1.
+    pub left_in1: SimPin<'a, 'w, 'm>,
+    /// Left channel IN2.
+    pub left_in2: SimPin<'a, 'w, 'm>,
+    /// Right channel PWM.
+    pub right_pwm: SimPwm<'a, 'w, 'm>,
+    /// Right channel IN1.
+    pub right_in1: SimPin<'a, 'w, 'm>,
+    /// Right channel IN2.
+    pub right_in2: SimPin<'a, 'w, 'm>,
+    /// The clock.
+    pub clock: SimClock<'a, 'w, 'm>,
+    /// The delay.
+    pub delay: SimDelay<'a, 'w, 'm>,
+}
+
+impl<'a, 'w, 'm> Devices<'a, 'w, 'm> {
+    /// All devices of the robot in `core`.
+    pub fn new(core: &'a RefCell<SimCore<'w, 'm>>) -> Self {
+        Self {
+            i2c: SimI2c::new(core),
+            left_pwm: SimPwm::left(core),
+            left_in1: SimPin::new(core, Side::Left, BridgePin::In1),
+            left_in2: SimPin::new(core, Side::Left, BridgePin::In2),
+            right_pwm: SimPwm::right(core),
+            right_in1: SimPin::new(core, Side::Right, BridgePin::In1),
+            right_in2: SimPin::new(core, Side::Right, BridgePin::In2),
+            clock: SimClock::new(core),
+            delay: SimDelay::new(core),
+        }
+    }
+}

@@ -1,1 +1,211 @@
 //! The sonar ring model: cones sampled by rays, maximum range, noise, dropouts and ranging time.
+//!
+//! Where it sits: [`crate::devices::SimI2c`] answers an SRF08 ranging command with
+//! [`SonarModel::measure`], taken at the pose when the ranging started; the firmware's
+//! `sensing` step (paper Step 1) only ever sees the bytes. Transducer `i` sits on the body
+//! edge at heading + i·2π/count and looks outward; its range is measured from that face. The
+//! echo is the nearest hit of `rays_per_beam` rays spread evenly over the full cone
+//! `beam_rad` (edges included). No echo within range is reported as such, never as an
+//! obstacle at the maximum range ε.
+#![deny(clippy::indexing_slicing, clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+use core::fmt;
+
+use firmware::config::MAX_SONARS;
+use firmware::geometry::{Pose, unit};
+
+use crate::rng::Rng;
+use crate::world::World;
+
+/// Most rays one cone is sampled with.
+pub const MAX_RAYS_PER_BEAM: usize = 64;
+
+/// Parameters of the simulated sonar ring.
+///
+/// Defaults: 16 transducers, ε = 3 m, 25° cone sampled by 7 rays, no noise, no dropouts,
+/// 65 ms ranging time (SRF08), transducers 0.2 m from the centre (on the default body edge).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SonarModel {
+    /// Number of transducers, evenly spaced (1..=[`MAX_SONARS`]).
+    pub count: usize,
+    /// Maximum range ε, metres from the transducer face.
+    pub range_m: f32,
+    /// Full cone angle, radians.
+    pub beam_rad: f32,
+    /// Rays sampling one cone (1..=[`MAX_RAYS_PER_BEAM`]; 1 = the axis only).
+    pub rays_per_beam: usize,
+    /// Standard deviation of the Gaussian range noise, metres.
+    pub noise_m: f32,
+    /// Probability in [0, 1] that a measurement is lost.
+    pub dropout: f32,
+    /// Time from the ranging command to the result, µs.
+    pub ranging_time_us: u32,
+    /// Distance of each transducer face from the body centre, metres.
+    pub mount_radius_m: f32,
+}
+
+impl Default for SonarModel {
+    fn default() -> Self {
+        Self {
+            count: 16,
+            range_m: 3.0,
+            beam_rad: 25.0 * (core::f32::consts::PI / 180.0),
+            rays_per_beam: 7,
+            noise_m: 0.0,
+            dropout: 0.0,
+            ranging_time_us: 65_000,
+            mount_radius_m: 0.2,
+        }
+    }
+}
+
+/// A [`SonarModel`] field out of its range.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SonarError {
+    /// `count` is 0 or above [`MAX_SONARS`].
+    Count,
+    /// `range_m` is not finite and above zero.
+    Range,
+    /// `beam_rad` is not finite in [0, π).
+    Beam,
+    /// `rays_per_beam` is 0 or above [`MAX_RAYS_PER_BEAM`].
+    RaysPerBeam,
+    /// `noise_m` is not finite and ≥ 0.
+    Noise,
+    /// `dropout` is not in [0, 1].
+    Dropout,
+    /// `ranging_time_us` is 0.
+    RangingTime,
+    /// `mount_radius_m` is not finite and ≥ 0.
+    MountRadius,
+}
+
+impl fmt::Display for SonarError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::Count => write!(f, "count must be 1..={MAX_SONARS}"),
+            Self::Range => write!(f, "range_m must be a finite number above zero"),
+            Self::Beam => write!(f, "beam_rad must be finite, at least 0 and below pi"),
+            Self::RaysPerBeam => write!(f, "rays_per_beam must be 1..={MAX_RAYS_PER_BEAM}"),
+            Self::Noise => write!(f, "noise_m must be finite and at least 0"),
+            Self::Dropout => write!(f, "dropout must be in [0, 1]"),
+            Self::RangingTime => write!(f, "ranging_time_us must be above zero"),
+            Self::MountRadius => write!(f, "mount_radius_m must be finite and at least 0"),
+        }
+    }
+}
+
+impl core::error::Error for SonarError {}
+
+/// The outcome of one ranging.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Measurement {
+    /// First echo at this distance from the transducer face, metres (noise included).
+    Echo(f32),
+    /// Nothing within range.
+    NoEcho,
+    /// The measurement was lost (a dropout).
+    Dropped,
+}
+
+impl SonarModel {
+    /// Checks every field, naming the first bad one.
+    ///
+    /// # Errors
+    /// The [`SonarError`] of the first field out of range.
+    pub fn validate(&self) -> Result<(), SonarError> {
+        if self.count == 0 || self.count > MAX_SONARS {
+            Err(SonarError::Count)
+        } else if !(self.range_m.is_finite() && self.range_m > 0.0) {
+            Err(SonarError::Range)
+        } else if !(self.beam_rad.is_finite()
+            && (0.0..core::f32::consts::PI).contains(&self.beam_rad))
+        {
+            Err(SonarError::Beam)
+        } else if self.rays_per_beam == 0 || self.rays_per_beam > MAX_RAYS_PER_BEAM {
+            Err(SonarError::RaysPerBeam)
+        } else if !(self.noise_m.is_finite() && self.noise_m >= 0.0) {
+            Err(SonarError::Noise)
+        } else if !(0.0..=1.0).contains(&self.dropout) {
+            Err(SonarError::Dropout)
+        } else if self.ranging_time_us == 0 {
+            Err(SonarError::RangingTime)
+        } else if !(self.mount_radius_m.is_finite() && self.mount_radius_m >= 0.0) {
+            Err(SonarError::MountRadius)
+        } else {
+            Ok(())
+        }
+    }
+
+    /// Axis direction of transducer `index` for a robot heading, radians (not wrapped).
+    pub fn axis_rad(&self, heading_rad: f32, index: usize) -> f32 {
+        let count = self.count.max(1);
+        heading_rad + index as f32 * (core::f32::consts::TAU / count as f32)
+    }
+
+    /// Pose of transducer `index`'s face (position on the mount circle, heading along its
+    /// axis) for the robot at `robot`; `None` if `index >= count`.
+    pub fn transducer_pose(&self, robot: Pose, index: usize) -> Option<Pose> {
+        if index >= self.count {
+            return None;
+        }
+        let axis = self.axis_rad(robot.heading_rad, index);
+        Some(Pose {
+            position: robot.position + unit(axis) * self.mount_radius_m,
+            heading_rad: axis,
+        })
+    }
+
+    /// Direction of ray `k` of a cone around `axis_rad`: evenly spread from −beam/2 to
+    /// +beam/2, edges included (one ray = the axis).
+    pub fn ray_angle_rad(&self, axis_rad: f32, k: usize) -> f32 {
+        let n = self.rays_per_beam.clamp(1, MAX_RAYS_PER_BEAM);
+        if n == 1 {
+            return axis_rad;
+        }
+        axis_rad + self.beam_rad * (k as f32 / (n - 1) as f32 - 0.5)
+    }
+
+    /// Noise-free distance from transducer `index`'s face to the nearest hit in its cone
+    /// within `max_range_m`, or `None` (also for `index >= count`).
+    pub fn true_echo_m(
+        &self,
+        world: &World<'_>,
+        robot: Pose,
+        index: usize,
+        max_range_m: f32,
+    ) -> Option<f32> {
+        let face = self.transducer_pose(robot, index)?;
+        let n = self.rays_per_beam.clamp(1, MAX_RAYS_PER_BEAM);
+        (0..n)
+            .filter_map(|k| {
+                let a = self.ray_angle_rad(face.heading_rad, k);
+                world.ray_cast(face.position, a, max_range_m)
+            })
+            .reduce(f32::min)
+    }
+
+    /// One noisy ranging by transducer `index` with reach `max_range_m` (≤ `range_m` is
+    /// used): a dropout with probability `dropout`, else the true echo plus Gaussian noise
+    /// of std `noise_m`, kept within [0, reach]. Always draws the same number of samples
+    /// from `rng` (one uniform, one Gaussian), so streams stay aligned for a seed.
+    pub fn measure(
+        &self,
+        world: &World<'_>,
+        robot: Pose,
+        index: usize,
+        max_range_m: f32,
+        rng: &mut Rng,
+    ) -> Measurement {
+        let reach = max_range_m.min(self.range_m).max(0.0);
+        let lost = rng.chance(self.dropout);
+        let noise = rng.gaussian() * self.noise_m;
+        if lost {
+            return Measurement::Dropped;
+        }
+        match self.true_echo_m(world, robot, index, reach) {
+            Some(d) => Measurement::Echo((d + noise).clamp(0.0, reach)),
+            None => Measurement::NoEcho,
+        }
+    }
+}
