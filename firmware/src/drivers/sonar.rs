@@ -458,7 +458,8 @@ impl<I2C: I2c, const N: usize> SonarRing<I2C, N> {
     ///
     /// A transducer that faulted before is first configured again (gain, range). A bus fault
     /// is not an error: the fault is logged and counted and the next poll reads `Invalid`.
-    /// Firing a transducer that is still ranging discards its pending result.
+    /// Firing a transducer that is still ranging re-sends the command; a real SRF08 (and the
+    /// simulator) ignores it while ranging, so the next result may be the first ranging's.
     ///
     /// # Errors
     ///
@@ -639,8 +640,8 @@ mod tests {
     use embedded_hal_mock::eh1::i2c::{Mock, Transaction as T};
     use proptest::prelude::*;
     use std::string::ToString;
-    use std::vec::Vec;
     use std::vec;
+    use std::vec::Vec;
 
     const NACK_ADDR: ErrorKind = ErrorKind::NoAcknowledge(NoAcknowledgeSource::Address);
     const NACK_DATA: ErrorKind = ErrorKind::NoAcknowledge(NoAcknowledgeSource::Data);
