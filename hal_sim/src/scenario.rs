@@ -466,7 +466,7 @@ struct RawScenario {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawWorld {
-    size: Option<[f64; 2]>,
+    size: Option<Pair>,
     map: Option<String>,
     map_resolution: Option<f64>,
     #[serde(default)]
@@ -475,10 +475,40 @@ struct RawWorld {
     polygon: Vec<RawPolygon>,
 }
 
+/// Exactly two numbers, `[x, y]`; serde's `[f64; 2]` would let a third slip through.
+#[derive(Clone, Copy, Debug)]
+struct Pair([f64; 2]);
+
+impl<'de> Deserialize<'de> for Pair {
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        struct PairVisitor;
+        impl<'de> serde::de::Visitor<'de> for PairVisitor {
+            type Value = Pair;
+            fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+                f.write_str("[x, y], two numbers")
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(self, mut seq: A) -> Result<Pair, A::Error> {
+                use serde::de::{Error, IgnoredAny};
+                let x: f64 = seq.next_element()?.ok_or_else(|| Error::invalid_length(0, &self))?;
+                let y: f64 = seq.next_element()?.ok_or_else(|| Error::invalid_length(1, &self))?;
+                let mut n = 2;
+                while seq.next_element::<IgnoredAny>()?.is_some() {
+                    n += 1;
+                }
+                if n > 2 {
+                    return Err(Error::invalid_length(n, &self));
+                }
+                Ok(Pair([x, y]))
+            }
+        }
+        deserializer.deserialize_seq(PairVisitor)
+    }
+}
+
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawRect {
-    corner: [f64; 2],
+    corner: Pair,
     length: f64,
     width: f64,
     #[serde(default)]
@@ -488,7 +518,7 @@ struct RawRect {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawPolygon {
-    points: Vec<[f64; 2]>,
+    points: Vec<Pair>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -565,12 +595,12 @@ impl Checker<'_> {
     /// A finite number that fits an `f32`.
     fn finite(&self, field: &str, v: f64) -> Result<f32, ScenarioError> {
         if !v.is_finite() {
-            return Err(self.err(field, format_args!("must be a finite number, got {v}")));
+            return Err(self.err(field, format_args!("must be a finite number, got {}", num(v))));
         }
         #[allow(clippy::cast_possible_truncation)]
         let f = v as f32;
         if !f.is_finite() {
-            return Err(self.err(field, format_args!("out of range, got {v}")));
+            return Err(self.err(field, format_args!("out of range, got {}", num(v))));
         }
         Ok(f)
     }
@@ -579,7 +609,7 @@ impl Checker<'_> {
     fn positive(&self, field: &str, v: f64) -> Result<f32, ScenarioError> {
         let f = self.finite(field, v)?;
         if v <= 0.0 {
-            return Err(self.err(field, format_args!("must be > 0, got {v}")));
+            return Err(self.err(field, format_args!("must be > 0, got {}", num(v))));
         }
         Ok(f)
     }
@@ -588,7 +618,7 @@ impl Checker<'_> {
     fn within(&self, field: &str, v: f64, lo: f64, hi: f64) -> Result<f32, ScenarioError> {
         let f = self.finite(field, v)?;
         if v < lo || v > hi {
-            return Err(self.err(field, format_args!("must be in [{lo}, {hi}], got {v}")));
+            return Err(self.err(field, format_args!("must be in [{lo}, {hi}], got {}", num(v))));
         }
         Ok(f)
     }
@@ -597,12 +627,12 @@ impl Checker<'_> {
     fn positive_at_most(&self, field: &str, v: f64, hi: f64) -> Result<f32, ScenarioError> {
         let f = self.positive(field, v)?;
         if v > hi {
-            return Err(self.err(field, format_args!("must be ≤ {hi}, got {v}")));
+            return Err(self.err(field, format_args!("must be ≤ {hi}, got {}", num(v))));
         }
         Ok(f)
     }
 
-    fn point(&self, field: &str, p: [f64; 2]) -> Result<Vec2, ScenarioError> {
+    fn point(&self, field: &str, Pair(p): Pair) -> Result<Vec2, ScenarioError> {
         Ok(Vec2::new(
             self.finite(&format!("{field}[0]"), p[0])?,
             self.finite(&format!("{field}[1]"), p[1])?,
@@ -703,8 +733,9 @@ impl RawWorld {
                 if self.map_resolution.is_some() {
                     return Err(c.err("world.map_resolution", "only meaningful with a `.map` file"));
                 }
-                let w = c.positive_at_most("world.size[0]", size[0], MAX_WORLD_SIZE_M)?;
-                let h = c.positive_at_most("world.size[1]", size[1], MAX_WORLD_SIZE_M)?;
+                let Pair([w, h]) = size;
+                let w = c.positive_at_most("world.size[0]", w, MAX_WORLD_SIZE_M)?;
+                let h = c.positive_at_most("world.size[1]", h, MAX_WORLD_SIZE_M)?;
                 (Some(Vec2::new(w, h)), None)
             }
             (None, Some(map)) => (None, Some(load_map(c, base_dir, &map, self.map_resolution)?)),
@@ -746,7 +777,8 @@ impl RawWorld {
             for (k, q) in p.points.iter().enumerate() {
                 points.push(c.point(&format!("{field}[{k}]"), *q)?);
             }
-            if let Some(problem) = polygon_problem(&p.points) {
+            let raw: Vec<[f64; 2]> = p.points.iter().map(|q| q.0).collect();
+            if let Some(problem) = polygon_problem(&raw) {
                 return Err(c.err(field, problem));
             }
             polygons.push(points);
@@ -767,6 +799,17 @@ fn load_map(
         return Err(c.err("world.map", "must not be empty"));
     }
     let path = base_dir.join(map);
+    let ext =
+        path.extension().map(|e| e.to_string_lossy().to_ascii_lowercase()).unwrap_or_default();
+    if !matches!(ext.as_str(), "yaml" | "yml" | "map") {
+        return Err(c.err(
+            "world.map",
+            format_args!(
+                "unknown map format {:?}: expected a ROS `.yaml` or a MovingAI `.map`",
+                path.display().to_string()
+            ),
+        ));
+    }
     match std::fs::metadata(&path) {
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
             return Err(c.err("world.map", format_args!("file not found: {}", path.display())));
@@ -779,8 +822,6 @@ fn load_map(
         }
         Ok(_) => {}
     }
-    let ext =
-        path.extension().map(|e| e.to_string_lossy().to_ascii_lowercase()).unwrap_or_default();
     let (loaded, resolution_m) = match ext.as_str() {
         "yaml" | "yml" => {
             if resolution.is_some() {
@@ -804,13 +845,7 @@ fn load_map(
             (loaded, Some(r))
         }
         _ => {
-            return Err(c.err(
-                "world.map",
-                format_args!(
-                    "unknown map format {:?}: expected a ROS `.yaml` or a MovingAI `.map`",
-                    path.display().to_string()
-                ),
-            ));
+            return Err(c.err("world.map", "unknown map format"));
         }
     };
     Ok(MapSpec { path, resolution_m, loaded })
@@ -828,6 +863,22 @@ fn map_error(c: &Checker<'_>, path: &Path, e: &MapLoadError) -> ScenarioError {
 fn polygon_problem(points: &[[f64; 2]]) -> Option<String> {
     let n = points.len();
     let at = |i: usize| points.get(i % n).copied().unwrap_or([0.0, 0.0]);
+    for i in 0..n {
+        if at(i) == at(i + 1) {
+            return Some(format!("points {i} and {} are the same", (i + 1) % n));
+        }
+    }
+    // Edge i runs from point i to point i + 1; edges that share no point must not touch.
+    for i in 0..n {
+        for j in i + 2..n {
+            if i == 0 && j == n - 1 {
+                continue;
+            }
+            if segments_intersect(at(i), at(i + 1), at(j), at(j + 1)) {
+                return Some(format!("is not simple: edges {i} and {j} cross"));
+            }
+        }
+    }
     // Twice the signed area (shoelace).
     let area2: f64 = (0..n)
         .map(|i| {
@@ -839,26 +890,10 @@ fn polygon_problem(points: &[[f64; 2]]) -> Option<String> {
     if area2.abs() <= 1e-9 * scale * scale {
         return Some("has zero area".to_owned());
     }
-    for i in 0..n {
-        if at(i) == at(i + 1) {
-            return Some(format!("points {i} and {} are the same", (i + 1) % n));
-        }
-    }
-    for i in 0..n {
-        for j in i + 1..n {
-            let adjacent = j == i + 1 || (i == 0 && j == n - 1);
-            let (a, b, p, q) = (at(i), at(i + 1), at(j), at(j + 1));
-            let crosses = if adjacent {
-                // Neighbours share a point; they are bad only if they fold back onto each other.
-                let shared = if j == i + 1 { b } else { a };
-                let (u, v) = if j == i + 1 { (a, q) } else { (b, p) };
-                overlap_collinear(shared, u, v)
-            } else {
-                segments_intersect(a, b, p, q)
-            };
-            if crosses {
-                return Some(format!("is not simple: edges {i} and {j} cross"));
-            }
+    // Neighbouring edges share a point; they are bad only if they fold back onto each other.
+    for k in 0..n {
+        if overlap_collinear(at(k), at(k + n - 1), at(k + 1)) {
+            return Some(format!("is not simple: it folds back on itself at point {k}"));
         }
     }
     None
@@ -899,7 +934,7 @@ fn overlap_collinear(shared: [f64; 2], u: [f64; 2], v: [f64; 2]) -> bool {
 
 /// Turns a TOML or serde error into one line naming the field it is about.
 fn toml_error(file: &str, text: &str, e: &toml::de::Error) -> ScenarioError {
-    let message = e.message().trim().to_owned();
+    let message = plain_types(e.message().trim());
     let Some(span) = e.span() else {
         return ScenarioError::new(file, "", message);
     };
@@ -937,6 +972,31 @@ fn toml_error(file: &str, text: &str, e: &toml::de::Error) -> ScenarioError {
             ScenarioError::new(file, field, message)
         }
         Err(_) => ScenarioError::new(file, line_col(text, span.start), message),
+    }
+}
+
+/// serde's type names in plain words (`f64` → a number, `struct RawSonar` → a table).
+fn plain_types(message: &str) -> String {
+    let mut out = message
+        .replace("expected f64", "expected a number")
+        .replace("expected u32", "expected a whole number ≥ 0")
+        .replace("expected u64", "expected a whole number ≥ 0")
+        .replace("expected a sequence", "expected an array");
+    while let Some(at) = out.find("struct Raw") {
+        let ident = at + "struct ".len();
+        let len =
+            out[ident..].find(|c: char| !c.is_ascii_alphanumeric()).unwrap_or(out.len() - ident);
+        out.replace_range(at..ident + len, "a table");
+    }
+    out
+}
+
+/// `v` for a message: plain for ordinary magnitudes, scientific for extreme ones.
+fn num(v: f64) -> String {
+    if v != 0.0 && v.is_finite() && !(1e-4..1e7).contains(&v.abs()) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
     }
 }
 
