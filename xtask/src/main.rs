@@ -1,22 +1,48 @@
 //! `cargo xtask`: the project's one entry point for checks.
 //!
 //! - `cargo xtask ci`: everything CI runs — format check, clippy with `-D warnings`, all
-//!   tests, and a `no_std` build of the firmware and the simulator core.
+//!   host tests, the `no_std` builds, then the chip: `cross`, the QEMU run with its timing and
+//!   memory budgets, and the no-panic check. Prints how long each step took.
+//! - `cargo xtask cross`: `firmware` for thumbv7em-none-eabihf, thumbv6m-none-eabi and
+//!   riscv32imac-unknown-none-elf (release, no std, no alloc), and the `hal_sim` core for
+//!   thumbv7em. Adds missing rustup targets, or falls back to Debian's Rust (see `setup`).
+//! - `cargo xtask qemu`: builds and runs `firmware/qemu`'s `closed_loop` in
+//!   `qemu-system-arm` (mps2-an386), prints instructions per cycle and phase, writes the path
+//!   to `target/qemu-path.txt`, and fails on a non-zero exit or a timing-budget overrun.
+//! - `cargo xtask size`: static RAM, stack high-water mark and flash of the board binary
+//!   against the memory budgets.
+//! - `cargo xtask no-panic`: links the firmware's code paths with `panic-never` (release);
+//!   the link fails if any panic path survives.
 //!
-//! Each step prints what it runs; the first failure stops the run with a non-zero status.
+//! Every budget is a named constant in `budget.rs`. Each step prints what it runs; the first
+//! failure stops the run with a non-zero status and a message saying what failed or what to
+//! install.
+
+mod budget;
+mod cross;
+mod qemu;
+mod setup;
+mod size;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode};
+use std::time::Instant;
+
+const USAGE: &str = "usage: cargo xtask <ci | cross | qemu | size | no-panic>";
 
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let result = match args.first().map(String::as_str) {
         Some("ci") => ci(),
+        Some("cross") => setup::ensure_toolchain().and_then(cross::cross),
+        Some("qemu") => board().and_then(|run| qemu::check_timing(&run)),
+        Some("size") => board().and_then(|run| size::check_memory(&run)),
+        Some("no-panic") => setup::ensure_toolchain().and_then(cross::no_panic),
         Some("help") | Some("--help") | Some("-h") | None => {
-            println!("usage: cargo xtask <ci>");
+            println!("{USAGE}");
             Ok(())
         }
-        Some(other) => Err(format!("unknown xtask `{other}`; try `cargo xtask help`")),
+        Some(other) => Err(format!("unknown xtask `{other}`; {USAGE}")),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -35,30 +61,120 @@ fn root() -> PathBuf {
         .unwrap_or_else(|| PathBuf::from("."))
 }
 
+/// The board crate's folder (its own workspace).
+fn board_dir() -> PathBuf {
+    root().join("firmware").join("qemu")
+}
+
+/// The cargo that runs this xtask (rustup's, normally).
+fn cargo_program() -> String {
+    std::env::var("CARGO").unwrap_or_else(|_| "cargo".into())
+}
+
 /// Runs `cargo` with `args` in the workspace root; an error names the failed command.
 fn cargo(args: &[&str]) -> Result<(), String> {
-    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-    println!("==> cargo {}", args.join(" "));
-    let status = Command::new(&cargo)
+    run_in(&root(), &cargo_program(), args, &[])
+}
+
+/// Runs `program` with `args` in the workspace root.
+fn run(program: &str, args: &[&str]) -> Result<(), String> {
+    run_in(&root(), program, args, &[])
+}
+
+/// Runs `program` with `args` and extra environment `env` in the workspace root.
+fn run_env(program: &str, args: &[&str], env: &[(&str, &str)]) -> Result<(), String> {
+    run_in(&root(), program, args, env)
+}
+
+/// Runs `program` in `dir`; an error names the command and how it ended.
+fn run_in(dir: &Path, program: &str, args: &[&str], env: &[(&str, &str)]) -> Result<(), String> {
+    let shown = format!("{program} {}", args.join(" "));
+    println!("==> {shown}");
+    let status = Command::new(program)
         .args(args)
-        .current_dir(root())
+        .envs(env.iter().copied())
+        .current_dir(dir)
         .status()
-        .map_err(|e| format!("could not start {cargo}: {e}"))?;
-    if status.success() {
-        Ok(())
-    } else {
-        Err(format!("`cargo {}` failed ({status})", args.join(" ")))
+        .map_err(|e| format!("could not start `{program}`: {e}"))?;
+    if status.success() { Ok(()) } else { Err(format!("`{shown}` failed ({status})")) }
+}
+
+/// Builds the board binary, makes sure QEMU is there and runs it once.
+fn board() -> Result<qemu::BoardRun, String> {
+    let route = setup::ensure_toolchain()?;
+    let elf = cross::build_board(route)?;
+    setup::ensure_qemu()?;
+    qemu::run(&elf)
+}
+
+/// Times each CI step and prints the table at the end.
+struct Steps {
+    start: Instant,
+    done: Vec<(&'static str, f64)>,
+}
+
+impl Steps {
+    fn run(
+        &mut self,
+        name: &'static str,
+        f: impl FnOnce() -> Result<(), String>,
+    ) -> Result<(), String> {
+        let start = Instant::now();
+        let result = f();
+        self.done.push((name, start.elapsed().as_secs_f64()));
+        result.map_err(|e| format!("ci step `{name}`: {e}"))
+    }
+
+    fn print(&self) {
+        println!("==> ci timings");
+        for (name, secs) in &self.done {
+            println!("    {name:<22} {secs:>7.1} s");
+        }
+        println!("    {:<22} {:>7.1} s", "total", self.start.elapsed().as_secs_f64());
     }
 }
 
 fn ci() -> Result<(), String> {
-    cargo(&["fmt", "--all", "--", "--check"])?;
-    cargo(&["clippy", "--workspace", "--all-targets", "--", "-D", "warnings"])?;
-    // The firmware and the simulator core must build without std.
-    cargo(&["build", "-p", "firmware"])?;
-    cargo(&["build", "-p", "hal_sim", "--no-default-features", "--lib"])?;
-    cargo(&["test", "--workspace", "--all-targets"])?;
-    cargo(&["test", "--workspace", "--doc"])?;
+    let mut steps = Steps { start: Instant::now(), done: Vec::new() };
+    let result = ci_steps(&mut steps);
+    steps.print();
+    result?;
     println!("==> ci: all checks passed");
+    Ok(())
+}
+
+fn ci_steps(s: &mut Steps) -> Result<(), String> {
+    let board_dir = board_dir();
+    s.run("fmt", || {
+        cargo(&["fmt", "--all", "--", "--check"])?;
+        // The board crate is its own workspace, so the root's `--all` does not reach it.
+        run_in(&board_dir, &cargo_program(), &["fmt", "--", "--check"], &[])
+    })?;
+    s.run("clippy", || cargo(&["clippy", "--workspace", "--all-targets", "--", "-D", "warnings"]))?;
+    // The firmware and the simulator core must build without std.
+    s.run("no_std host builds", || {
+        cargo(&["build", "-p", "firmware"])?;
+        cargo(&["build", "-p", "hal_sim", "--no-default-features", "--lib"])
+    })?;
+    s.run("tests", || cargo(&["test", "--workspace", "--all-targets"]))?;
+    s.run("doctests", || cargo(&["test", "--workspace", "--doc"]))?;
+    let route = setup::ensure_toolchain()?;
+    s.run("cross", || cross::cross(route))?;
+    s.run("board clippy", || cross::clippy_board(route))?;
+    let mut board_run = None;
+    s.run("qemu closed loop", || {
+        let elf = cross::build_board(route)?;
+        setup::ensure_qemu()?;
+        let run = qemu::run(&elf)?;
+        qemu::check_timing(&run)?;
+        board_run = Some(run);
+        Ok(())
+    })?;
+    s.run("host/chip path", qemu::compare_with_host)?;
+    s.run("size", || match &board_run {
+        Some(run) => size::check_memory(run),
+        None => Err("no board run to measure".into()),
+    })?;
+    s.run("no-panic", || cross::no_panic(route))?;
     Ok(())
 }

@@ -1,0 +1,92 @@
+//! Cross builds: the firmware for the three targets, the board binary and the no-panic link.
+
+use crate::setup::{DEBIAN_CARGO, DEBIAN_RUSTC, Route, TARGETS};
+use crate::{board_dir, cargo_program, root, run_in};
+use std::path::{Path, PathBuf};
+
+/// The board's target (QEMU mps2-an386, Cortex-M4F).
+pub const BOARD_TARGET: &str = "thumbv7em-none-eabihf";
+/// The board binary `cargo xtask qemu` runs.
+pub const BOARD_BIN: &str = "closed_loop";
+
+/// The cargo target folder for `route` in the workspace at `dir`. The Debian route keeps its
+/// own, so the two toolchains never invalidate each other's builds.
+pub fn target_dir(route: Route, dir: &Path) -> PathBuf {
+    match route {
+        Route::Rustup => dir.join("target"),
+        Route::Debian => dir.join("target").join("debian-build-std"),
+    }
+}
+
+/// Runs `cargo build --release --target <target> <extra>` in `dir` on `route`.
+fn build(route: Route, dir: &Path, target: &str, extra: &[&str]) -> Result<(), String> {
+    let target_dir = target_dir(route, dir);
+    let target_dir = target_dir.to_string_lossy();
+    let mut args = vec!["build", "--release", "--target", target, "--target-dir", &target_dir];
+    args.extend_from_slice(extra);
+    match route {
+        Route::Rustup => run_in(dir, &cargo_program(), &args, &[]),
+        Route::Debian => {
+            args.push("-Zbuild-std=core");
+            let linker_var =
+                format!("CARGO_TARGET_{}_LINKER", target.to_uppercase().replace('-', "_"));
+            let env = [
+                ("RUSTC", DEBIAN_RUSTC),
+                ("RUSTC_BOOTSTRAP", "1"),
+                (linker_var.as_str(), "ld.lld"),
+            ];
+            run_in(dir, DEBIAN_CARGO, &args, &env)
+        }
+    }
+}
+
+/// `cargo xtask cross`: firmware for every target, and the hal_sim core for the board target.
+pub fn cross(route: Route) -> Result<(), String> {
+    let root = root();
+    for target in TARGETS {
+        build(route, &root, target, &["-p", "firmware"])
+            .map_err(|e| format!("firmware does not build for {target}: {e}"))?;
+    }
+    build(route, &root, BOARD_TARGET, &["-p", "hal_sim", "--no-default-features", "--lib"])
+        .map_err(|e| format!("the hal_sim core does not build for {BOARD_TARGET}: {e}"))
+}
+
+/// Builds `firmware/qemu`'s closed-loop binary (release) and returns the ELF's path.
+pub fn build_board(route: Route) -> Result<PathBuf, String> {
+    let dir = board_dir();
+    build(route, &dir, BOARD_TARGET, &["--bin", BOARD_BIN])?;
+    let elf = target_dir(route, &dir).join(BOARD_TARGET).join("release").join(BOARD_BIN);
+    if elf.is_file() {
+        Ok(elf)
+    } else {
+        Err(format!("the build succeeded but {} is missing", elf.display()))
+    }
+}
+
+/// Clippy on the board crate (`-D warnings`). The Debian route has no clippy: skipped there.
+pub fn clippy_board(route: Route) -> Result<(), String> {
+    if route == Route::Debian {
+        println!("==> board clippy: skipped (the Debian route has no clippy)");
+        return Ok(());
+    }
+    let args = ["clippy", "--release", "--bins", "--lib", "--", "-D", "warnings"];
+    run_in(&board_dir(), &cargo_program(), &args, &[])
+}
+
+/// `cargo xtask no-panic`: links `src/bin/no_panic.rs` with `panic-never` in release. The
+/// panic handler of `panic-never` calls an undefined symbol, so the link fails when any panic
+/// path in the linked firmware code survives optimisation.
+pub fn no_panic(route: Route) -> Result<(), String> {
+    let extra = ["--bin", "no_panic", "--features", "panic-never"];
+    build(route, &board_dir(), BOARD_TARGET, &extra).map_err(|e| {
+        format!(
+            "{e}\nA panic path survives in the firmware code that firmware/qemu/src/bin/\
+             no_panic.rs links (a linker error naming `panic-never` above). Usual causes: \
+             `x[i]` indexing, `unwrap`/`expect`, slicing, integer division by a value not \
+             proven non-zero, `.step_by(0)`-style asserts. Replace it by `get`/iterators/\
+             checked forms in the firmware."
+        )
+    })?;
+    println!("==> no-panic: the firmware's code paths link without any panic path");
+    Ok(())
+}

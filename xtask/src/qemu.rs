@@ -1,0 +1,297 @@
+//! Runs the board binary in `qemu-system-arm` and reads its report.
+//!
+//! The binary prints one record per line (`firmware/qemu/src/report.rs` owns the format):
+//! `calibrate`, `cycle`, `point`, `stack`, `result`; anything else (`log ...`) is passed
+//! through. The path goes to `target/qemu-path.txt`, one point per line as the hex bits of
+//! its f32 coordinates (`xxxxxxxx yyyyyyyy`), for the host/chip comparison.
+
+use crate::budget::{
+    CYCLE_INSTRUCTIONS_HARD, CYCLE_INSTRUCTIONS_TARGET, INSTRUCTIONS_PER_TICK,
+    INSTRUCTIONS_PER_TICK_TOLERANCE, QEMU_TIMEOUT_S, verdict,
+};
+use crate::root;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// The phases of a control cycle, as the board names them.
+pub const PHASES: [&str; 4] = ["sense", "solve", "trace", "follow"];
+
+/// One control cycle's instruction counts.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Cycle {
+    /// Instructions per phase, in [`PHASES`] order.
+    pub phases: [u64; 4],
+    /// SOR sweeps of the solve phase.
+    pub sweeps: u64,
+}
+
+impl Cycle {
+    /// Instructions of the whole cycle.
+    pub fn total(&self) -> u64 {
+        self.phases.iter().sum()
+    }
+}
+
+/// What one run of the board binary reported.
+#[derive(Clone, Debug, Default)]
+pub struct BoardRun {
+    /// The ELF that ran.
+    pub elf: PathBuf,
+    /// Calibration loop: (instructions, ticks).
+    pub calibration: Option<(u64, u64)>,
+    /// Every control cycle, in order.
+    pub cycles: Vec<Cycle>,
+    /// Path points as f32 bits (x, y).
+    pub points: Vec<(u32, u32)>,
+    /// Stack high-water mark, bytes.
+    pub stack_used_bytes: Option<u64>,
+    /// The `result` record: goal reached.
+    pub reached: Option<bool>,
+}
+
+/// Runs `elf` in QEMU under `timeout`, parses its records and checks how it ended.
+pub fn run(elf: &Path) -> Result<BoardRun, String> {
+    let args = qemu_args(elf);
+    println!("==> timeout {QEMU_TIMEOUT_S} qemu-system-arm {}", args.join(" "));
+    let output = Command::new("timeout")
+        .args(["--kill-after=5", &QEMU_TIMEOUT_S.to_string(), "qemu-system-arm"])
+        .args(&args)
+        .output()
+        .map_err(|e| format!("could not start `timeout qemu-system-arm`: {e} (coreutils and qemu-system-arm are needed)"))?;
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    for line in stdout.lines().filter(|l| !l.starts_with("point ")) {
+        println!("    | {line}");
+    }
+    if !stderr.trim().is_empty() {
+        eprintln!("{stderr}");
+    }
+    let mut run = parse(&stdout)?;
+    run.elf = elf.to_path_buf();
+    write_path(&run.points)?;
+    match output.status.code() {
+        Some(0) => {}
+        Some(124) | Some(137) => {
+            return Err(format!("QEMU did not finish in {QEMU_TIMEOUT_S} s (hung or too slow)"));
+        }
+        Some(code) => {
+            return Err(format!(
+                "the board binary exited with status {code} ({}); see its output above",
+                if run.reached == Some(false) { "goal not reached" } else { "panic or fault" }
+            ));
+        }
+        None => return Err(format!("QEMU was killed ({})", output.status)),
+    }
+    if run.reached != Some(true) {
+        return Err("QEMU exited 0 but no `result reached=1` record was printed".into());
+    }
+    Ok(run)
+}
+
+/// The QEMU command line for `elf` (mps2-an386, semihosting to stdout, exact instruction
+/// counting).
+pub fn qemu_args(elf: &Path) -> Vec<String> {
+    let fixed = [
+        "-cpu",
+        "cortex-m4",
+        "-machine",
+        "mps2-an386",
+        "-nographic",
+        "-semihosting-config",
+        "enable=on,target=native",
+        "-icount",
+        "shift=0,align=off,sleep=off",
+        "-kernel",
+    ];
+    let mut args: Vec<String> = fixed.iter().map(|s| s.to_string()).collect();
+    args.push(elf.to_string_lossy().into_owned());
+    args
+}
+
+/// Parses the records of a board run; other lines are ignored.
+pub fn parse(text: &str) -> Result<BoardRun, String> {
+    let mut run = BoardRun::default();
+    for (number, line) in text.lines().enumerate() {
+        let mut words = line.split_whitespace();
+        let Some(kind) = words.next() else { continue };
+        let fields: Vec<(&str, &str)> = words.filter_map(|w| w.split_once('=')).collect();
+        let get = |key: &str| -> Result<&str, String> {
+            fields.iter().find(|(k, _)| *k == key).map(|(_, v)| *v).ok_or_else(|| {
+                format!("line {}: `{kind}` record without `{key}=`: {line}", number + 1)
+            })
+        };
+        let num = |key: &str| -> Result<u64, String> {
+            let v = get(key)?;
+            v.parse().map_err(|_| format!("line {}: `{key}={v}` is not a number", number + 1))
+        };
+        let bits = |key: &str| -> Result<u32, String> {
+            let v = get(key)?;
+            u32::from_str_radix(v, 16)
+                .map_err(|_| format!("line {}: `{key}={v}` is not f32 bits in hex", number + 1))
+        };
+        match kind {
+            "calibrate" => run.calibration = Some((num("instructions")?, num("ticks")?)),
+            "cycle" => {
+                let mut cycle = Cycle { sweeps: num("sweeps")?, ..Cycle::default() };
+                for (slot, phase) in cycle.phases.iter_mut().zip(PHASES) {
+                    *slot = num(phase)?;
+                }
+                run.cycles.push(cycle);
+            }
+            "point" => run.points.push((bits("x")?, bits("y")?)),
+            "stack" => run.stack_used_bytes = Some(num("used_bytes")?),
+            "result" => run.reached = Some(num("reached")? == 1),
+            _ => {}
+        }
+    }
+    Ok(run)
+}
+
+/// Instructions per SysTick tick from the calibration record; an error if it is missing or
+/// strays from the factor every count relies on.
+pub fn check_calibration(run: &BoardRun) -> Result<f64, String> {
+    let (instructions, ticks) = run.calibration.ok_or("the board printed no `calibrate` record")?;
+    if ticks == 0 {
+        return Err("calibration loop took 0 SysTick ticks: SysTick is not counting".into());
+    }
+    let factor = instructions as f64 / ticks as f64;
+    let off = (factor / INSTRUCTIONS_PER_TICK - 1.0).abs();
+    if off > INSTRUCTIONS_PER_TICK_TOLERANCE {
+        return Err(format!(
+            "measured {factor:.3} instructions per SysTick tick, expected {INSTRUCTIONS_PER_TICK} \
+             (is QEMU run with `-icount shift=0`?)"
+        ));
+    }
+    Ok(factor)
+}
+
+/// Worst and mean instructions per phase and per cycle, against the timing budget.
+pub fn check_timing(run: &BoardRun) -> Result<(), String> {
+    let factor = check_calibration(run)?;
+    println!("==> timing ({} cycles; {factor:.3} instructions per SysTick tick)", run.cycles.len());
+    if run.cycles.is_empty() {
+        return Err("the board printed no `cycle` record".into());
+    }
+    let n = run.cycles.len() as f64;
+    for (i, phase) in PHASES.iter().enumerate() {
+        let worst = run.cycles.iter().map(|c| c.phases[i]).max().unwrap_or(0);
+        let mean = run.cycles.iter().map(|c| c.phases[i] as f64).sum::<f64>() / n;
+        println!("    {phase:<7} worst {worst:>11}  mean {mean:>13.0} instructions");
+    }
+    let worst = run.cycles.iter().map(Cycle::total).max().unwrap_or(0);
+    let mean = run.cycles.iter().map(|c| c.total() as f64).sum::<f64>() / n;
+    let sweeps = run.cycles.iter().map(|c| c.sweeps).max().unwrap_or(0);
+    println!(
+        "    cycle   worst {worst:>11}  mean {mean:>13.0} instructions; max {sweeps} SOR sweeps"
+    );
+    println!(
+        "    worst cycle {worst} vs target {CYCLE_INSTRUCTIONS_TARGET} and budget \
+         {CYCLE_INSTRUCTIONS_HARD}: {}",
+        verdict(worst, CYCLE_INSTRUCTIONS_TARGET, CYCLE_INSTRUCTIONS_HARD)
+    );
+    if worst > CYCLE_INSTRUCTIONS_HARD {
+        return Err(format!(
+            "worst control cycle takes {worst} instructions, over the budget of \
+             {CYCLE_INSTRUCTIONS_HARD} (10 Hz at 168 MHz with a CPI margin of 1.5)"
+        ));
+    }
+    Ok(())
+}
+
+/// Where the chip's path is written.
+pub fn path_file() -> PathBuf {
+    root().join("target").join("qemu-path.txt")
+}
+
+fn write_path(points: &[(u32, u32)]) -> Result<(), String> {
+    let file = path_file();
+    let text: String = points.iter().map(|(x, y)| format!("{x:08x} {y:08x}\n")).collect();
+    if let Some(dir) = file.parent() {
+        std::fs::create_dir_all(dir)
+            .map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+    }
+    std::fs::write(&file, text).map_err(|e| format!("cannot write {}: {e}", file.display()))
+}
+
+/// The host test that compares the host simulation's path with [`path_file`], bit for bit.
+const HOST_COMPARISON_TEST: &str = "qemu_path";
+
+/// Runs the host/chip comparison test once it exists; until then says so and passes.
+///
+/// The test (`tests/tests/qemu_path.rs`, `#[ignore]` so a plain `cargo test` skips it) runs
+/// the host simulation of the paper scenario and compares its path, bit for bit, with the
+/// file named by `EHPF_QEMU_PATH` (the format of [`path_file`]).
+pub fn compare_with_host() -> Result<(), String> {
+    let test = root().join("tests").join("tests").join(format!("{HOST_COMPARISON_TEST}.rs"));
+    if !test.is_file() {
+        println!("==> host/chip path: skipped, {} does not exist yet", test.display());
+        return Ok(());
+    }
+    let file = path_file();
+    let file = file.to_string_lossy();
+    crate::run_env(
+        &crate::cargo_program(),
+        &["test", "-p", "ehpf-tests", "--test", HOST_COMPARISON_TEST, "--", "--include-ignored"],
+        &[("EHPF_QEMU_PATH", &file)],
+    )
+    .map_err(|e| format!("the chip's path differs from the host's: {e}"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const SAMPLE: &str = "\
+calibrate instructions=20000000 ticks=500000
+log INFO firmware::control: segment 1
+cycle index=0 sense=100 solve=9000 trace=400 follow=50 sweeps=12
+cycle index=1 sense=120 solve=7000 trace=300 follow=40 sweeps=9
+point index=0 x=41200000 y=41300000
+point index=1 x=3f800000 y=bf800000
+stack used_bytes=5120 size_bytes=4190208
+result reached=1 cycles=2
+";
+
+    #[test]
+    fn parses_every_record_kind_and_skips_logs() {
+        let run = parse(SAMPLE).unwrap();
+        assert_eq!(run.calibration, Some((20_000_000, 500_000)));
+        assert_eq!(run.cycles.len(), 2);
+        assert_eq!(run.cycles[0], Cycle { phases: [100, 9000, 400, 50], sweeps: 12 });
+        assert_eq!(run.cycles[1].total(), 7460);
+        assert_eq!(run.points, [(0x4120_0000, 0x4130_0000), (0x3f80_0000, 0xbf80_0000)]);
+        assert_eq!(f32::from_bits(run.points[1].1), -1.0);
+        assert_eq!(run.stack_used_bytes, Some(5120));
+        assert_eq!(run.reached, Some(true));
+        assert!(check_timing(&run).is_ok());
+    }
+
+    #[test]
+    fn malformed_records_name_the_line_and_field() {
+        let e = parse("cycle index=0 sense=1 solve=x trace=0 follow=0 sweeps=0").unwrap_err();
+        assert!(e.contains("line 1") && e.contains("solve=x"), "{e}");
+        let e = parse("point index=0 x=zz y=0").unwrap_err();
+        assert!(e.contains("x=zz"), "{e}");
+        let e = parse("stack size_bytes=4").unwrap_err();
+        assert!(e.contains("used_bytes"), "{e}");
+    }
+
+    #[test]
+    fn an_overrun_cycle_fails_the_timing_check() {
+        let mut run = parse(SAMPLE).unwrap();
+        run.cycles[1].phases[1] = CYCLE_INSTRUCTIONS_HARD;
+        let e = check_timing(&run).unwrap_err();
+        assert!(e.contains("over the budget"), "{e}");
+    }
+
+    #[test]
+    fn a_drifting_instruction_counter_fails() {
+        let mut run = parse(SAMPLE).unwrap();
+        run.calibration = Some((20_000_000, 400_000));
+        assert!(check_calibration(&run).unwrap_err().contains("50.000"));
+        run.calibration = Some((20_000_000, 0));
+        assert!(check_calibration(&run).is_err());
+        run.calibration = None;
+        assert!(check_timing(&run).is_err());
+    }
+}
