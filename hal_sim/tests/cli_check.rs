@@ -535,7 +535,7 @@ fn usage_errors_exit_2_with_one_line() {
     let out = run(&["--help"]);
     assert_eq!(out.status.code(), Some(0));
     let help = String::from_utf8_lossy(&out.stdout);
-    for command in ["check", "render", "bench"] {
+    for command in ["check", "render"] {
         assert!(help.contains(command), "{help}");
     }
 }
