@@ -54,6 +54,7 @@
 //! ```
 
 use std::fmt;
+use std::io::Read as _;
 use std::path::{Path, PathBuf};
 
 use firmware::config::MAX_SONARS;
@@ -64,6 +65,8 @@ use toml::de::{DeTable, DeValue};
 use crate::map::{LoadedMap, MapLoadError, load_movingai, load_ros_yaml};
 use crate::world::{MAX_POLYGON_POINTS, MAX_POLYGONS, MAX_RECTS, Rect, World};
 
+/// Largest scenario file read, bytes (maps are separate files).
+pub const MAX_SCENARIO_BYTES: u64 = 1 << 20;
 /// Most attempts (first + improved) a scenario may ask for.
 pub const MAX_ATTEMPTS: u32 = 100;
 /// Highest control rate a scenario may ask for, Hz.
@@ -247,8 +250,19 @@ impl Scenario {
     /// The first problem found, naming `path` and the field.
     pub fn load(path: &Path) -> Result<Self, ScenarioError> {
         let file = path.display().to_string();
-        let bytes = std::fs::read(path)
-            .map_err(|e| ScenarioError::new(&file, "", format_args!("cannot read: {e}")))?;
+        let cannot_read =
+            |e: std::io::Error| ScenarioError::new(&file, "", format_args!("cannot read: {e}"));
+        let mut bytes = Vec::new();
+        std::fs::File::open(path)
+            .and_then(|f| f.take(MAX_SCENARIO_BYTES + 1).read_to_end(&mut bytes))
+            .map_err(cannot_read)?;
+        if bytes.len() as u64 > MAX_SCENARIO_BYTES {
+            return Err(ScenarioError::new(
+                &file,
+                "",
+                format_args!("too large: over {MAX_SCENARIO_BYTES} bytes"),
+            ));
+        }
         let text = String::from_utf8(bytes)
             .map_err(|_| ScenarioError::new(&file, "", "not UTF-8 text"))?;
         let base_dir = match path.parent() {

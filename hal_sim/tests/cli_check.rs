@@ -487,7 +487,10 @@ fn each_bad_scenario_exits_2_with_one_line_naming_file_and_field() {
             && out.stdout.is_empty()
             && !err.contains("panicked");
         if std::env::var_os("EHPF_SHOW_MESSAGES").is_some() {
-            eprintln!("{name:>28} | {}", err.trim_end().replace(&format!("{}", dir.display()), "D"));
+            eprintln!(
+                "{name:>28} | {}",
+                err.trim_end().replace(&format!("{}", dir.display()), "D")
+            );
         }
         if !ok {
             failures.push(format!(
@@ -513,6 +516,18 @@ fn missing_or_unreadable_scenario_file_exits_2() {
     let out = run(&["check", file.to_str().unwrap()]);
     assert_eq!(out.status.code(), Some(2));
     assert!(stderr(&out).contains("not UTF-8"), "{}", stderr(&out));
+    let big = dir.join("big.toml");
+    std::fs::write(&big, format!("name = \"{}\"\n", "x".repeat(2 << 20))).unwrap();
+    let out = run(&["check", big.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        stderr(&out).ends_with("big.toml: too large: over 1048576 bytes\n"),
+        "{}",
+        stderr(&out)
+    );
+    let out = run(&["check", dir.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(stderr(&out).contains("cannot read"), "{}", stderr(&out));
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
