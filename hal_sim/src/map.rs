@@ -75,7 +75,7 @@ impl<'a> OccupancyMap<'a> {
         if width == 0 || height == 0 {
             return Err(MapError::Empty);
         }
-        let expected = width.checked_mul(height).unwrap_or(usize::MAX);
+        let expected = width.saturating_mul(height);
         if cells.len() != expected {
             return Err(MapError::SizeMismatch { expected, actual: cells.len() });
         }
@@ -657,7 +657,7 @@ mod loaders {
                 };
                 let p = if meta.negate { v / 255.0 } else { (255.0 - v) / 255.0 };
                 // map_server's order: occupied first, then free, else unknown.
-                let trinary_free = !(p >= meta.occupied_thresh) && p <= meta.free_thresh;
+                let trinary_free = p < meta.occupied_thresh && p <= meta.free_thresh;
                 let free = match meta.mode {
                     RosMapMode::Trinary => trinary_free,
                     RosMapMode::Scale => a == 255 && trinary_free,

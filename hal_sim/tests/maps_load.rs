@@ -190,7 +190,8 @@ const PGM_2X2: &[u8] = b"P5\n# comment\n2 2\n255\n\x00\xfe\xcd\xfe";
 #[test]
 fn bad_ros_inputs_are_errors_that_say_what_is_wrong() {
     let ok = "image: a.pgm\nresolution: 0.05\norigin: [0, 0, 0]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n";
-    let cases: &[(&str, String, Option<(&str, &[u8])>, &str)] = &[
+    type Case<'a> = (&'a str, String, Option<(&'a str, &'a [u8])>, &'a str);
+    let cases: &[Case<'_>] = &[
         ("missing_image_file", ok.to_string(), None, "file not found"),
         (
             "no_image_key",
@@ -333,7 +334,7 @@ fn bad_movingai_inputs_are_errors_that_say_what_is_wrong() {
     );
     let e = load_movingai(Path::new("/nonexistent/a.map"), 0.1).unwrap_err();
     assert!(matches!(e, MapLoadError::NotFound(_)), "{e}");
-    assert!(MAX_MAP_CELLS >= 4096 * 4096);
+    const { assert!(MAX_MAP_CELLS >= 4096 * 4096) };
 }
 
 #[test]

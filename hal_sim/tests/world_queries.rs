@@ -320,7 +320,8 @@ proptest! {
         }
     }
 
-    /// Ray casts on a random map agree with stepping along the ray in small increments.
+    /// Ray casts on a random map agree with marching along the ray: every point up to the
+    /// hit is free, and the hit touches an occupied cell.
     #[test]
     fn map_ray_casts_agree_with_fine_marching(
         cells in proptest::collection::vec(prop::sample::select(vec![0u8, 0, 0, 1]), 64),
@@ -331,13 +332,13 @@ proptest! {
         let o = v(ox, oy);
         let t = w.ray_cast(o, angle, 10.0).unwrap();
         if !w.is_occupied(o) {
-            // Marching in 1 mm steps finds the first occupied point within a step or two of t
-            // (cell boundaries are shared, so allow that much).
             let mut s = 0.0f32;
-            while s < 10.0 && !w.is_occupied(o + unit(angle) * s) {
+            while s < t - 0.002 {
+                prop_assert!(!w.is_occupied(o + unit(angle) * s), "occupied at {s}, before the hit at {t}");
                 s += 0.001;
             }
-            prop_assert!((s - t).abs() < 0.003, "march {s} vs cast {t}");
+            let hit = o + unit(angle) * t;
+            prop_assert!(w.clearance(hit) < 1e-4, "hit {hit:?} is {} from any cell", w.clearance(hit));
         }
     }
 }
