@@ -65,6 +65,19 @@ impl<'a> OccupancyMap<'a> {
     /// # Errors
     /// [`MapError`] when the sizes disagree, the resolution is not positive or the extent is
     /// not finite.
+    ///
+    /// ```
+    /// use firmware::geometry::Vec2;
+    /// use hal_sim::map::{MapError, OccupancyMap};
+    /// let cells = [0, 1, 0, 0]; // row 0 (bottom): free, occupied
+    /// let m = OccupancyMap::new(&cells, 2, 2, 0.5, Vec2::new(1.0, 1.0)).unwrap();
+    /// assert!(m.is_occupied_at(Vec2::new(1.75, 1.25)));
+    /// assert!(m.is_occupied_cell(2, 0)); // outside the grid
+    /// assert_eq!(
+    ///     OccupancyMap::new(&cells, 3, 2, 0.5, Vec2::zeros()),
+    ///     Err(MapError::SizeMismatch { expected: 6, actual: 4 })
+    /// );
+    /// ```
     pub fn new(
         cells: &'a [u8],
         width: usize,

@@ -8,6 +8,13 @@
 #![deny(clippy::indexing_slicing, clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 /// A small seeded pseudo-random generator (xorshift64*), deterministic for a seed.
+///
+/// ```
+/// use hal_sim::rng::Rng;
+/// let (mut a, mut b) = (Rng::new(5), Rng::new(5));
+/// assert_eq!(a.gaussian(), b.gaussian());
+/// assert!((0.0..1.0).contains(&a.uniform()));
+/// ```
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Rng {
     state: u64,

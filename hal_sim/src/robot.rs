@@ -109,6 +109,12 @@ impl DiffDrive {
     ///
     /// # Errors
     /// The [`DriveError`] of the first bad field.
+    ///
+    /// ```
+    /// use hal_sim::robot::{DiffDrive, DriveError};
+    /// let d = DiffDrive { radius_m: 0.0, ..DiffDrive::default() };
+    /// assert_eq!(d.validate(), Err(DriveError::Radius));
+    /// ```
     pub fn validate(&self) -> Result<(), DriveError> {
         let ok = |x: f32| x.is_finite() && x > 0.0;
         if !ok(self.wheel_base_m) {

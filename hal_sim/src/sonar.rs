@@ -113,6 +113,13 @@ impl SonarModel {
     ///
     /// # Errors
     /// The [`SonarError`] of the first field out of range.
+    ///
+    /// ```
+    /// use hal_sim::sonar::{SonarError, SonarModel};
+    /// assert!(SonarModel::default().validate().is_ok());
+    /// let too_many = SonarModel { count: 17, ..SonarModel::default() };
+    /// assert_eq!(too_many.validate(), Err(SonarError::Count));
+    /// ```
     pub fn validate(&self) -> Result<(), SonarError> {
         if self.count == 0 || self.count > MAX_SONARS {
             Err(SonarError::Count)
