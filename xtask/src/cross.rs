@@ -75,18 +75,29 @@ pub fn clippy_board(route: Route) -> Result<(), String> {
 
 /// `cargo xtask no-panic`: links `src/bin/no_panic.rs` with `panic-never` in release. The
 /// panic handler of `panic-never` calls an undefined symbol, so the link fails when any panic
-/// path in the linked firmware code survives optimisation.
+/// path in the linked firmware code survives optimisation; then the panic sites are listed.
 pub fn no_panic(route: Route) -> Result<(), String> {
-    let extra = ["--bin", "no_panic", "--features", "panic-never"];
-    build(route, &board_dir(), BOARD_TARGET, &extra).map_err(|e| {
-        format!(
-            "{e}\nA panic path survives in the firmware code that firmware/qemu/src/bin/\
-             no_panic.rs links (a linker error naming `panic-never` above). Usual causes: \
-             `x[i]` indexing, `unwrap`/`expect`, slicing, integer division by a value not \
-             proven non-zero, `.step_by(0)`-style asserts. Replace it by `get`/iterators/\
-             checked forms in the firmware."
-        )
-    })?;
-    println!("==> no-panic: the firmware's code paths link without any panic path");
-    Ok(())
+    let dir = board_dir();
+    let check = ["--bin", "no_panic", "--features", "panic-never"];
+    if build(route, &dir, BOARD_TARGET, &check).is_ok() {
+        println!("==> no-panic: the firmware's code paths link without any panic path");
+        return Ok(());
+    }
+    println!("==> no-panic: the link failed; building it with a plain panic handler to find why");
+    let sites =
+        match build(route, &dir, BOARD_TARGET, &["--bin", "no_panic", "--features", "no-log"]) {
+            Ok(()) => {
+                let elf =
+                    target_dir(route, &dir).join(BOARD_TARGET).join("release").join("no_panic");
+                crate::panic_sites::describe(&elf)
+            }
+            Err(e) => format!("(the diagnostic build failed too: {e})"),
+        };
+    Err(format!(
+        "a panic path survives in the firmware code that firmware/qemu/src/bin/no_panic.rs \
+         links. Panic sites (innermost firmware frame):\n{sites}\nReplace each by a \
+         non-panicking form: `get`/iterators instead of `x[i]` and slicing, \
+         `split_at_mut_checked`, `chunks_exact` only with a size the compiler sees is non-zero, \
+         `max`/`min` instead of `clamp` on values that may be NaN or inverted."
+    ))
 }

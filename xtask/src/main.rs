@@ -20,6 +20,7 @@
 
 mod budget;
 mod cross;
+mod panic_sites;
 mod qemu;
 mod setup;
 mod size;
@@ -35,7 +36,9 @@ fn main() -> ExitCode {
     let result = match args.first().map(String::as_str) {
         Some("ci") => ci(),
         Some("cross") => setup::ensure_toolchain().and_then(cross::cross),
-        Some("qemu") => board().and_then(|run| qemu::check_timing(&run)),
+        Some("qemu") => {
+            board().and_then(|run| all([qemu::check_outcome(&run), qemu::check_timing(&run)]))
+        }
         Some("size") => board().and_then(|run| size::check_memory(&run)),
         Some("no-panic") => setup::ensure_toolchain().and_then(cross::no_panic),
         Some("help") | Some("--help") | Some("-h") | None => {
@@ -107,28 +110,35 @@ fn board() -> Result<qemu::BoardRun, String> {
     qemu::run(&elf)
 }
 
+/// `Ok` when every result is, else all their messages.
+fn all(results: impl IntoIterator<Item = Result<(), String>>) -> Result<(), String> {
+    let errors: Vec<String> = results.into_iter().filter_map(Result::err).collect();
+    if errors.is_empty() { Ok(()) } else { Err(errors.join("\nxtask: ")) }
+}
+
 /// Times each CI step and prints the table at the end.
 struct Steps {
     start: Instant,
-    done: Vec<(&'static str, f64)>,
+    done: Vec<(&'static str, f64, bool)>,
 }
 
 impl Steps {
-    fn run(
+    fn run<T>(
         &mut self,
         name: &'static str,
-        f: impl FnOnce() -> Result<(), String>,
-    ) -> Result<(), String> {
+        f: impl FnOnce() -> Result<T, String>,
+    ) -> Result<T, String> {
+        println!("==> ci step: {name}");
         let start = Instant::now();
         let result = f();
-        self.done.push((name, start.elapsed().as_secs_f64()));
+        self.done.push((name, start.elapsed().as_secs_f64(), result.is_ok()));
         result.map_err(|e| format!("ci step `{name}`: {e}"))
     }
 
     fn print(&self) {
         println!("==> ci timings");
-        for (name, secs) in &self.done {
-            println!("    {name:<22} {secs:>7.1} s");
+        for (name, secs, ok) in &self.done {
+            println!("    {name:<22} {secs:>7.1} s  {}", if *ok { "ok" } else { "FAILED" });
         }
         println!("    {:<22} {:>7.1} s", "total", self.start.elapsed().as_secs_f64());
     }
@@ -158,23 +168,26 @@ fn ci_steps(s: &mut Steps) -> Result<(), String> {
     })?;
     s.run("tests", || cargo(&["test", "--workspace", "--all-targets"]))?;
     s.run("doctests", || cargo(&["test", "--workspace", "--doc"]))?;
-    let route = setup::ensure_toolchain()?;
+
+    // The chip. Every check below runs and reports, so one run shows every budget.
+    let route = s.run("set-up", setup::ensure_toolchain)?;
     s.run("cross", || cross::cross(route))?;
     s.run("board clippy", || cross::clippy_board(route))?;
-    let mut board_run = None;
-    s.run("qemu closed loop", || {
+    let board = s.run("qemu closed loop", || {
         let elf = cross::build_board(route)?;
         setup::ensure_qemu()?;
-        let run = qemu::run(&elf)?;
-        qemu::check_timing(&run)?;
-        board_run = Some(run);
-        Ok(())
-    })?;
-    s.run("host/chip path", qemu::compare_with_host)?;
-    s.run("size", || match &board_run {
-        Some(run) => size::check_memory(run),
-        None => Err("no board run to measure".into()),
-    })?;
-    s.run("no-panic", || cross::no_panic(route))?;
-    Ok(())
+        qemu::run(&elf)
+    });
+    let mut results = Vec::new();
+    match &board {
+        Ok(run) => {
+            results.push(s.run("goal reached", || qemu::check_outcome(run)));
+            results.push(s.run("timing budget", || qemu::check_timing(run)));
+            results.push(s.run("memory budget", || size::check_memory(run)));
+            results.push(s.run("host/chip path", qemu::compare_with_host));
+        }
+        Err(e) => results.push(Err(e.clone())),
+    }
+    results.push(s.run("no-panic", || cross::no_panic(route)));
+    all(results)
 }

@@ -47,9 +47,12 @@ pub struct BoardRun {
     pub stack_used_bytes: Option<u64>,
     /// The `result` record: goal reached.
     pub reached: Option<bool>,
+    /// QEMU's exit status (the binary's semihosting exit code).
+    pub exit_code: Option<i32>,
 }
 
-/// Runs `elf` in QEMU under `timeout`, parses its records and checks how it ended.
+/// Runs `elf` in QEMU under `timeout` and parses its records; an error only when QEMU could
+/// not run to an end (see [`check_outcome`] for how the run ended).
 pub fn run(elf: &Path) -> Result<BoardRun, String> {
     let args = qemu_args(elf);
     println!("==> timeout {QEMU_TIMEOUT_S} qemu-system-arm {}", args.join(" "));
@@ -57,7 +60,9 @@ pub fn run(elf: &Path) -> Result<BoardRun, String> {
         .args(["--kill-after=5", &QEMU_TIMEOUT_S.to_string(), "qemu-system-arm"])
         .args(&args)
         .output()
-        .map_err(|e| format!("could not start `timeout qemu-system-arm`: {e} (coreutils and qemu-system-arm are needed)"))?;
+        .map_err(|e| {
+            format!("could not start `timeout qemu-system-arm`: {e} (needs coreutils and QEMU)")
+        })?;
     let stdout = String::from_utf8_lossy(&output.stdout);
     let stderr = String::from_utf8_lossy(&output.stderr);
     for line in stdout.lines().filter(|l| !l.starts_with("point ")) {
@@ -68,24 +73,29 @@ pub fn run(elf: &Path) -> Result<BoardRun, String> {
     }
     let mut run = parse(&stdout)?;
     run.elf = elf.to_path_buf();
+    run.exit_code = output.status.code();
+    if matches!(run.exit_code, Some(124) | Some(137)) {
+        return Err(format!("QEMU did not finish in {QEMU_TIMEOUT_S} s (hung or too slow)"));
+    }
     write_path(&run.points)?;
-    match output.status.code() {
-        Some(0) => {}
-        Some(124) | Some(137) => {
-            return Err(format!("QEMU did not finish in {QEMU_TIMEOUT_S} s (hung or too slow)"));
-        }
-        Some(code) => {
-            return Err(format!(
-                "the board binary exited with status {code} ({}); see its output above",
-                if run.reached == Some(false) { "goal not reached" } else { "panic or fault" }
-            ));
-        }
-        None => return Err(format!("QEMU was killed ({})", output.status)),
-    }
-    if run.reached != Some(true) {
-        return Err("QEMU exited 0 but no `result reached=1` record was printed".into());
-    }
+    println!("==> path: {} points written to {}", run.points.len(), path_file().display());
     Ok(run)
+}
+
+/// Fails unless the board binary exited 0 after reporting that the goal was reached.
+pub fn check_outcome(run: &BoardRun) -> Result<(), String> {
+    match (run.exit_code, run.reached) {
+        (Some(0), Some(true)) => Ok(()),
+        (Some(0), _) => Err("QEMU exited 0 but no `result reached=1` record was printed".into()),
+        (Some(code), Some(false)) => {
+            Err(format!("the board binary exited with status {code}: goal not reached"))
+        }
+        (Some(code), _) => Err(format!(
+            "the board binary exited with status {code} before its result (panic or fault; \
+             see its output above)"
+        )),
+        (None, _) => Err("QEMU was killed by a signal".into()),
+    }
 }
 
 /// The QEMU command line for `elf` (mps2-an386, semihosting to stdout, exact instruction
@@ -264,6 +274,11 @@ result reached=1 cycles=2
         assert_eq!(run.stack_used_bytes, Some(5120));
         assert_eq!(run.reached, Some(true));
         assert!(check_timing(&run).is_ok());
+        assert!(check_outcome(&BoardRun { exit_code: Some(0), ..run.clone() }).is_ok());
+        let failed = BoardRun { exit_code: Some(1), reached: Some(false), ..run.clone() };
+        assert!(check_outcome(&failed).unwrap_err().contains("goal not reached"));
+        let crashed = BoardRun { exit_code: Some(1), reached: None, ..run };
+        assert!(check_outcome(&crashed).unwrap_err().contains("panic or fault"));
     }
 
     #[test]

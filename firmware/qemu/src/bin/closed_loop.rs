@@ -30,52 +30,99 @@ fn main() -> ! {
 }
 
 /// The measured run: `true` when the goal is reached.
+///
+/// Until `firmware::control::ControlLoop` exists this runs [`workload::run`], one planning
+/// cycle of the numeric core on a fixed grid. The wiring of the loop replaces this body (see
+/// the README, "Wiring the control loop").
 fn run(meter: &Meter) -> bool {
-    stand_in::run(meter)
+    workload::run(meter)
 }
 
-/// TEMPORARY stand-in while `firmware::solver` does not exist yet: a fixed five-point sweep
-/// over a 64 × 64 grid with a wall between a source and a sink, so the counter, the stack
-/// paint and the report format are exercised end to end. Delete it once the solver lands.
-mod stand_in {
+/// One planning cycle of the numeric core on a 64 × 64 grid, measured phase by phase.
+///
+/// The robot (q_s) sits at the grid centre; the sensed region is the disc of the sonar range
+/// ε = 3 m around it; a 3 m wall 1.2 m ahead, from 1 m left to 2 m right (inflated by δ =
+/// 0.2 m), stands between it and the sink q_p 2.5 m ahead, so the streamline goes round its
+/// left end. "sense" is the rasterisation, "solve" the SOR/multigrid solve of
+/// Eq. 3 from cold, "trace" the streamline from q_s to q_p.
+mod workload {
     use super::*;
+    use firmware::Vec2;
+    use firmware::field::{self, TraceConfig, TraceOutcome};
+    use firmware::grid::{CellKind, DEFAULT_CELL_M, LocalGrid};
+    use firmware::solver::{Solver, SolverConfig, Start};
 
-    const N: usize = 64;
-    const SWEEPS: u32 = 100;
+    /// Grid side, cells (DESIGN's 64 × 64 local grid).
+    const SIDE: usize = 64;
+    /// Most points of one traced segment.
+    const MAX_POINTS: usize = 512;
+    /// Sonar range ε, metres.
+    const RANGE_M: f32 = 3.0;
+    /// Robot radius δ, metres.
+    const DELTA_M: f32 = 0.2;
 
     pub fn run(meter: &Meter) -> bool {
-        let mut v = [[0.5f32; N]; N];
+        let Ok(mut grid) = LocalGrid::<SIDE, SIDE>::new(DEFAULT_CELL_M) else {
+            hprintln!("closed_loop: the grid refused its cell size");
+            return false;
+        };
+        let mut solver = Solver::<SIDE, SIDE>::new();
+        let source = Vec2::new(0.0, 0.0);
+        let sink = Vec2::new(0.0, 2.5);
         let mut counts = CycleCounts::default();
-        let ((), solve) = meter.measure(|| {
-            for _ in 0..SWEEPS {
-                sweep(&mut v);
-            }
-        });
-        counts.add(Phase::Solve, solve);
-        counts.sweeps = SWEEPS;
-        report::cycle(0, &counts);
-        let centre = v.get(N / 2).and_then(|row| row.get(N / 4)).copied().unwrap_or(0.0);
-        report::point(0, centre, centre);
-        report::result(true, 1);
-        true
-    }
 
-    fn sweep(v: &mut [[f32; N]; N]) {
-        for y in 1..N - 1 {
-            for x in 1..N - 1 {
-                let wall = x == N / 2 && y > N / 4;
-                let value = if x == 4 && y == 4 {
-                    1.0
-                } else if x == N - 5 && y == 4 {
-                    0.0
-                } else if wall {
-                    continue;
-                } else {
-                    0.25 * (v[y - 1][x] + v[y + 1][x] + v[y][x - 1] + v[y][x + 1])
-                };
-                v[y][x] = value;
-            }
+        let (placed, sense) = meter.measure(|| {
+            let tau = core::f32::consts::TAU;
+            grid.mark_sector(source, RANGE_M, 0.0, tau, CellKind::Free, None);
+            grid.mark_segment(Vec2::new(-1.0, 1.2), Vec2::new(2.0, 1.2), CellKind::Obstacle);
+            grid.inflate_obstacles(DELTA_M);
+            let q_s = grid.cell_at(source).map(|c| grid.place_source(c));
+            let q_p = grid.cell_at(sink).map(|c| grid.place_sink(c));
+            matches!((q_s, q_p), (Some(Ok(())), Some(Ok(()))))
+        });
+        counts.add(Phase::Sense, sense);
+        if !placed {
+            hprintln!("closed_loop: could not place q_s or q_p");
+            return false;
         }
+
+        let cfg = SolverConfig::default();
+        let (solved, solve) = meter.measure(|| solver.solve(&mut grid, &cfg, Start::Cold));
+        counts.add(Phase::Solve, solve);
+        let solved = match solved {
+            Ok(report) => report,
+            Err(e) => {
+                hprintln!("closed_loop: solve failed: {}", e);
+                return false;
+            }
+        };
+        counts.sweeps = solved.sweeps;
+
+        let tcfg = TraceConfig::default();
+        let (line, trace) =
+            meter.measure(|| field::trace::<SIDE, SIDE, MAX_POINTS>(&grid, source, sink, &tcfg));
+        counts.add(Phase::Trace, trace);
+        report::cycle(0, &counts);
+        log::info!(
+            "solve: {} sweeps, residual {:e}, converged {}",
+            solved.sweeps,
+            solved.residual,
+            solved.converged
+        );
+        let line = match line {
+            Ok(line) => line,
+            Err(e) => {
+                hprintln!("closed_loop: trace failed: {}", e);
+                return false;
+            }
+        };
+        for (i, p) in (0u32..).zip(line.points.iter()) {
+            report::point(i, p.x, p.y);
+        }
+        let reached = line.outcome == TraceOutcome::Arrived;
+        log::info!("trace: {} points, {:?}", line.points.len(), line.outcome);
+        report::result(reached, 1);
+        reached
     }
 }
 
