@@ -1,1 +1,307 @@
-//! Path memory: the whole path of each attempt (Eq. 4).
+//! Path memory: the whole path of each attempt (Eq. 4), with the clearance seen at each point.
+//!
+//! Where it sits in DESIGN.md's flow: the control loop records where the robot went, every
+//! `path_spacing_m`, as the segments P_i of Eq. 4 are driven; [`crate::improve`] reads the
+//! last attempt back to plan the next one (§2.3: "the agent is programmed to store in memory
+//! the whole path, so it learns"). Each point carries the radius of the disk the sonar showed
+//! free around it, which is what lets the improvements cut corners only through space known
+//! to be free.
+//!
+//! Capacity is fixed ([`MAX_PATH_POINTS`] points, [`MAX_ATTEMPTS`] attempts); growth is
+//! fallible ([`PathMemory::push`] returns the point when full) and
+//! [`PathMemory::make_room`] frees space without losing the current attempt's extent: it
+//! drops the oldest finished attempts first, then thins the current one to every other
+//! point. Nothing here panics or allocates.
+
+use crate::geometry::Vec2;
+
+/// Most path points stored over all attempts.
+pub const MAX_PATH_POINTS: usize = 320;
+
+/// Most attempts remembered.
+pub const MAX_ATTEMPTS: usize = 8;
+
+/// One stored point of a path.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PathPoint {
+    /// Robot position, metres.
+    pub position: Vec2,
+    /// Radius of the disk around `position` the sonar showed free, metres.
+    pub clearance_m: f32,
+}
+
+/// One attempt's span in the point buffer.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct Span {
+    start: u16,
+    reached: bool,
+    open: bool,
+}
+
+/// The paths of the attempts so far, oldest first, in one fixed buffer.
+///
+/// ```
+/// use firmware::memory::{PathMemory, PathPoint, MAX_PATH_POINTS};
+/// use firmware::Vec2;
+///
+/// let mut mem = PathMemory::new();
+/// mem.begin_attempt().map_err(|_| "no attempt")?;
+/// let p = PathPoint { position: Vec2::new(1.0, 2.0), clearance_m: 0.5 };
+/// for _ in 0..MAX_PATH_POINTS {
+///     mem.push(p).map_err(|_| "full too early")?;
+/// }
+/// // Full: the point comes back instead of being dropped silently.
+/// assert_eq!(mem.push(p), Err(p));
+/// # Ok::<(), &'static str>(())
+/// ```
+#[derive(Clone, Debug, Default)]
+pub struct PathMemory {
+    points: heapless::Vec<PathPoint, MAX_PATH_POINTS>,
+    spans: heapless::Vec<Span, MAX_ATTEMPTS>,
+}
+
+/// Why [`PathMemory::begin_attempt`] failed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct AttemptsFull;
+
+impl core::fmt::Display for AttemptsFull {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str("path memory holds its most attempts")
+    }
+}
+
+impl core::error::Error for AttemptsFull {}
+
+impl PathMemory {
+    /// An empty memory.
+    pub const fn new() -> Self {
+        Self { points: heapless::Vec::new(), spans: heapless::Vec::new() }
+    }
+
+    /// Forgets everything.
+    pub fn clear(&mut self) {
+        self.points.clear();
+        self.spans.clear();
+    }
+
+    /// Closes any open attempt and opens a new one; returns its index. With
+    /// [`MAX_ATTEMPTS`] attempts stored, the oldest is dropped first.
+    ///
+    /// # Errors
+    /// [`AttemptsFull`] only if the oldest attempt cannot be dropped (never with
+    /// `MAX_ATTEMPTS` ≥ 2).
+    pub fn begin_attempt(&mut self) -> Result<usize, AttemptsFull> {
+        if let Some(last) = self.spans.last_mut() {
+            last.open = false;
+        }
+        if self.spans.is_full() && !self.drop_oldest() {
+            return Err(AttemptsFull);
+        }
+        let start = self.points.len() as u16;
+        self.spans.push(Span { start, reached: false, open: true }).map_err(|_| AttemptsFull)?;
+        Ok(self.spans.len() - 1)
+    }
+
+    /// Closes the current attempt, noting whether it reached the goal.
+    pub fn end_attempt(&mut self, reached: bool) {
+        if let Some(last) = self.spans.last_mut() {
+            last.reached = reached;
+            last.open = false;
+        }
+    }
+
+    /// Appends a point to the current attempt.
+    ///
+    /// # Errors
+    /// The point back if the buffer is full or no attempt is open.
+    pub fn push(&mut self, p: PathPoint) -> Result<(), PathPoint> {
+        if !self.spans.last().is_some_and(|s| s.open) {
+            return Err(p);
+        }
+        self.points.push(p)
+    }
+
+    /// Frees room for more points: drops the oldest finished attempt if there is one, else
+    /// thins the current attempt to every other point (keeping its first and last). Returns
+    /// whether anything was freed.
+    pub fn make_room(&mut self) -> bool {
+        if self.spans.len() > 1 && self.drop_oldest() {
+            return true;
+        }
+        let Some(start) = self.spans.last().map(|s| usize::from(s.start)) else { return false };
+        let len = self.points.len();
+        if len < start + 3 {
+            return false;
+        }
+        // Keep start, start+2, start+4, … and the last point.
+        let mut write = start;
+        let mut read = start;
+        while read < len {
+            let keep = (read - start) % 2 == 0 || read + 1 == len;
+            if keep {
+                if let (Some(&p), true) = (self.points.get(read), write <= read) {
+                    if let Some(slot) = self.points.get_mut(write) {
+                        *slot = p;
+                    }
+                    write += 1;
+                }
+            }
+            read += 1;
+        }
+        self.points.truncate(write);
+        write < len
+    }
+
+    /// Drops the oldest attempt, shifting the others down.
+    fn drop_oldest(&mut self) -> bool {
+        if self.spans.is_empty() {
+            return false;
+        }
+        let cut = self.spans.get(1).map_or(self.points.len(), |s| usize::from(s.start));
+        let n = self.points.len();
+        for i in cut..n {
+            if let Some(&p) = self.points.get(i) {
+                if let Some(slot) = self.points.get_mut(i - cut) {
+                    *slot = p;
+                }
+            }
+        }
+        self.points.truncate(n - cut);
+        self.spans.remove(0);
+        let cut16 = cut as u16;
+        for s in self.spans.iter_mut() {
+            s.start = s.start.saturating_sub(cut16);
+        }
+        true
+    }
+
+    /// Attempts stored.
+    pub fn attempts(&self) -> usize {
+        self.spans.len()
+    }
+
+    /// Points of attempt `i` (0 = oldest stored).
+    pub fn attempt(&self, i: usize) -> Option<&[PathPoint]> {
+        let start = usize::from(self.spans.get(i)?.start);
+        let end = self.spans.get(i + 1).map_or(self.points.len(), |s| usize::from(s.start));
+        self.points.get(start..end)
+    }
+
+    /// Whether attempt `i` reached the goal.
+    pub fn reached(&self, i: usize) -> bool {
+        self.spans.get(i).is_some_and(|s| s.reached)
+    }
+
+    /// The newest attempt that reached the goal, if any.
+    pub fn last_reached(&self) -> Option<usize> {
+        (0..self.spans.len()).rev().find(|&i| self.reached(i))
+    }
+
+    /// Points of the newest attempt (empty if none).
+    pub fn current(&self) -> &[PathPoint] {
+        self.spans.len().checked_sub(1).and_then(|i| self.attempt(i)).unwrap_or(&[])
+    }
+
+    /// Points stored over all attempts.
+    pub fn len(&self) -> usize {
+        self.points.len()
+    }
+
+    /// Whether no point is stored.
+    pub fn is_empty(&self) -> bool {
+        self.points.is_empty()
+    }
+
+    /// Whether the point buffer is full.
+    pub fn is_full(&self) -> bool {
+        self.points.is_full()
+    }
+
+    /// Length of attempt `i`'s path, metres.
+    pub fn path_length_m(&self, i: usize) -> f32 {
+        self.attempt(i).map_or(0.0, |pts| {
+            pts.windows(2)
+                .map(|w| match w {
+                    [a, b] => crate::geometry::distance(a.position, b.position),
+                    _ => 0.0,
+                })
+                .sum()
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn pt(x: f32) -> PathPoint {
+        PathPoint { position: Vec2::new(x, 0.0), clearance_m: 1.0 }
+    }
+
+    #[test]
+    fn push_without_attempt_is_refused() {
+        let mut m = PathMemory::new();
+        assert_eq!(m.push(pt(0.0)), Err(pt(0.0)));
+    }
+
+    #[test]
+    fn push_returns_err_when_full() {
+        let mut m = PathMemory::new();
+        m.begin_attempt().unwrap();
+        for i in 0..MAX_PATH_POINTS {
+            assert!(m.push(pt(i as f32)).is_ok());
+        }
+        assert!(m.is_full());
+        assert_eq!(m.push(pt(-1.0)), Err(pt(-1.0)));
+    }
+
+    #[test]
+    fn attempts_are_delimited() {
+        let mut m = PathMemory::new();
+        assert_eq!(m.begin_attempt(), Ok(0));
+        m.push(pt(0.0)).unwrap();
+        m.push(pt(1.0)).unwrap();
+        m.end_attempt(true);
+        assert_eq!(m.push(pt(9.0)), Err(pt(9.0)), "a closed attempt takes no points");
+        assert_eq!(m.begin_attempt(), Ok(1));
+        m.push(pt(5.0)).unwrap();
+        assert_eq!(m.attempts(), 2);
+        assert_eq!(m.attempt(0).unwrap().len(), 2);
+        assert_eq!(m.attempt(1).unwrap(), &[pt(5.0)]);
+        assert!(m.reached(0) && !m.reached(1));
+        assert_eq!(m.last_reached(), Some(0));
+        assert!((m.path_length_m(0) - 1.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn make_room_drops_oldest_then_thins_current() {
+        let mut m = PathMemory::new();
+        m.begin_attempt().unwrap();
+        for i in 0..10 {
+            m.push(pt(i as f32)).unwrap();
+        }
+        m.end_attempt(true);
+        m.begin_attempt().unwrap();
+        for i in 0..7 {
+            m.push(pt(100.0 + i as f32)).unwrap();
+        }
+        assert!(m.make_room());
+        assert_eq!(m.attempts(), 1);
+        assert_eq!(m.current().len(), 7);
+        assert!(m.make_room());
+        let xs: heapless::Vec<f32, 8> = m.current().iter().map(|p| p.position.x).collect();
+        assert_eq!(xs.as_slice(), &[100.0, 102.0, 104.0, 106.0]);
+        assert!(m.push(pt(200.0)).is_ok());
+    }
+
+    #[test]
+    fn oldest_attempt_goes_when_attempts_are_full() {
+        let mut m = PathMemory::new();
+        for a in 0..MAX_ATTEMPTS + 2 {
+            m.begin_attempt().unwrap();
+            m.push(pt(a as f32)).unwrap();
+        }
+        assert_eq!(m.attempts(), MAX_ATTEMPTS);
+        assert_eq!(m.attempt(0).unwrap(), &[pt(2.0)]);
+    }
+}

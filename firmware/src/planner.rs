@@ -1,1 +1,1299 @@
-//! The local planning algorithm of §2.2 (Steps 1–5) as a state machine.
+//! The local planner: the paper's Steps 2–4, choosing the projected point q_p of each local
+//! problem.
+//!
+//! Where it sits in DESIGN.md's flow: after sensing has rasterised the scan into the local
+//! grid Ω_s (Step 1), the planner picks q_p on ∂Ω_s; [`crate::control`] then places the source
+//! q_s (V = 1) and the sink q_p (V = 0), solves Eq. 3 ([`crate::solver`]) over as many cycles
+//! as it takes, traces the segment q_s → q_p ([`crate::field`]) and drives it; at q_p the
+//! robot senses again (Eq. 4: the path is the sum of these segments).
+//!
+//! # How the Steps are read
+//!
+//! Reachability first: a flood fill from q_s over free cells ([`Masks`]) gives the part of
+//! Ω_s the robot can actually reach. Targets are pulled back from unknown space by δ + margin
+//! (the *interior*), since something may stand just beyond the sensed edge; the reachable
+//! cells right at that pulled-back edge are the *band*, the reachable part of Γ''. Then, in
+//! this order ([`PlanCase`]):
+//!
+//! - **Goal (Step 3, last segment)**: the goal (or the current regional goal q_r) lies in a
+//!   reachable cell: q_p = the goal. After that segment comes Step 5.
+//! - **Line of sight (Step 3)**: walking the line of sight from q_s to the goal, it leaves the
+//!   reachable region into unknown space (Γ'') at least `min_segment_m` away: q_p = the last
+//!   interior cell on it — the projected point q_p of §2.1. The same holds when the line of
+//!   sight is closed only by *inflation* (it runs on through cells some beam saw free): that
+//!   is a squeeze, like a passage seen from afar through one narrow cone, and driving up to it
+//!   along the line of sight brings the nearer readings that open it or prove it closed.
+//! - **Wall (Step 4)**: the line of sight hits a sensed obstacle and *every transducer whose
+//!   axis lies within ±`wall_half_angle_rad` of it* has S_k = 1 (Invalid readings are not
+//!   counted either way). That is our reading of "S_k = 1 for k = 1..n": not literally every
+//!   transducer (one open sensor behind the robot says nothing about the way ahead), and not
+//!   ±90° either (a straight wall across the way is never seen by the two transducers
+//!   parallel to it — the 90° cone's edge at 77.5° meets a wall at distance d only within
+//!   4.6·d — so a ±90° test would call a wall a wall only from 0.65 m). O_1 and O_2 are the
+//!   echo points of the last flagged transducers walking from the line of sight to the left
+//!   and to the right (the ends of the wall as sensed); α and β their angles from the line
+//!   of sight. If α > β, q_p goes 2δ beyond O_2 (else beyond O_1), along the wall (the
+//!   direction from the previous echo to the end) — the reachable interior cell nearest that
+//!   point. The note "the agent moves along a line parallel to the wall until a different
+//!   scenario is found" is kept by remembering the side chosen: while successive plans are
+//!   Step 4 the same end is taken, so along a wall longer than ε the robot keeps going the
+//!   same way; any other case forgets the side.
+//! - **Detour (Step 3, blocked line of sight)**: some goal-side transducer is open but the
+//!   line of sight is blocked: q_p = the band cell nearest the point ε along the line of
+//!   sight (the projection of §2.1 onto the reachable Γ''), plus a penalty per earlier visit
+//!   of its coarse cell.
+//! - **Corridor (§2.3 case 4)**: in an improved attempt, on a known-free corridor from the
+//!   stored path, Ω_s is that corridor and q_p its far end ([`apply_corridor`]).
+//!
+//! # Progress, oscillation and giving up
+//!
+//! Potential-field planners oscillate. Every plan start is recorded in a small visited set
+//! of coarse cells ([`MAX_VISITED`] entries of `visit_cell_m`); a candidate q_p pays
+//! `visit_penalty_m` per earlier visit, which steers repeated plans to unexplored exits, and a
+//! line-of-sight target in a visited place gives way to the detour search once the planner is
+//! stuck. Stuck means `no_progress_plans` plans without getting `progress_m` nearer the goal
+//! than ever before; then (and again after 3×, 7×, … that many) the wall side is switched.
+//! The goal is declared unreachable after `give_up_plans` plans without progress, after
+//! `max_plans` plans in all, or when no reachable exit exists ([`MAX_ENCLOSED_PLANS`] plans
+//! in a row, turning a little between them for a different sonar view). So an attempt always
+//! ends.
+//!
+//! # No-panic contract
+//!
+//! No function here panics or allocates. Loops are bounded by W, H, [`MAX_FILL_PASSES`],
+//! [`MAX_RAY_STEPS`], the ring size and [`MAX_VISITED`]. The row masks hold one `u64` per grid
+//! row, so the planner needs W ≤ 64 (checked at compile time).
+#![allow(clippy::doc_markdown)]
+
+use core::f32::consts::PI;
+
+use crate::config::Config;
+use crate::geometry::{Vec2, angle_of, distance, norm, unit, wrap_angle};
+use crate::grid::{Cell, CellKind, LocalGrid};
+use crate::sensing::{RasterReport, Scan, draw, finish};
+
+/// Most passes (one up, one down the rows each) of the reachability flood fill; a region
+/// that needs more is under-approximated (safe: fewer targets, never a wrong one).
+pub const MAX_FILL_PASSES: usize = 32;
+
+/// Most samples along a line of sight (half-cell steps).
+pub const MAX_RAY_STEPS: usize = 512;
+
+/// Entries of the visited set of coarse cells.
+pub const MAX_VISITED: usize = 48;
+
+/// Points one traced segment can hold.
+pub const STREAMLINE_POINTS: usize = 160;
+
+/// Plans in a row that find no reachable exit before the goal is unreachable.
+pub const MAX_ENCLOSED_PLANS: u32 = 3;
+
+/// Fewest reachable cells for a usable Ω_s; with fewer, the scan is drawn again with half
+/// the inflation (the robot stands too close to something).
+const MIN_REACH_CELLS: u32 = 9;
+
+/// Which of the paper's cases placed q_p.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PlanCase {
+    /// Step 3, last segment: the goal (or regional goal) itself is reachable.
+    Goal,
+    /// Step 3: q_p on the line of sight where it leaves the reachable region.
+    LineOfSight,
+    /// Step 3 with the line of sight blocked: q_p on the reachable free edge nearest it.
+    Detour,
+    /// Step 4: q_p 2δ beyond an end of the wall.
+    Wall,
+    /// §2.3 case 4: q_p at the end of a known-free extension corridor.
+    Corridor,
+}
+
+/// An end of a wall, as seen from q_s facing the goal.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Side {
+    /// O_1: counter-clockwise from the line of sight.
+    Left,
+    /// O_2: clockwise from the line of sight.
+    Right,
+}
+
+impl Side {
+    /// The other end.
+    pub fn flip(self) -> Self {
+        match self {
+            Side::Left => Side::Right,
+            Side::Right => Side::Left,
+        }
+    }
+}
+
+/// A chosen projected point.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Choice {
+    /// q_p, world metres.
+    pub target: Vec2,
+    /// The grid cell of q_p.
+    pub cell: Cell,
+    /// Which case chose it.
+    pub case: PlanCase,
+    /// The wall end taken (Step 4 only).
+    pub side: Option<Side>,
+}
+
+/// What the planner decided for this plan.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Decision {
+    /// The aim is within tolerance already (Step 5 for the goal).
+    Arrived,
+    /// Solve Eq. 3 toward this q_p.
+    Plan(Choice),
+    /// No reachable exit in this view: turn in place by this much and sense again.
+    Rotate(f32),
+    /// The goal cannot be reached (enclosed, every exit explored, or too many plans).
+    Unreachable,
+}
+
+/// One local problem as planned, for pictures and reports.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PlanView {
+    /// Plan number within the attempt, from 1.
+    pub index: u32,
+    /// q_s, world metres.
+    pub start: Vec2,
+    /// q_p, world metres.
+    pub target: Vec2,
+    /// The goal this plan works toward (the goal or a regional goal q_r).
+    pub aim: Vec2,
+    /// Which case placed q_p.
+    pub case: PlanCase,
+    /// The wall end taken (Step 4 only).
+    pub side: Option<Side>,
+    /// Whether this plan followed a too-close stop (Step 3's note).
+    pub after_too_close: bool,
+    /// The traced segment q_s → q_p (empty until traced).
+    pub points: heapless::Vec<Vec2, STREAMLINE_POINTS>,
+    /// How the trace ended (`None` until traced).
+    pub outcome: Option<crate::field::TraceOutcome>,
+    /// SOR sweeps spent on this plan.
+    pub sweeps: u32,
+    /// Whether the solve reached its tolerance.
+    pub converged: bool,
+    /// Residual at the end of the solve.
+    pub residual: f32,
+    /// Cells drawn from the scan.
+    pub raster: RasterReport,
+}
+
+/// Row bit masks over the grid (bit `col` of word `row`): what the planner knows of Ω_s.
+#[derive(Clone, Debug)]
+pub struct Masks<const H: usize> {
+    /// Free before inflation: some beam saw it free.
+    sensed: [u64; H],
+    /// Reachable from q_s over free cells.
+    reach: [u64; H],
+    /// Reachable and at least δ + margin from unknown space.
+    interior: [u64; H],
+    /// Interior cells on its edge toward unknown space: the reachable, pulled-back Γ''.
+    band: [u64; H],
+}
+
+impl<const H: usize> Default for Masks<H> {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+/// Bit of `col` in row word `m[row]`.
+fn bit<const H: usize>(m: &[u64; H], c: Cell) -> bool {
+    c.col() < 64 && m.get(c.row()).is_some_and(|w| w >> c.col() & 1 == 1)
+}
+
+/// Word `row` of `m` (0 outside).
+fn word<const H: usize>(m: &[u64; H], row: usize) -> u64 {
+    m.get(row).copied().unwrap_or(0)
+}
+
+/// Mask of the `W` columns of a row.
+const fn full_row<const W: usize>() -> u64 {
+    if W >= 64 { u64::MAX } else { (1u64 << W) - 1 }
+}
+
+/// Cells of `row` whose kind is `k`.
+fn kind_word<const W: usize, const H: usize>(
+    grid: &LocalGrid<W, H>,
+    row: usize,
+    k: CellKind,
+) -> u64 {
+    grid.kinds().get(row).map_or(0, |r| {
+        r.iter()
+            .take(64)
+            .enumerate()
+            .fold(0u64, |m, (i, &x)| if x == k { m | 1u64 << i } else { m })
+    })
+}
+
+/// Every bit of `free` connected to `seed` within the word (occluded fill both ways).
+fn spread(seed: u64, free: u64) -> u64 {
+    let (mut up, mut p) = (seed & free, free);
+    for shift in [1u32, 2, 4, 8, 16, 32] {
+        up |= p & (up << shift);
+        p &= p << shift;
+    }
+    let (mut dn, mut p) = (seed & free, free);
+    for shift in [1u32, 2, 4, 8, 16, 32] {
+        dn |= p & (dn >> shift);
+        p &= p >> shift;
+    }
+    up | dn
+}
+
+impl<const H: usize> Masks<H> {
+    /// Empty masks.
+    pub const fn new() -> Self {
+        Self { sensed: [0; H], reach: [0; H], interior: [0; H], band: [0; H] }
+    }
+
+    /// Whether `c` is reachable from q_s.
+    pub fn is_reachable(&self, c: Cell) -> bool {
+        bit(&self.reach, c)
+    }
+
+    /// Whether `c` is reachable and clear of unknown space by δ + margin.
+    pub fn is_interior(&self, c: Cell) -> bool {
+        bit(&self.interior, c)
+    }
+
+    /// Whether `c` is on the reachable, pulled-back free edge.
+    pub fn is_band(&self, c: Cell) -> bool {
+        bit(&self.band, c)
+    }
+
+    /// Whether some beam saw `c` free (before inflation).
+    pub fn is_sensed(&self, c: Cell) -> bool {
+        bit(&self.sensed, c)
+    }
+
+    /// Reachable cells.
+    pub fn reach_count(&self) -> u32 {
+        self.reach.iter().map(|w| w.count_ones()).sum()
+    }
+
+    /// Band cells.
+    pub fn band_count(&self) -> u32 {
+        self.band.iter().map(|w| w.count_ones()).sum()
+    }
+
+    /// Records the free cells of `grid` as sensed (call between drawing and inflating).
+    pub fn capture_sensed<const W: usize>(&mut self, grid: &LocalGrid<W, H>) {
+        const { assert!(W <= 64, "fix: the planner's row masks hold at most 64 grid columns") };
+        for (row, w) in self.sensed.iter_mut().enumerate() {
+            *w = kind_word(grid, row, CellKind::Free);
+        }
+    }
+
+    /// Flood-fills the free cells of `grid` from `seed` into the reach mask, then derives the
+    /// interior (reach less cells within `pull_cells` of unknown space or the grid edge) and
+    /// the band (interior cells within `pull_cells + 1`).
+    pub fn build<const W: usize>(&mut self, grid: &LocalGrid<W, H>, seed: Cell, pull_cells: usize) {
+        const { assert!(W <= 64, "fix: the planner's row masks hold at most 64 grid columns") };
+        let full = full_row::<W>();
+        // Free (and fixed) cells, borrowed into `interior` as scratch.
+        for (row, w) in self.interior.iter_mut().enumerate() {
+            *w = kind_word(grid, row, CellKind::Free) | kind_word(grid, row, CellKind::Fixed);
+        }
+        self.reach = [0; H];
+        let free = &self.interior;
+        if let Some(r) = self.reach.get_mut(seed.row()) {
+            *r = spread(1u64 << (seed.col() % 64), word(free, seed.row()));
+        }
+        for _ in 0..MAX_FILL_PASSES {
+            let mut changed = false;
+            for row in 1..H {
+                let below = word(&self.reach, row - 1);
+                let f = word(free, row);
+                let old = word(&self.reach, row);
+                let new = spread(old | (below & f), f);
+                if new != old {
+                    changed = true;
+                    if let Some(r) = self.reach.get_mut(row) {
+                        *r = new;
+                    }
+                }
+            }
+            for row in (0..H.saturating_sub(1)).rev() {
+                let above = word(&self.reach, row + 1);
+                let f = word(free, row);
+                let old = word(&self.reach, row);
+                let new = spread(old | (above & f), f);
+                if new != old {
+                    changed = true;
+                    if let Some(r) = self.reach.get_mut(row) {
+                        *r = new;
+                    }
+                }
+            }
+            if !changed {
+                break;
+            }
+        }
+        // Unknown space, grown by `pull_cells` (band: one more).
+        for (row, w) in self.band.iter_mut().enumerate() {
+            *w = kind_word(grid, row, CellKind::Unknown);
+        }
+        for _ in 0..pull_cells {
+            dilate::<W, H>(&mut self.band, full);
+        }
+        for (i, (b, r)) in self.interior.iter_mut().zip(self.reach.iter()).enumerate() {
+            let _ = i;
+            *b = *r & !word(&self.band, i);
+        }
+        dilate::<W, H>(&mut self.band, full);
+        for (b, i) in self.band.iter_mut().zip(self.interior.iter()) {
+            *b &= *i;
+        }
+    }
+
+    /// Interior cells, as (cell) in row order.
+    fn cells_of<'a, const W: usize>(
+        m: &'a [u64; H],
+        grid: &'a LocalGrid<W, H>,
+    ) -> impl Iterator<Item = Cell> + 'a {
+        m.iter().enumerate().flat_map(move |(row, &w)| {
+            let mut bits = w;
+            core::iter::from_fn(move || {
+                if bits == 0 {
+                    return None;
+                }
+                let col = bits.trailing_zeros() as usize;
+                bits &= bits - 1;
+                Some((col, row))
+            })
+            .filter_map(|(col, row)| grid.cell(col, row))
+        })
+    }
+}
+
+/// Grows the set bits of `m` by one cell in all eight directions; outside the grid counts
+/// as set (the grid edge is unknown space).
+fn dilate<const W: usize, const H: usize>(m: &mut [u64; H], full: u64) {
+    let edge = 1u64 | 1u64 << (W.clamp(1, 64) - 1);
+    let h = |x: u64| (x | x << 1 | x >> 1 | edge) & full;
+    let mut prev = full;
+    for row in 0..H {
+        let cur = word(m, row);
+        let next = if row + 1 < H { word(m, row + 1) } else { full };
+        if let Some(w) = m.get_mut(row) {
+            *w = h(prev) | h(cur) | h(next);
+        }
+        prev = cur;
+    }
+}
+
+/// A small set of coarse world cells with visit counts, to penalise explored places.
+#[derive(Clone, Debug, Default)]
+pub struct Visited {
+    cells: heapless::Vec<((i16, i16), u8), MAX_VISITED>,
+}
+
+impl Visited {
+    /// An empty set.
+    pub const fn new() -> Self {
+        Self { cells: heapless::Vec::new() }
+    }
+
+    /// Forgets every visit.
+    pub fn clear(&mut self) {
+        self.cells.clear();
+    }
+
+    fn key(p: Vec2, size_m: f32) -> (i16, i16) {
+        let q = |x: f32| {
+            let v = libm::floorf(x / size_m);
+            if v.is_finite() { v.clamp(i16::MIN as f32, i16::MAX as f32) as i16 } else { 0 }
+        };
+        (q(p.x), q(p.y))
+    }
+
+    /// Counts a visit of the coarse cell holding `p`; when full, the least visited entry makes
+    /// way.
+    pub fn record(&mut self, p: Vec2, size_m: f32) {
+        let key = Self::key(p, size_m);
+        if let Some(e) = self.cells.iter_mut().find(|e| e.0 == key) {
+            e.1 = e.1.saturating_add(1);
+            return;
+        }
+        if self.cells.is_full() {
+            let weakest = self.cells.iter().enumerate().min_by_key(|(_, e)| e.1).map(|(i, _)| i);
+            if let Some(i) = weakest {
+                self.cells.swap_remove(i);
+            }
+        }
+        let _ = self.cells.push((key, 1));
+    }
+
+    /// Earlier visits of the coarse cell holding `p`.
+    pub fn visits(&self, p: Vec2, size_m: f32) -> u8 {
+        let key = Self::key(p, size_m);
+        self.cells.iter().find(|e| e.0 == key).map_or(0, |e| e.1)
+    }
+
+    /// Entries in use.
+    pub fn len(&self) -> usize {
+        self.cells.len()
+    }
+
+    /// Whether no visit is recorded.
+    pub fn is_empty(&self) -> bool {
+        self.cells.is_empty()
+    }
+}
+
+/// Where the line of sight leaves the reachable region.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Ray {
+    /// The farthest interior cell on the reachable stretch from q_s.
+    last_interior: Option<Cell>,
+    /// How the reachable stretch ended.
+    exit: Exit,
+}
+
+/// What ends the reachable stretch of the line of sight.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Exit {
+    /// Unknown space or the grid edge (Γ'').
+    Open,
+    /// Inflation only: the ray runs on through sensed-free cells to open space or the aim.
+    Squeeze,
+    /// A sensed obstacle.
+    Obstacle,
+    /// The aim itself, reached inside the reachable region.
+    Aim,
+}
+
+/// The planner's state across plans of one attempt (Steps 2–4 and the progress watch).
+#[derive(Clone, Debug)]
+pub struct Planner {
+    wall_side: Option<Side>,
+    visited: Visited,
+    plans: u32,
+    best_m: f32,
+    since_progress: u32,
+    enclosed: u32,
+}
+
+impl Default for Planner {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl Planner {
+    /// A planner with no history.
+    pub const fn new() -> Self {
+        Self {
+            wall_side: None,
+            visited: Visited::new(),
+            plans: 0,
+            best_m: f32::INFINITY,
+            since_progress: 0,
+            enclosed: 0,
+        }
+    }
+
+    /// Forgets everything (a new attempt).
+    pub fn reset(&mut self) {
+        *self = Self::new();
+    }
+
+    /// Starts the progress watch afresh (a new regional goal).
+    pub fn reset_progress(&mut self) {
+        self.best_m = f32::INFINITY;
+        self.since_progress = 0;
+        self.wall_side = None;
+    }
+
+    /// Plans made in this attempt.
+    pub fn plans(&self) -> u32 {
+        self.plans
+    }
+
+    /// Plans since the distance to the aim last improved.
+    pub fn plans_without_progress(&self) -> u32 {
+        self.since_progress
+    }
+
+    /// The wall end kept (Step 4 note), if any.
+    pub fn wall_side(&self) -> Option<Side> {
+        self.wall_side
+    }
+
+    /// The visited set.
+    pub fn visited(&self) -> &Visited {
+        &self.visited
+    }
+
+    /// Counts a visit at `p` (e.g. a target that could not be driven to).
+    pub fn penalise(&mut self, p: Vec2, cfg: &Config) {
+        self.visited.record(p, cfg.visit_cell_m);
+    }
+
+    /// Whether the planner has gone `no_progress_plans` plans without progress.
+    pub fn is_stuck(&self, cfg: &Config) -> bool {
+        self.since_progress >= cfg.no_progress_plans
+    }
+
+    /// Draws `scan` into `grid` around `q_s` and builds `masks`; returns the raster report.
+    /// If the robot's reachable region is tiny (it stands within δ + margin of something),
+    /// the scan is drawn again with half, then no, margin and half the δ.
+    pub fn prepare<const W: usize, const H: usize, const N: usize>(
+        grid: &mut LocalGrid<W, H>,
+        masks: &mut Masks<H>,
+        scan: &Scan<N>,
+        cfg: &Config,
+        q_s: Vec2,
+    ) -> RasterReport {
+        let full = cfg.inflation_m();
+        let mut report = RasterReport::default();
+        for inflation in [full, 0.5 * (full + cfg.robot_radius_m), 0.5 * cfg.robot_radius_m] {
+            report = draw(scan, q_s, cfg.robot_radius_m, grid);
+            masks.capture_sensed(grid);
+            finish(grid, q_s, inflation, &mut report);
+            let Some(seed) = grid.cell_at(q_s) else { break };
+            masks.build(grid, seed, pull_cells(cfg));
+            if masks.reach_count() >= MIN_REACH_CELLS {
+                break;
+            }
+        }
+        report
+    }
+
+    /// Steps 2–4: decides the next local problem from q_s toward `aim` on a grid already
+    /// [`prepare`](Self::prepare)d. `aim_tolerance_m` is how near counts as arrived.
+    #[allow(clippy::too_many_arguments)]
+    pub fn decide<const W: usize, const H: usize, const N: usize>(
+        &mut self,
+        grid: &LocalGrid<W, H>,
+        masks: &Masks<H>,
+        scan: &Scan<N>,
+        cfg: &Config,
+        q_s: Vec2,
+        aim: Vec2,
+        aim_tolerance_m: f32,
+    ) -> Decision {
+        let d_aim = distance(q_s, aim);
+        if d_aim <= aim_tolerance_m {
+            return Decision::Arrived;
+        }
+        let stuck = match self.account(cfg, d_aim) {
+            Ok(stuck) => stuck,
+            Err(verdict) => return verdict,
+        };
+        let choice = self.choose(grid, masks, scan, cfg, q_s, aim, stuck);
+        self.visited.record(q_s, cfg.visit_cell_m);
+        match choice {
+            Some(c) => {
+                self.enclosed = 0;
+                if c.case != PlanCase::Wall {
+                    self.wall_side = None;
+                }
+                Decision::Plan(c)
+            }
+            None => {
+                self.enclosed += 1;
+                if self.enclosed >= MAX_ENCLOSED_PLANS {
+                    log::warn!(
+                        "planner: no reachable exit in {} views: unreachable",
+                        self.enclosed
+                    );
+                    Decision::Unreachable
+                } else {
+                    // Half the transducer spacing: the next view's beams fall between these.
+                    Decision::Rotate(PI / scan.len().max(1) as f32)
+                }
+            }
+        }
+    }
+
+    /// Counts a plan and watches progress toward an aim `d_aim` away: `Ok(stuck)`, or the
+    /// verdict [`Decision::Unreachable`] when a bound is hit.
+    fn account(&mut self, cfg: &Config, d_aim: f32) -> Result<bool, Decision> {
+        self.plans = self.plans.saturating_add(1);
+        if self.plans > cfg.max_plans {
+            log::warn!("planner: {} plans without reaching the goal: unreachable", cfg.max_plans);
+            return Err(Decision::Unreachable);
+        }
+        if d_aim < self.best_m - cfg.progress_m {
+            self.best_m = d_aim;
+            self.since_progress = 0;
+        } else {
+            self.since_progress = self.since_progress.saturating_add(1);
+        }
+        if self.since_progress >= cfg.give_up_plans {
+            log::warn!(
+                "planner: {} plans without getting nearer than {:.2} m: unreachable",
+                self.since_progress,
+                self.best_m
+            );
+            return Err(Decision::Unreachable);
+        }
+        let stuck = self.is_stuck(cfg);
+        let n = cfg.no_progress_plans.max(1);
+        if stuck && self.since_progress % n == 0 && (self.since_progress / n + 1).is_power_of_two()
+        {
+            self.wall_side = self.wall_side.map(Side::flip);
+            log::warn!(
+                "planner: no progress for {} plans; wall side now {:?}",
+                self.since_progress,
+                self.wall_side
+            );
+        }
+        Ok(stuck)
+    }
+
+    /// §2.3 case 4: on a grid already [`prepare`](Self::prepare)d, makes the corridor
+    /// `from`–`to` the whole of Ω_s and plans to its far end. `None` (nothing counted) if
+    /// q_s is off the corridor or its end is not reachable in it (say, a newly sensed
+    /// obstacle blocks it): the caller then prepares again and [`decide`](Self::decide)s.
+    #[allow(clippy::too_many_arguments)]
+    pub fn decide_corridor<const W: usize, const H: usize>(
+        &mut self,
+        grid: &mut LocalGrid<W, H>,
+        masks: &mut Masks<H>,
+        cfg: &Config,
+        q_s: Vec2,
+        from: Vec2,
+        to: Vec2,
+        aim_tolerance_m: f32,
+    ) -> Option<Decision> {
+        let d_aim = distance(q_s, to);
+        if d_aim <= aim_tolerance_m {
+            return Some(Decision::Arrived);
+        }
+        let half = cfg.corridor_half_width_m;
+        if point_segment_distance(q_s, from, to) > half {
+            return None;
+        }
+        apply_corridor(grid, from, to, half);
+        let seed = grid.cell_at(q_s)?;
+        grid.set_kind(seed, CellKind::Free);
+        masks.build(grid, seed, 0);
+        let target = corridor_target(grid, from, to)?;
+        let cell = grid.cell_at(target)?;
+        if !masks.is_reachable(cell) || distance(target, q_s) < cfg.min_segment_m.min(d_aim) {
+            return None;
+        }
+        if let Err(verdict) = self.account(cfg, d_aim) {
+            return Some(verdict);
+        }
+        self.visited.record(q_s, cfg.visit_cell_m);
+        self.enclosed = 0;
+        self.wall_side = None;
+        let case = PlanCase::Corridor;
+        Some(Decision::Plan(Choice { target, cell, case, side: None }))
+    }
+
+    /// The case analysis of Steps 2–4 (see the module docs).
+    #[allow(clippy::too_many_arguments)]
+    fn choose<const W: usize, const H: usize, const N: usize>(
+        &mut self,
+        grid: &LocalGrid<W, H>,
+        masks: &Masks<H>,
+        scan: &Scan<N>,
+        cfg: &Config,
+        q_s: Vec2,
+        aim: Vec2,
+        stuck: bool,
+    ) -> Option<Choice> {
+        // Step 3, last segment: the aim is reachable.
+        if let Some(c) = grid.cell_at(aim) {
+            if masks.is_reachable(c) {
+                return Some(Choice { target: aim, cell: c, case: PlanCase::Goal, side: None });
+            }
+        }
+        let ray = line_of_sight(grid, masks, q_s, aim);
+        // Step 3: along the line of sight to Γ'' (or up to a squeeze).
+        if matches!(ray.exit, Exit::Open | Exit::Squeeze | Exit::Aim) {
+            if let Some(c) = ray.last_interior {
+                let p = grid.centre(c);
+                let visited = self.visited.visits(p, cfg.visit_cell_m) > 0
+                    && Visited::key(p, cfg.visit_cell_m) != Visited::key(q_s, cfg.visit_cell_m);
+                if distance(p, q_s) >= cfg.min_segment_m && !(stuck && visited) {
+                    return Some(Choice {
+                        target: p,
+                        cell: c,
+                        case: PlanCase::LineOfSight,
+                        side: None,
+                    });
+                }
+            }
+        }
+        // Step 2a → Step 4: a wall across the way.
+        if ray.exit == Exit::Obstacle && is_wall(scan, q_s, aim, cfg) {
+            if let Some(c) = self.wall_choice(grid, masks, scan, cfg, q_s, aim) {
+                return Some(c);
+            }
+        }
+        // Step 3 with the line of sight blocked: the reachable free edge nearest it.
+        let u = unit(angle_of(aim - q_s));
+        let projected = q_s + u * distance(q_s, aim).min(scan.range_m());
+        self.best_cell(grid, masks, cfg, q_s, projected, true).map(|c| Choice {
+            target: grid.centre(c),
+            cell: c,
+            case: PlanCase::Detour,
+            side: None,
+        })
+    }
+
+    /// Step 4: the α/β rule, keeping the side along a wall.
+    fn wall_choice<const W: usize, const H: usize, const N: usize>(
+        &mut self,
+        grid: &LocalGrid<W, H>,
+        masks: &Masks<H>,
+        scan: &Scan<N>,
+        cfg: &Config,
+        q_s: Vec2,
+        aim: Vec2,
+    ) -> Option<Choice> {
+        let ends = wall_ends(scan, q_s, aim)?;
+        let side =
+            self.wall_side.unwrap_or(if ends.alpha > ends.beta { Side::Right } else { Side::Left });
+        for s in [side, side.flip()] {
+            let t = ends.beyond(s, q_s, cfg.wall_offset_factor * cfg.robot_radius_m);
+            if let Some(c) = self.best_cell(grid, masks, cfg, q_s, t, false) {
+                self.wall_side = Some(s);
+                return Some(Choice {
+                    target: grid.centre(c),
+                    cell: c,
+                    case: PlanCase::Wall,
+                    side: Some(s),
+                });
+            }
+        }
+        None
+    }
+
+    /// The reachable cell (band cells only with `band`, else any interior cell) at least
+    /// `min_segment_m` from q_s that minimises distance to `toward` plus the visit penalty.
+    fn best_cell<const W: usize, const H: usize>(
+        &self,
+        grid: &LocalGrid<W, H>,
+        masks: &Masks<H>,
+        cfg: &Config,
+        q_s: Vec2,
+        toward: Vec2,
+        band: bool,
+    ) -> Option<Cell> {
+        let set = if band { &masks.band } else { &masks.interior };
+        let mut best: Option<(f32, Cell)> = None;
+        for c in Masks::<H>::cells_of(set, grid) {
+            let p = grid.centre(c);
+            if distance(p, q_s) < cfg.min_segment_m {
+                continue;
+            }
+            let base = distance(p, toward);
+            if best.is_some_and(|(b, _)| base >= b) {
+                continue;
+            }
+            let cost =
+                base + cfg.visit_penalty_m * f32::from(self.visited.visits(p, cfg.visit_cell_m));
+            if best.is_none_or(|(b, _)| cost < b) {
+                best = Some((cost, c));
+            }
+        }
+        best.map(|(_, c)| c)
+    }
+}
+
+/// Cells targets keep from unknown space: ⌈(δ + margin) / cell⌉.
+fn pull_cells(cfg: &Config) -> usize {
+    let n = libm::ceilf(cfg.inflation_m() / cfg.cell_m);
+    if n.is_finite() { n.clamp(0.0, 16.0) as usize } else { 0 }
+}
+
+/// Walks the line of sight from `q_s` to `aim` in half-cell steps.
+fn line_of_sight<const W: usize, const H: usize>(
+    grid: &LocalGrid<W, H>,
+    masks: &Masks<H>,
+    q_s: Vec2,
+    aim: Vec2,
+) -> Ray {
+    let len = distance(q_s, aim);
+    let step = 0.5 * grid.cell_m();
+    let u = if len > 0.0 { (aim - q_s) / len } else { Vec2::zeros() };
+    let steps = libm::ceilf(len / step);
+    let steps = if steps.is_finite() { (steps as usize).min(MAX_RAY_STEPS) } else { 0 };
+    let mut ray = Ray { last_interior: None, exit: Exit::Open };
+    let mut in_reach = true;
+    for i in 0..=steps {
+        let p = q_s + u * (step * i as f32).min(len);
+        let Some(c) = grid.cell_at(p) else {
+            // Off the grid: the line of sight ran into unknown space (or on through a squeeze).
+            ray.exit = if in_reach { Exit::Open } else { Exit::Squeeze };
+            return ray;
+        };
+        if in_reach {
+            if masks.is_reachable(c) {
+                if masks.is_interior(c) {
+                    ray.last_interior = Some(c);
+                }
+                continue;
+            }
+            match grid.kind(c) {
+                CellKind::Unknown => {
+                    ray.exit = Exit::Open;
+                    return ray;
+                }
+                _ if masks.is_sensed(c) => in_reach = false,
+                _ => {
+                    ray.exit = Exit::Obstacle;
+                    return ray;
+                }
+            }
+        } else {
+            // Past the inflated squeeze: sensed-free or reachable again means it is only tight.
+            if masks.is_reachable(c) || grid.kind(c) == CellKind::Unknown {
+                ray.exit = Exit::Squeeze;
+                return ray;
+            }
+            if !masks.is_sensed(c) {
+                ray.exit = Exit::Obstacle;
+                return ray;
+            }
+        }
+    }
+    ray.exit = if in_reach { Exit::Aim } else { Exit::Squeeze };
+    ray
+}
+
+/// Step 2a: every goal-side transducer (axis within ±`wall_half_angle_rad` of the line of
+/// sight) that has a valid reading has S_k = 1, and there is at least one.
+pub fn is_wall<const N: usize>(scan: &Scan<N>, q_s: Vec2, aim: Vec2, cfg: &Config) -> bool {
+    let los = angle_of(aim - q_s);
+    let mut flagged = 0;
+    for k in 0..scan.len() {
+        let (Some(s), Some(axis)) = (scan.sample(k), scan.axis_rad(k)) else { continue };
+        if wrap_angle(axis - los).abs() > cfg.wall_half_angle_rad {
+            continue;
+        }
+        match s.reading {
+            crate::drivers::sonar::Reading::Invalid => {}
+            _ if scan.flag(k) => flagged += 1,
+            _ => return false,
+        }
+    }
+    flagged > 0
+}
+
+/// The two ends of a wall (Step 4).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WallEnds {
+    /// O_1, the last flagged echo counter-clockwise from the line of sight.
+    pub o1: Vec2,
+    /// O_2, the last flagged echo clockwise from the line of sight.
+    pub o2: Vec2,
+    /// The echo before O_1 (toward the line of sight), for the wall's direction there.
+    pub before_o1: Vec2,
+    /// The echo before O_2.
+    pub before_o2: Vec2,
+    /// α: angle between the line of sight and q_s → O_1, radians.
+    pub alpha: f32,
+    /// β: angle between the line of sight and q_s → O_2, radians.
+    pub beta: f32,
+}
+
+impl WallEnds {
+    /// The point `offset_m` beyond the end on `side`, along the wall (the direction from the
+    /// previous echo to the end), or across the ray to the end if that is degenerate.
+    pub fn beyond(&self, side: Side, q_s: Vec2, offset_m: f32) -> Vec2 {
+        let (end, before, turn) = match side {
+            Side::Left => (self.o1, self.before_o1, 1.0),
+            Side::Right => (self.o2, self.before_o2, -1.0),
+        };
+        let ray = end - q_s;
+        let tangent = Vec2::new(-ray.y, ray.x) * turn;
+        let tn = norm(tangent);
+        let tangent = if tn > 1e-6 { tangent / tn } else { Vec2::zeros() };
+        let along = end - before;
+        let an = norm(along);
+        let dir = if an > 1e-3 && along.dot(&tangent) > 0.0 { along / an } else { tangent };
+        end + dir * offset_m
+    }
+}
+
+/// O_1, O_2, α and β: walking from the transducer nearest the line of sight, left and right
+/// while S_k = 1. `None` if that transducer has no echo.
+pub fn wall_ends<const N: usize>(scan: &Scan<N>, q_s: Vec2, aim: Vec2) -> Option<WallEnds> {
+    let n = scan.len();
+    let los = angle_of(aim - q_s);
+    let k0 = (0..n)
+        .filter_map(|k| scan.axis_rad(k).map(|a| (k, wrap_angle(a - los).abs())))
+        .min_by(|a, b| a.1.total_cmp(&b.1))?
+        .0;
+    if !scan.flag(k0) {
+        return None;
+    }
+    let walk = |dir: usize| {
+        let (mut end, mut before) = (k0, k0);
+        for step in 1..n {
+            let k = (k0 + step * dir) % n;
+            if !scan.flag(k) {
+                break;
+            }
+            before = end;
+            end = k;
+        }
+        (end, before)
+    };
+    let (l, lb) = walk(1);
+    let (r, rb) = walk(n - 1);
+    let (o1, o2) = (scan.echo_point(l)?, scan.echo_point(r)?);
+    let (before_o1, before_o2) = (scan.echo_point(lb)?, scan.echo_point(rb)?);
+    let alpha = wrap_angle(angle_of(o1 - q_s) - los).abs();
+    let beta = wrap_angle(angle_of(o2 - q_s) - los).abs();
+    Some(WallEnds { o1, o2, before_o1, before_o2, alpha, beta })
+}
+
+/// §2.3 case 4: makes the corridor of `half_width_m` around segment `from`–`to` the whole of
+/// Ω_s: its cells free unless sensed as obstacles, every other cell unknown. Returns the free
+/// cells.
+pub fn apply_corridor<const W: usize, const H: usize>(
+    grid: &mut LocalGrid<W, H>,
+    from: Vec2,
+    to: Vec2,
+    half_width_m: f32,
+) -> usize {
+    let mut free = 0;
+    for row in 0..H {
+        for col in 0..W {
+            let Some(c) = grid.cell(col, row) else { continue };
+            let inside = point_segment_distance(grid.centre(c), from, to) <= half_width_m;
+            let k = grid.kind(c);
+            if inside && k != CellKind::Obstacle {
+                grid.set_kind(c, CellKind::Free);
+                free += 1;
+            } else if !inside {
+                grid.set_kind(c, CellKind::Unknown);
+            }
+        }
+    }
+    free
+}
+
+/// Distance from `p` to the segment `a`–`b`.
+pub fn point_segment_distance(p: Vec2, a: Vec2, b: Vec2) -> f32 {
+    let ab = b - a;
+    let l2 = ab.dot(&ab);
+    let t = if l2 > 0.0 { ((p - a).dot(&ab) / l2).clamp(0.0, 1.0) } else { 0.0 };
+    distance(p, a + ab * t)
+}
+
+/// The far end of the corridor `from`–`to` as seen in `grid`: `to` if it lies two cells
+/// inside the grid, else the last point of the segment that does.
+pub fn corridor_target<const W: usize, const H: usize>(
+    grid: &LocalGrid<W, H>,
+    from: Vec2,
+    to: Vec2,
+) -> Option<Vec2> {
+    let margin = 2.0 * grid.cell_m();
+    let lo = grid.origin() + Vec2::new(margin, margin);
+    let hi =
+        grid.origin() + Vec2::new(W as f32, H as f32) * grid.cell_m() - Vec2::new(margin, margin);
+    let inside = |p: Vec2| p.x >= lo.x && p.y >= lo.y && p.x <= hi.x && p.y <= hi.y;
+    let len = distance(from, to);
+    let step = 0.5 * grid.cell_m();
+    let steps = libm::ceilf(len / step);
+    let steps = if steps.is_finite() { (steps as usize).min(MAX_RAY_STEPS) } else { 0 };
+    let u = if len > 0.0 { (to - from) / len } else { Vec2::zeros() };
+    // From the far end back, the first point inside the grid.
+    (0..=steps).map(|i| to - u * (step * i as f32).min(len)).find(|&p| inside(p))
+}
+
+#[cfg(test)]
+mod tests {
+    extern crate std;
+    use super::*;
+    use crate::drivers::sonar::Reading;
+    use crate::geometry::Pose;
+    use crate::sensing::Scan;
+    use crate::sensing::tests::{Seg, boxed, scan_of};
+    use std::vec::Vec;
+
+    type Grid = LocalGrid<64, 64>;
+
+    fn setup(world: &[Seg], pose: Pose) -> (Config, Scan, Grid, Masks<64>) {
+        let cfg = Config::default();
+        let scan = scan_of(&cfg, pose, world);
+        let mut grid = Grid::new(cfg.cell_m).unwrap();
+        let mut masks = Masks::new();
+        Planner::prepare(&mut grid, &mut masks, &scan, &cfg, pose.position);
+        (cfg, scan, grid, masks)
+    }
+
+    fn decide(
+        p: &mut Planner,
+        world: &[Seg],
+        pose: Pose,
+        goal: Vec2,
+    ) -> (Decision, Grid, Masks<64>) {
+        let (cfg, scan, grid, masks) = setup(world, pose);
+        let d = p.decide(&grid, &masks, &scan, &cfg, pose.position, goal, cfg.goal_tolerance_m);
+        (d, grid, masks)
+    }
+
+    fn plan(d: Decision) -> Choice {
+        match d {
+            Decision::Plan(c) => c,
+            other => panic!("expected a plan, got {other:?}"),
+        }
+    }
+
+    /// Bounds of a room large enough to leave the sonar range open.
+    fn room() -> Vec<Seg> {
+        boxed(Vec2::new(-20.0, -20.0), Vec2::new(20.0, 20.0))
+    }
+
+    #[test]
+    fn spread_fills_runs_containing_the_seed() {
+        let free = 0b0111_0110u64;
+        assert_eq!(spread(0b0000_0100, free), 0b0000_0110);
+        assert_eq!(spread(0b0010_0000, free), 0b0111_0000);
+        assert_eq!(spread(0b1000_0000, free), 0);
+        assert_eq!(spread(1, u64::MAX), u64::MAX);
+    }
+
+    #[test]
+    fn flood_fill_follows_a_winding_free_path_only() {
+        let mut grid = LocalGrid::<16, 16>::new(0.1).unwrap();
+        // An S-shaped corridor: row 2 cols 1..14, col 14 rows 2..8, row 8 cols 1..14.
+        for col in 1..15 {
+            grid.set_kind(grid.cell(col, 2).unwrap(), CellKind::Free);
+            grid.set_kind(grid.cell(col, 8).unwrap(), CellKind::Free);
+        }
+        for row in 2..9 {
+            grid.set_kind(grid.cell(14, row).unwrap(), CellKind::Free);
+        }
+        grid.set_kind(grid.cell(5, 12).unwrap(), CellKind::Free); // an island
+        let mut m = Masks::<16>::new();
+        m.build(&grid, grid.cell(1, 2).unwrap(), 0);
+        assert!(m.is_reachable(grid.cell(1, 8).unwrap()));
+        assert!(!m.is_reachable(grid.cell(5, 12).unwrap()));
+        assert_eq!(m.reach_count(), 14 + 14 + 5);
+    }
+
+    #[test]
+    fn step3_places_target_on_the_line_of_sight() {
+        let mut p = Planner::new();
+        let pose = Pose::new(0.0, 0.0, 0.3);
+        let goal = Vec2::new(10.0, 5.0);
+        let (d, grid, masks) = decide(&mut p, &room(), pose, goal);
+        let c = plan(d);
+        assert_eq!(c.case, PlanCase::LineOfSight);
+        let u = (goal - pose.position).normalize();
+        let off = (c.target - pose.position).perp(&u).abs();
+        assert!(off < 0.1, "q_p {:?} is {off} m off the line of sight", c.target);
+        // On the pulled-back edge of the sensed region: about ε + mount − (δ + margin) away.
+        let r = distance(c.target, pose.position);
+        assert!(r > 2.6 && r < 3.2, "{r}");
+        assert!(masks.is_interior(c.cell) && grid.kind(c.cell) == CellKind::Free);
+    }
+
+    #[test]
+    fn goal_in_the_sensed_free_region_is_the_target() {
+        let mut p = Planner::new();
+        let goal = Vec2::new(1.5, 1.0);
+        let c = plan(decide(&mut p, &room(), Pose::new(0.0, 0.0, 0.0), goal).0);
+        assert_eq!(c.case, PlanCase::Goal);
+        assert_eq!(c.target, goal);
+        // Within tolerance: arrived (Step 5).
+        let (d, ..) = decide(&mut p, &room(), Pose::new(1.45, 1.0, 0.0), goal);
+        assert_eq!(d, Decision::Arrived);
+    }
+
+    #[test]
+    fn step4_alpha_beta_picks_the_nearer_end_and_offsets_2_delta() {
+        // A 4 m wall 1.2 m ahead, off-centre: its right (−y) end is nearer the line of sight.
+        let mut world = room();
+        let (a, b) = (Vec2::new(1.2, -0.9), Vec2::new(1.2, 3.1));
+        world.push(Seg(a, b));
+        let pose = Pose::new(0.0, 0.0, 0.0);
+        let goal = Vec2::new(8.0, 0.0);
+        let (cfg, scan, grid, masks) = setup(&world, pose);
+        assert!(is_wall(&scan, pose.position, goal, &cfg));
+        let ends = wall_ends(&scan, pose.position, goal).unwrap();
+        assert!(ends.alpha > ends.beta, "α {} β {}", ends.alpha, ends.beta);
+        let mut p = Planner::new();
+        let c = plan(p.decide(&grid, &masks, &scan, &cfg, pose.position, goal, 0.15));
+        assert_eq!(c.case, PlanCase::Wall);
+        assert_eq!(c.side, Some(Side::Right));
+        // 2δ beyond O_2 along the wall, then the nearest reachable interior cell.
+        let t = ends.beyond(Side::Right, pose.position, 0.4);
+        assert!(distance(t, ends.o2) > 0.39 && distance(t, ends.o2) < 0.41);
+        assert!(t.y < ends.o2.y, "beyond O_2 means further clockwise");
+        assert!(distance(c.target, t) < 0.6, "q_p {:?} far from {t:?}", c.target);
+        assert!(c.target.y < 0.0);
+    }
+
+    #[test]
+    fn wall_following_keeps_its_side() {
+        // A wall longer than ε across the way, the goal straight behind it.
+        let mut world = room();
+        world.push(Seg(Vec2::new(1.5, -10.0), Vec2::new(1.5, 10.0)));
+        let goal = Vec2::new(6.0, 0.0);
+        let mut p = Planner::new();
+        let first = plan(decide(&mut p, &world, Pose::new(0.0, 0.0, 0.0), goal).0);
+        assert_eq!(first.case, PlanCase::Wall);
+        let side = first.side.unwrap();
+        // Step along; the next plans keep going the same way along the wall.
+        let mut at = first.target;
+        for _ in 0..3 {
+            let c = plan(decide(&mut p, &world, Pose::new(at.x, at.y, 0.0), goal).0);
+            if c.case != PlanCase::Wall {
+                break;
+            }
+            assert_eq!(c.side, Some(side));
+            let dy = c.target.y - at.y;
+            match side {
+                Side::Left => assert!(dy > 0.3, "moved {dy} along the wall"),
+                Side::Right => assert!(dy < -0.3, "moved {dy} along the wall"),
+            }
+            at = c.target;
+        }
+    }
+
+    #[test]
+    fn a_post_in_the_way_is_a_detour_not_a_wall() {
+        let mut world = room();
+        world.extend(boxed(Vec2::new(1.2, -0.2), Vec2::new(1.6, 0.2)));
+        let goal = Vec2::new(8.0, 0.0);
+        let (cfg, scan, ..) = setup(&world, Pose::new(0.0, 0.0, 0.0));
+        assert!(!is_wall(&scan, Vec2::zeros(), goal, &cfg));
+        let mut p = Planner::new();
+        let c = plan(decide(&mut p, &world, Pose::new(0.0, 0.0, 0.0), goal).0);
+        assert_eq!(c.case, PlanCase::Detour);
+        assert!(c.target.y.abs() > 0.3, "q_p {:?} must pass the post", c.target);
+        assert!(c.target.x > 1.6);
+    }
+
+    #[test]
+    fn passage_just_wider_than_the_robot_stays_open() {
+        // A wall across the way with a 0.8 m gap (2δ + 0.4) straight ahead, seen from 0.6 m.
+        let mut world = room();
+        world.push(Seg(Vec2::new(0.6, -6.0), Vec2::new(0.6, -0.4)));
+        world.push(Seg(Vec2::new(0.6, 0.4), Vec2::new(0.6, 6.0)));
+        let pose = Pose::new(0.0, 0.0, 0.0);
+        let (_, _, grid, masks) = setup(&world, pose);
+        let beyond = grid.cell_at(Vec2::new(1.5, 0.0)).unwrap();
+        assert!(masks.is_reachable(beyond), "the passage is closed in C-space");
+        // And from 1.4 m, where it looks like a squeeze, the planner drives up to it.
+        let mut p = Planner::new();
+        let far = Pose::new(-0.8, 0.0, 0.0);
+        let c = plan(decide(&mut p, &world, far, Vec2::new(5.0, 0.0)).0);
+        assert!(matches!(c.case, PlanCase::LineOfSight), "{c:?}");
+        assert!(c.target.x > -0.3 && c.target.y.abs() < 0.15, "{c:?}");
+    }
+
+    #[test]
+    fn unreachable_is_reached_in_bounded_plans_when_boxed_in() {
+        // The robot in a closed 2 m box, the goal outside.
+        let world = boxed(Vec2::new(-1.0, -1.0), Vec2::new(1.0, 1.0));
+        let goal = Vec2::new(5.0, 0.0);
+        let cfg = Config::default();
+        let mut p = Planner::new();
+        let mut heading = 0.0;
+        let mut plans = 0;
+        let end = loop {
+            plans += 1;
+            assert!(plans <= 60, "no verdict in 60 plans");
+            let pose = Pose::new(0.0, 0.0, heading);
+            let (d, ..) = decide(&mut p, &world, pose, goal);
+            match d {
+                Decision::Rotate(a) => heading += a,
+                Decision::Plan(c) => assert!(distance(c.target, Vec2::zeros()) < 1.0),
+                other => break other,
+            }
+        };
+        assert_eq!(end, Decision::Unreachable);
+        assert!(plans <= cfg.give_up_plans as usize + 1);
+    }
+
+    #[test]
+    fn no_progress_ends_unreachable_within_give_up_plans() {
+        // An enclosed goal: the robot keeps seeing the box and never gets nearer.
+        let mut world = room();
+        world.extend(boxed(Vec2::new(2.0, -1.0), Vec2::new(4.0, 1.0)));
+        let goal = Vec2::new(3.0, 0.0);
+        let cfg = Config::default();
+        let mut p = Planner::new();
+        let mut verdict = None;
+        for i in 0..cfg.give_up_plans + 2 {
+            let (d, ..) = decide(&mut p, &world, Pose::new(0.5, 0.0, 0.0), goal);
+            if d == Decision::Unreachable {
+                verdict = Some(i);
+                break;
+            }
+        }
+        assert_eq!(verdict, Some(cfg.give_up_plans));
+    }
+
+    #[test]
+    fn visited_penalty_moves_detours_elsewhere() {
+        let mut world = room();
+        world.extend(boxed(Vec2::new(1.2, -0.2), Vec2::new(1.6, 0.2)));
+        let goal = Vec2::new(8.0, 0.0);
+        let (cfg, scan, grid, masks) = setup(&world, Pose::new(0.0, 0.0, 0.0));
+        let mut p = Planner::new();
+        let first = plan(p.decide(&grid, &masks, &scan, &cfg, Vec2::zeros(), goal, 0.15));
+        for _ in 0..3 {
+            p.penalise(first.target, &cfg);
+        }
+        let second = plan(p.decide(&grid, &masks, &scan, &cfg, Vec2::zeros(), goal, 0.15));
+        assert!(distance(first.target, second.target) > cfg.visit_cell_m * 0.5);
+    }
+
+    #[test]
+    fn visited_set_is_bounded() {
+        let mut v = Visited::new();
+        for i in 0..(MAX_VISITED as i32 + 10) {
+            v.record(Vec2::new(i as f32, 0.0), 1.0);
+        }
+        v.record(Vec2::new(0.5, 0.5), 1.0);
+        assert_eq!(v.len(), MAX_VISITED);
+        assert!(v.visits(Vec2::new(0.2, 0.2), 1.0) >= 1);
+    }
+
+    #[test]
+    fn corridor_is_the_whole_domain() {
+        let mut grid = Grid::new(0.1).unwrap();
+        grid.recentre(Vec2::zeros());
+        for row in 0..64 {
+            for col in 0..64 {
+                let c = grid.cell(col, row).unwrap();
+                grid.set_kind(c, CellKind::Free);
+            }
+        }
+        let obstacle = grid.cell_at(Vec2::new(1.0, 0.0)).unwrap();
+        grid.set_kind(obstacle, CellKind::Obstacle);
+        let free = apply_corridor(&mut grid, Vec2::zeros(), Vec2::new(2.0, 0.0), 0.15);
+        assert!(free > 40 && free < 100, "{free}");
+        assert_eq!(grid.kind(obstacle), CellKind::Obstacle, "sensed obstacles stay");
+        assert_eq!(grid.kind(grid.cell_at(Vec2::new(1.0, 0.5)).unwrap()), CellKind::Unknown);
+        assert_eq!(
+            corridor_target(&grid, Vec2::zeros(), Vec2::new(2.0, 0.0)),
+            Some(Vec2::new(2.0, 0.0))
+        );
+        let far = corridor_target(&grid, Vec2::zeros(), Vec2::new(9.0, 0.0)).unwrap();
+        assert!(far.x < 3.2 && far.x > 2.8, "{far:?}");
+    }
+
+    #[test]
+    fn invalid_readings_are_not_walls_or_openings() {
+        let cfg = Config::default();
+        let mut scan: Scan = Scan::new(&cfg);
+        let pose = Pose::new(0.0, 0.0, 0.0);
+        for k in 0..16 {
+            scan.update(k, Reading::Invalid, pose, 0);
+        }
+        assert!(!is_wall(&scan, Vec2::zeros(), Vec2::new(5.0, 0.0), &cfg));
+        scan.update(0, Reading::Range(1.0), pose, 0);
+        assert!(is_wall(&scan, Vec2::zeros(), Vec2::new(5.0, 0.0), &cfg));
+    }
+}

@@ -1,1 +1,539 @@
-//! Sonar scans (paper Step 1) and their rasterisation into the local grid.
+//! The sonar scan (paper Step 1): latest reading per transducer, the flags S_k, and its
+//! rasterisation into the local grid Ω_s.
+//!
+//! Where it sits in DESIGN.md's flow: after the sonar driver (ranges per transducer) and
+//! before the planner. [`Scan`] keeps, per transducer, the latest [`Reading`] together with
+//! the [`Pose`] it was taken from and its time, so readings gathered over several control
+//! cycles (one firing group per cycle) are each drawn from where the robot was when it
+//! pinged. [`Scan::flag`] is the paper's S_k: 1 when transducer k has an echo within ε.
+//!
+//! # The sensing model ([`rasterise`])
+//!
+//! Transducer k sits on the body edge at `heading + k·2π/N` and sees a cone of full angle
+//! `beam` (25°). Its first echo at range r says: *nothing* lies in the cone nearer than r
+//! (the cone up to r is free), and *something* lies somewhere on the arc at r across the cone.
+//! The grid, recentred at q_s, is drawn in this order:
+//!
+//! 1. every cell is unknown (a Neumann wall: the edge of Ω_s);
+//! 2. an obstacle arc across the whole cone at each echo (Γ');
+//! 3. the free sector of each cone up to its reading (up to ε for a no-echo: that edge is the
+//!    free boundary Γ''), *overriding obstacle arcs of other cones*. It is drawn from the
+//!    robot centre, out to the reading plus the mount radius: the cones of one ring then
+//!    overlap from the body outward (from the transducers themselves, neighbouring cones
+//!    only meet 1.8 m out and leave thin unseen wedges that would cut Ω_s apart). A cone's free claim is
+//!    certain, while an arc only says "somewhere on here", so where another beam saw through
+//!    a part of an arc, that part is carved away. `Invalid` draws nothing (stays unknown);
+//! 4. the robot's own disk is free (it stands there);
+//! 5. obstacles are inflated by δ + margin (configuration space; unknown stays unknown);
+//! 6. the cell under q_s is free (the source must be open).
+//!
+//! The arc of a far echo is wide (a 25° cone at 1 m spans 0.44 m), so from a distance a
+//! passage just wider than 2δ looks closed in configuration space: only the one cone that
+//! sees through it certifies free space, and a cone narrower than the robot cannot. The
+//! carving in step 3 keeps every part of a passage that *any* beam has seen through (and,
+//! as readings come from several poses, more of it as the robot moves), and the planner
+//! drives toward such a squeeze along the line of sight, where nearer readings open it
+//! (see [`crate::planner`]).
+//!
+//! # No-panic contract
+//!
+//! Nothing here panics or allocates; every loop is bounded by the ring size `N` and the grid
+//! operations' own bounds (W·H cells).
+
+use crate::config::{Config, MAX_SONARS};
+use crate::drivers::sonar::Reading;
+use crate::geometry::{Pose, Vec2, distance, unit, wrap_angle};
+use crate::grid::{CellKind, LocalGrid};
+
+/// One transducer's latest reading and where it was taken.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Sample {
+    /// What the transducer reported.
+    pub reading: Reading,
+    /// Robot pose when the transducer fired.
+    pub pose: Pose,
+    /// Time of the firing, microseconds (the caller's clock).
+    pub time_us: u64,
+}
+
+/// The ring's latest readings, one [`Sample`] per transducer, and the flags S_k of Step 1.
+///
+/// ```
+/// use firmware::config::Config;
+/// use firmware::drivers::sonar::Reading;
+/// use firmware::sensing::Scan;
+/// use firmware::Pose;
+///
+/// let mut scan: Scan = Scan::new(&Config::default());
+/// assert!(!scan.is_complete());
+/// assert!(scan.update(0, Reading::Range(1.0), Pose::new(0.0, 0.0, 0.0), 0));
+/// assert!(scan.flag(0)); // an echo within ε
+/// // A transducer the ring does not have is refused, not a panic:
+/// assert!(!scan.update(99, Reading::NoEcho, Pose::new(0.0, 0.0, 0.0), 0));
+/// ```
+#[derive(Clone, Debug)]
+pub struct Scan<const N: usize = MAX_SONARS> {
+    samples: [Option<Sample>; N],
+    count: usize,
+    range_m: f32,
+    mount_radius_m: f32,
+    half_beam_rad: f32,
+}
+
+impl<const N: usize> Scan<N> {
+    /// An empty scan for the ring of `cfg` (at most `N` transducers are kept).
+    pub fn new(cfg: &Config) -> Self {
+        Self {
+            samples: [None; N],
+            count: cfg.sonar_count.min(N),
+            range_m: cfg.sonar_range_m,
+            mount_radius_m: cfg.sonar_mount_radius_m,
+            half_beam_rad: 0.5 * cfg.sonar_beam_rad,
+        }
+    }
+
+    /// Forgets every reading.
+    pub fn clear(&mut self) {
+        self.samples = [None; N];
+    }
+
+    /// Transducers on the ring.
+    pub fn len(&self) -> usize {
+        self.count
+    }
+
+    /// Whether the ring has no transducer.
+    pub fn is_empty(&self) -> bool {
+        self.count == 0
+    }
+
+    /// Stores transducer `k`'s reading taken from `pose` at `time_us`; false if there is no
+    /// transducer `k`.
+    pub fn update(&mut self, k: usize, reading: Reading, pose: Pose, time_us: u64) -> bool {
+        if k >= self.count {
+            return false;
+        }
+        match self.samples.get_mut(k) {
+            Some(slot) => {
+                *slot = Some(Sample { reading, pose, time_us });
+                true
+            }
+            None => false,
+        }
+    }
+
+    /// Transducer `k`'s latest sample, if it has one.
+    pub fn sample(&self, k: usize) -> Option<&Sample> {
+        if k >= self.count {
+            return None;
+        }
+        self.samples.get(k).and_then(Option::as_ref)
+    }
+
+    /// Every transducer with a sample, with its index.
+    pub fn samples(&self) -> impl Iterator<Item = (usize, &Sample)> + '_ {
+        self.samples
+            .iter()
+            .take(self.count)
+            .enumerate()
+            .filter_map(|(k, s)| s.as_ref().map(|s| (k, s)))
+    }
+
+    /// Whether every transducer has reported at least once.
+    pub fn is_complete(&self) -> bool {
+        self.samples.iter().take(self.count).all(Option::is_some)
+    }
+
+    /// Whether every transducer has reported at or after `time_us`.
+    pub fn is_fresh_since(&self, time_us: u64) -> bool {
+        self.samples.iter().take(self.count).all(|s| s.is_some_and(|s| s.time_us >= time_us))
+    }
+
+    /// S_k of Step 1: transducer `k` has an echo within ε.
+    pub fn flag(&self, k: usize) -> bool {
+        self.sample(k).is_some_and(|s| matches!(s.reading, Reading::Range(r) if r <= self.range_m))
+    }
+
+    /// ε, metres.
+    pub fn range_m(&self) -> f32 {
+        self.range_m
+    }
+
+    /// Distance of each transducer from the robot centre, metres.
+    pub fn mount_radius_m(&self) -> f32 {
+        self.mount_radius_m
+    }
+
+    /// Half the cone angle, radians.
+    pub fn half_beam_rad(&self) -> f32 {
+        self.half_beam_rad
+    }
+
+    /// Angle of transducer `k` on the ring relative to the heading: k·2π/N.
+    pub fn mount_angle_rad(&self, k: usize) -> f32 {
+        k as f32 * core::f32::consts::TAU / self.count.max(1) as f32
+    }
+
+    /// World direction of transducer `k`'s axis when it fired.
+    pub fn axis_rad(&self, k: usize) -> Option<f32> {
+        self.sample(k).map(|s| wrap_angle(s.pose.heading_rad + self.mount_angle_rad(k)))
+    }
+
+    /// World position of transducer `k` when it fired (on the body edge).
+    pub fn origin(&self, k: usize) -> Option<Vec2> {
+        let s = self.sample(k)?;
+        let axis = s.pose.heading_rad + self.mount_angle_rad(k);
+        Some(s.pose.position + unit(axis) * self.mount_radius_m)
+    }
+
+    /// The echo of transducer `k` on its axis, if it has a range.
+    pub fn echo_point(&self, k: usize) -> Option<Vec2> {
+        let r = self.sample(k)?.reading.range_m()?;
+        Some(self.origin(k)? + unit(self.axis_rad(k)?) * r)
+    }
+
+    /// How far transducer `k`'s cone is known free: its range, ε for no echo, `None` if
+    /// invalid or missing.
+    pub fn free_range_m(&self, k: usize) -> Option<f32> {
+        match self.sample(k)?.reading {
+            Reading::Range(r) => Some(r),
+            Reading::NoEcho => Some(self.range_m),
+            Reading::Invalid => None,
+        }
+    }
+
+    /// Radius of the disk around `at` that the scan shows free: the nearest cone edge of any
+    /// transducer (its range plus the mount radius, less how far it fired from `at`); an
+    /// invalid or missing transducer leaves only the body disk (the mount radius) known.
+    pub fn clearance_m(&self, at: Vec2) -> f32 {
+        let mut clear = f32::INFINITY;
+        for k in 0..self.count {
+            let known = match self.sample(k) {
+                Some(s) => {
+                    let shift = distance(s.pose.position, at);
+                    match self.free_range_m(k) {
+                        Some(r) => r + self.mount_radius_m - shift,
+                        None => self.mount_radius_m - shift,
+                    }
+                }
+                None => self.mount_radius_m,
+            };
+            clear = clear.min(known);
+        }
+        if clear.is_finite() { clear.max(0.0) } else { 0.0 }
+    }
+
+    /// Distance from `at` to the nearest echo (on its transducer's axis); ∞ with no echo.
+    pub fn nearest_echo_m(&self, at: Vec2) -> f32 {
+        (0..self.count)
+            .filter_map(|k| self.echo_point(k))
+            .map(|p| distance(p, at))
+            .fold(f32::INFINITY, f32::min)
+    }
+
+    /// The too-close test of Step 3's note: whether an echo taken at or after `since_us` lies
+    /// nearer than `radius_m` to the robot centre and in the corridor it sweeps driving
+    /// forward (ahead, within `half_width_m` of its axis). Each echo is tested at the middle
+    /// and both edges of its cone, since it may come from anywhere across it.
+    pub fn too_close(&self, pose: Pose, radius_m: f32, half_width_m: f32, since_us: u64) -> bool {
+        let fwd = unit(pose.heading_rad);
+        let left = Vec2::new(-fwd.y, fwd.x);
+        for k in 0..self.count {
+            let Some(s) = self.sample(k) else { continue };
+            if s.time_us < since_us {
+                continue;
+            }
+            let (Some(r), Some(o), Some(axis)) =
+                (s.reading.range_m(), self.origin(k), self.axis_rad(k))
+            else {
+                continue;
+            };
+            for off in [-self.half_beam_rad, 0.0, self.half_beam_rad] {
+                let d = o + unit(axis + off) * r - pose.position;
+                let ahead = d.dot(&fwd);
+                let side = d.dot(&left);
+                if ahead > 0.0 && side.abs() < half_width_m && d.dot(&d) < radius_m * radius_m {
+                    return true;
+                }
+            }
+        }
+        false
+    }
+}
+
+/// Cells drawn by one [`rasterise`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct RasterReport {
+    /// Transducers whose cone was drawn (range or no echo).
+    pub cones: usize,
+    /// Obstacle cells set by the echo arcs (before carving).
+    pub arc_cells: usize,
+    /// Free cells at the end.
+    pub free_cells: usize,
+    /// Cells the inflation turned into obstacles.
+    pub inflated_cells: usize,
+}
+
+/// Rasterises `scan` into `grid` recentred at `q_s` (the model in the module docs):
+/// obstacle arcs, free cones carving them, the robot's disk, inflation by `inflation_m`.
+pub fn rasterise<const W: usize, const H: usize, const N: usize>(
+    scan: &Scan<N>,
+    q_s: Vec2,
+    robot_radius_m: f32,
+    inflation_m: f32,
+    grid: &mut LocalGrid<W, H>,
+) -> RasterReport {
+    let mut report = draw(scan, q_s, robot_radius_m, grid);
+    finish(grid, q_s, inflation_m, &mut report);
+    report
+}
+
+/// Steps 1–4 of the model: recentres `grid` at `q_s` and draws arcs, free cones and the
+/// robot's disk, before any inflation.
+pub fn draw<const W: usize, const H: usize, const N: usize>(
+    scan: &Scan<N>,
+    q_s: Vec2,
+    robot_radius_m: f32,
+    grid: &mut LocalGrid<W, H>,
+) -> RasterReport {
+    let mut report = RasterReport::default();
+    grid.recentre(q_s);
+    let half = scan.half_beam_rad();
+    // 2. Obstacle arcs at each echo, across the whole cone.
+    for k in 0..scan.len() {
+        let (Some(s), Some(o), Some(axis)) = (scan.sample(k), scan.origin(k), scan.axis_rad(k))
+        else {
+            continue;
+        };
+        if let Reading::Range(r) = s.reading {
+            report.arc_cells += grid.mark_arc(o, r, axis - half, axis + half, CellKind::Obstacle);
+        }
+    }
+    // 3. Free cones up to each reading, overriding other cones' arcs. Drawn from the robot
+    //    centre (radius + mount), so the cones of one pose overlap from the body outward
+    //    instead of leaving thin unseen wedges between neighbouring transducers. A cell the
+    //    own arc crosses has its centre within √2/2 cell of the arc: stop 3/4 cell short.
+    let shy = 0.75 * grid.cell_m();
+    for k in 0..scan.len() {
+        let (Some(s), Some(axis)) = (scan.sample(k), scan.axis_rad(k)) else { continue };
+        let radius = match s.reading {
+            Reading::Range(r) => r - shy,
+            Reading::NoEcho => scan.range_m(),
+            Reading::Invalid => continue,
+        } + scan.mount_radius_m();
+        report.cones += 1;
+        if radius > 0.0 {
+            grid.mark_sector(
+                s.pose.position,
+                radius,
+                axis - half,
+                axis + half,
+                CellKind::Free,
+                None,
+            );
+        }
+    }
+    // 4. The robot stands on its own disk.
+    grid.mark_sector(
+        q_s,
+        robot_radius_m,
+        0.0,
+        core::f32::consts::TAU,
+        CellKind::Free,
+        Some(CellKind::Unknown),
+    );
+    report
+}
+
+/// Steps 5–6 of the model: inflates obstacles by `inflation_m` and opens the cell under
+/// `q_s`; completes `report`.
+pub fn finish<const W: usize, const H: usize>(
+    grid: &mut LocalGrid<W, H>,
+    q_s: Vec2,
+    inflation_m: f32,
+    report: &mut RasterReport,
+) {
+    report.inflated_cells = grid.inflate_obstacles(inflation_m);
+    if let Some(c) = grid.cell_at(q_s) {
+        grid.set_kind(c, CellKind::Free);
+    }
+    report.free_cells = grid.count(CellKind::Free);
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    extern crate std;
+    use super::*;
+    use core::f32::consts::{PI, TAU};
+    use std::vec::Vec;
+
+    /// A wall segment for the synthetic ray-cast world of the tests.
+    #[derive(Clone, Copy, Debug)]
+    pub(crate) struct Seg(pub Vec2, pub Vec2);
+
+    /// First hit of the ray `o + t·u` on `s`, if any.
+    fn hit(o: Vec2, u: Vec2, s: Seg) -> Option<f32> {
+        let d = s.1 - s.0;
+        let den = u.x * d.y - u.y * d.x;
+        if den.abs() < 1e-9 {
+            return None;
+        }
+        let w = s.0 - o;
+        let t = (w.x * d.y - w.y * d.x) / den;
+        let v = (w.x * u.y - w.y * u.x) / den;
+        (t >= 0.0 && (0.0..=1.0).contains(&v)).then_some(t)
+    }
+
+    /// What transducer `k` of a ring at `pose` reads in a world of segments: the nearest hit
+    /// of 25 rays across its cone (as the simulator's sonar does).
+    pub(crate) fn sonar(cfg: &Config, pose: Pose, k: usize, world: &[Seg]) -> Reading {
+        let axis = pose.heading_rad + k as f32 * TAU / cfg.sonar_count as f32;
+        let o = pose.position + unit(axis) * cfg.sonar_mount_radius_m;
+        let mut best = f32::INFINITY;
+        for i in 0..25 {
+            let a = axis - 0.5 * cfg.sonar_beam_rad + cfg.sonar_beam_rad * i as f32 / 24.0;
+            for s in world {
+                if let Some(t) = hit(o, unit(a), *s) {
+                    best = best.min(t);
+                }
+            }
+        }
+        if best <= cfg.sonar_range_m { Reading::Range(best) } else { Reading::NoEcho }
+    }
+
+    /// A full scan of `world` from `pose`.
+    pub(crate) fn scan_of(cfg: &Config, pose: Pose, world: &[Seg]) -> Scan {
+        let mut scan = Scan::new(cfg);
+        for k in 0..cfg.sonar_count {
+            scan.update(k, sonar(cfg, pose, k, world), pose, 0);
+        }
+        scan
+    }
+
+    /// An axis-aligned box of four segments.
+    pub(crate) fn boxed(lo: Vec2, hi: Vec2) -> Vec<Seg> {
+        let (a, b, c, d) = (lo, Vec2::new(hi.x, lo.y), hi, Vec2::new(lo.x, hi.y));
+        std::vec![Seg(a, b), Seg(b, c), Seg(c, d), Seg(d, a)]
+    }
+
+    fn kind_at<const W: usize, const H: usize>(g: &LocalGrid<W, H>, p: Vec2) -> CellKind {
+        g.cell_at(p).map_or(CellKind::Unknown, |c| g.kind(c))
+    }
+
+    #[test]
+    fn flags_follow_echoes_within_range() {
+        let cfg = Config::default();
+        let mut scan: Scan = Scan::new(&cfg);
+        let p = Pose::new(0.0, 0.0, 0.0);
+        scan.update(0, Reading::Range(2.9), p, 0);
+        scan.update(1, Reading::Range(3.02), p, 0);
+        scan.update(2, Reading::NoEcho, p, 0);
+        scan.update(3, Reading::Invalid, p, 0);
+        assert!(scan.flag(0));
+        assert!(!scan.flag(1), "an echo beyond ε is not S_k = 1");
+        assert!(!scan.flag(2));
+        assert!(!scan.flag(3));
+        assert!(!scan.flag(4), "no reading yet");
+        assert!(!scan.is_complete());
+    }
+
+    #[test]
+    fn rasterises_free_sector_arc_and_unknown() {
+        let cfg = Config::default();
+        let mut scan: Scan = Scan::new(&cfg);
+        let pose = Pose::new(0.0, 0.0, 0.0);
+        // Transducer 0 (facing +x) sees an echo at 1.5 m; 4 (facing +y) none; 8 (−x) is
+        // invalid; 12 (−y) none. The others report nothing.
+        scan.update(0, Reading::Range(1.5), pose, 0);
+        scan.update(4, Reading::NoEcho, pose, 0);
+        scan.update(8, Reading::Invalid, pose, 0);
+        scan.update(12, Reading::NoEcho, pose, 0);
+        let mut grid = LocalGrid::<64, 64>::new(0.1).unwrap();
+        let r = rasterise(&scan, pose.position, 0.2, 0.0, &mut grid);
+        assert_eq!(r.cones, 3);
+        // Free along +x up to the echo, the arc at 0.2 + 1.5 m, unknown behind it.
+        assert_eq!(kind_at(&grid, Vec2::new(1.0, 0.0)), CellKind::Free);
+        assert_eq!(kind_at(&grid, Vec2::new(1.7, 0.0)), CellKind::Obstacle);
+        assert_eq!(kind_at(&grid, Vec2::new(1.7, 0.3)), CellKind::Obstacle, "arc spans the cone");
+        assert_eq!(kind_at(&grid, Vec2::new(2.2, 0.0)), CellKind::Unknown);
+        // No echo: free out to ε (Γ''), unknown beyond.
+        assert_eq!(kind_at(&grid, Vec2::new(0.0, 3.0)), CellKind::Free);
+        assert_eq!(kind_at(&grid, Vec2::new(0.0, 3.35)), CellKind::Unknown);
+        // Invalid: nothing drawn (beyond the robot's own disk).
+        assert_eq!(kind_at(&grid, Vec2::new(-1.0, 0.0)), CellKind::Unknown);
+        // Between the drawn cones nothing is known.
+        assert_eq!(kind_at(&grid, Vec2::new(1.0, 1.0)), CellKind::Unknown);
+        // The robot's own disk is free.
+        assert_eq!(kind_at(&grid, Vec2::new(-0.1, 0.0)), CellKind::Free);
+    }
+
+    #[test]
+    fn inflation_grows_obstacles_by_delta_and_keeps_robot_cell_free() {
+        let cfg = Config::default();
+        let world = [Seg(Vec2::new(1.0, -3.0), Vec2::new(1.0, 3.0))];
+        let pose = Pose::new(0.0, 0.0, 0.0);
+        let scan = scan_of(&cfg, pose, &world);
+        let mut grid = LocalGrid::<64, 64>::new(0.1).unwrap();
+        let r = rasterise(&scan, pose.position, 0.2, 0.25, &mut grid);
+        assert!(r.inflated_cells > 0);
+        assert_eq!(kind_at(&grid, Vec2::new(1.0, 0.0)), CellKind::Obstacle);
+        assert_eq!(kind_at(&grid, Vec2::new(0.8, 0.0)), CellKind::Obstacle, "within δ of the wall");
+        assert_eq!(kind_at(&grid, Vec2::new(0.6, 0.0)), CellKind::Free);
+        assert_eq!(kind_at(&grid, Vec2::new(0.0, 0.0)), CellKind::Free);
+    }
+
+    #[test]
+    fn other_beams_carve_an_arc_where_they_see_through() {
+        let cfg = Config::default();
+        let pose = Pose::new(0.0, 0.0, 0.0);
+        let mut scan: Scan = Scan::new(&cfg);
+        // Transducer 1 (22.5°) sees something at 2.5 m across its cone (10°..35°).
+        scan.update(1, Reading::Range(2.5), pose, 0);
+        let mut alone = LocalGrid::<64, 64>::new(0.1).unwrap();
+        rasterise(&scan, pose.position, 0.2, 0.0, &mut alone);
+        // Transducer 0 (0°, cone ±12.5° from the centre) sees nothing: the part of the arc
+        // inside its cone is carved away, the rest stays.
+        scan.update(0, Reading::NoEcho, pose, 0);
+        let mut grid = LocalGrid::<64, 64>::new(0.1).unwrap();
+        rasterise(&scan, pose.position, 0.2, 0.0, &mut grid);
+        let o1 = scan.origin(1).unwrap();
+        let in_overlap = o1 + unit(10.6 * PI / 180.0) * 2.5;
+        assert!((libm::atan2f(in_overlap.y, in_overlap.x) * 180.0 / PI) < 11.8);
+        assert_eq!(kind_at(&alone, in_overlap), CellKind::Obstacle);
+        assert_eq!(kind_at(&grid, in_overlap), CellKind::Free);
+        assert!(grid.count(CellKind::Obstacle) < alone.count(CellKind::Obstacle));
+        let outside = o1 + unit(25.0 * PI / 180.0) * 2.5;
+        assert_eq!(kind_at(&grid, outside), CellKind::Obstacle);
+    }
+
+    #[test]
+    fn clearance_is_the_nearest_cone_edge() {
+        let cfg = Config::default();
+        let pose = Pose::new(0.0, 0.0, 0.0);
+        let world = boxed(Vec2::new(-1.0, -1.0), Vec2::new(2.0, 1.0));
+        let scan = scan_of(&cfg, pose, &world);
+        let c = scan.clearance_m(pose.position);
+        assert!(c > 0.9 && c <= 1.05, "{c}");
+        // A missing transducer leaves only the body known.
+        let mut partial: Scan = Scan::new(&cfg);
+        partial.update(0, Reading::NoEcho, pose, 0);
+        assert!((partial.clearance_m(pose.position) - 0.2).abs() < 1e-6);
+    }
+
+    #[test]
+    fn too_close_sees_only_echoes_ahead_in_the_swept_corridor() {
+        let cfg = Config::default();
+        let pose = Pose::new(0.0, 0.0, 0.0);
+        // A wall 0.28 m ahead of the centre (0.08 m from the body edge).
+        let ahead = scan_of(&cfg, pose, &[Seg(Vec2::new(0.28, -2.0), Vec2::new(0.28, 2.0))]);
+        assert!(ahead.too_close(pose, 0.3, 0.25, 0));
+        // The same wall 0.28 m to the side: the robot drives past it.
+        let side = scan_of(&cfg, pose, &[Seg(Vec2::new(-2.0, 0.28), Vec2::new(2.0, 0.28))]);
+        assert!(!side.too_close(pose, 0.3, 0.25, 0));
+        // The wall ahead but farther than 1.5δ.
+        let far = scan_of(&cfg, pose, &[Seg(Vec2::new(0.35, -2.0), Vec2::new(0.35, 2.0))]);
+        assert!(!far.too_close(pose, 0.3, 0.25, 0));
+        // Stale readings do not count.
+        assert!(!ahead.too_close(pose, 0.3, 0.25, 1));
+    }
+}
