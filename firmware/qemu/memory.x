@@ -6,3 +6,15 @@ MEMORY
   FLASH : ORIGIN = 0x00000000, LENGTH = 4M
   RAM   : ORIGIN = 0x20000000, LENGTH = 4M
 }
+
+/* The simulator's world and devices (hal_sim) run on the chip only to close the loop: they
+   get their own NOLOAD section after the firmware's statics, so `cargo xtask size` reports
+   them apart from the firmware's RAM budget (src/static_cell.rs). The stack starts above. */
+SECTIONS
+{
+  .sim (NOLOAD) : ALIGN(4)
+  {
+    *(.sim .sim.*);
+    . = ALIGN(4);
+  } > RAM
+} INSERT AFTER .uninit;

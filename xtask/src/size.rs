@@ -3,7 +3,9 @@
 //! Sections are classed by where they live, not by name: an allocated section inside the RAM
 //! region (mps2-an386: 0x2000_0000, 4 MiB) is static RAM (.data, .bss, .uninit); one in the
 //! flash region (0x0, 4 MiB) is flash (.vector_table, .text, .rodata). A RAM section with
-//! contents (.data) also costs flash, for its initial image.
+//! contents (.data) also costs flash, for its initial image. The `.sim` section holds the
+//! simulator that closes the loop on the board (`firmware/qemu/memory.x`): it is reported but
+//! is not the firmware's, so it is outside the RAM budget.
 
 use crate::budget::{
     FLASH_HARD_BYTES, FLASH_TARGET_BYTES, RAM_HARD_BYTES, RAM_TARGET_BYTES, verdict,
@@ -40,13 +42,20 @@ pub struct Sizes {
     pub static_ram: u64,
     /// Flash: code, read-only data and the .data image.
     pub flash: u64,
+    /// The simulator's RAM (`.sim`): reported, not budgeted.
+    pub simulator: u64,
 }
+
+/// The section the board puts the simulator's world and devices in.
+const SIM_SECTION: &str = ".sim";
 
 /// Adds up `sections` into RAM and flash.
 pub fn classify(sections: &[Section]) -> Sizes {
     let mut sizes = Sizes::default();
     for s in sections {
-        if RAM.contains(&s.address) {
+        if s.name == SIM_SECTION {
+            sizes.simulator += s.size;
+        } else if RAM.contains(&s.address) {
             sizes.static_ram += s.size;
             if s.has_contents {
                 sizes.flash += s.size;
@@ -108,6 +117,7 @@ pub fn check_memory(run: &BoardRun) -> Result<(), String> {
         FLASH_HARD_BYTES / 1024,
         verdict(sizes.flash, FLASH_TARGET_BYTES, FLASH_HARD_BYTES)
     );
+    println!("    simulator (.sim, not the firmware's, not budgeted) {} bytes", sizes.simulator);
     let mut over = Vec::new();
     if ram > RAM_HARD_BYTES {
         over.push(format!("RAM + stack {ram} bytes > {RAM_HARD_BYTES}"));
@@ -139,8 +149,10 @@ mod tests {
             section(".data", 0x2000_0000, 64, true),
             section(".bss", 0x2000_0040, 1_000, false),
             section(".uninit", 0x2000_0428, 200, false),
+            section(".sim", 0x2000_04f0, 9_000, false),
         ]);
         assert_eq!(sizes.static_ram, 64 + 1_000 + 200);
+        assert_eq!(sizes.simulator, 9_000);
         assert_eq!(sizes.flash, 0x400 + 10_000 + 2_000 + 64);
     }
 

@@ -8,7 +8,8 @@
 //! - [`stack`]: the stack high-water mark, from `cortex-m-rt`'s `paint-stack`;
 //! - [`logger`]: a `log` logger over semihosting, so the firmware's `info!`/`warn!` reach the
 //!   host's stdout;
-//! - [`report`]: the line format `cargo xtask qemu` parses (one record per line).
+//! - [`report`]: the line format `cargo xtask qemu` parses (one record per line);
+//! - [`static_cell`]: large state in statics; the simulator's in a `.sim` section apart.
 //!
 //! Nothing here is part of the product: the firmware crate never sees this board.
 #![no_std]
@@ -17,3 +18,4 @@ pub mod logger;
 pub mod meter;
 pub mod report;
 pub mod stack;
+pub mod static_cell;

@@ -11,7 +11,7 @@
 //! result reached=1 cycles=1
 //! ```
 
-use crate::meter::Calibration;
+use crate::meter::{Calibration, Meter};
 use crate::stack::StackUsage;
 use cortex_m_semihosting::hprintln;
 
@@ -69,6 +69,44 @@ impl CycleCounts {
     /// Instructions counted for `phase`.
     pub fn get(&self, phase: Phase) -> u64 {
         self.instructions.get(phase.slot()).copied().unwrap_or(0)
+    }
+}
+
+/// Counts one control cycle's instructions per phase: [`PhaseMeter::enter`] at each phase
+/// boundary (the firmware's phase hook calls it), [`PhaseMeter::finish`] at the end.
+pub struct PhaseMeter<'m> {
+    meter: &'m Meter,
+    open: Option<(Phase, u64)>,
+    counts: CycleCounts,
+}
+
+impl<'m> PhaseMeter<'m> {
+    /// A meter with no phase open.
+    pub fn new(meter: &'m Meter) -> Self {
+        Self { meter, open: None, counts: CycleCounts::default() }
+    }
+
+    /// Closes the open phase (its instructions are added to it) and opens `phase`.
+    pub fn enter(&mut self, phase: Phase) {
+        self.close();
+        self.open = Some((phase, self.meter.ticks()));
+    }
+
+    /// Closes the open phase and returns the cycle's counts, ready for the next cycle.
+    pub fn finish(&mut self) -> CycleCounts {
+        self.close();
+        core::mem::take(&mut self.counts)
+    }
+
+    /// Records the SOR sweeps the cycle's solve used.
+    pub fn set_sweeps(&mut self, sweeps: u32) {
+        self.counts.sweeps = sweeps;
+    }
+
+    fn close(&mut self) {
+        if let Some((phase, since)) = self.open.take() {
+            self.counts.add(phase, self.meter.instructions_since(since));
+        }
     }
 }
 

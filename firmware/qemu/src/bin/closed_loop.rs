@@ -12,7 +12,7 @@
 use cortex_m_rt::entry;
 use cortex_m_semihosting::{debug, hprintln};
 use ehpf_qemu::meter::{self, Meter};
-use ehpf_qemu::report::{self, CycleCounts, Phase};
+use ehpf_qemu::report::{self, Phase};
 use ehpf_qemu::{logger, stack};
 
 #[entry]
@@ -47,9 +47,11 @@ fn run(meter: &Meter) -> bool {
 /// Eq. 3 from cold, "trace" the streamline from q_s to q_p.
 mod workload {
     use super::*;
+    use ehpf_qemu::report::PhaseMeter;
+    use ehpf_qemu::static_cell::StaticCell;
     use firmware::Vec2;
     use firmware::field::{self, TraceConfig, TraceOutcome};
-    use firmware::grid::{CellKind, DEFAULT_CELL_M, LocalGrid};
+    use firmware::grid::{CellKind, DEFAULT_CELL_M, GridError, LocalGrid};
     use firmware::solver::{Solver, SolverConfig, Start};
 
     /// Grid side, cells (DESIGN's 64 × 64 local grid).
@@ -61,34 +63,42 @@ mod workload {
     /// Robot radius δ, metres.
     const DELTA_M: f32 = 0.2;
 
+    type Grid = LocalGrid<SIDE, SIDE>;
+
+    /// The firmware's large state, in `.bss` (counted as static RAM, not stack).
+    static GRID: StaticCell<Result<Grid, GridError>> = StaticCell::new();
+    static SOLVER: StaticCell<Solver<SIDE, SIDE>> = StaticCell::new();
+
     pub fn run(meter: &Meter) -> bool {
-        let Ok(mut grid) = LocalGrid::<SIDE, SIDE>::new(DEFAULT_CELL_M) else {
-            hprintln!("closed_loop: the grid refused its cell size");
+        let (Some(Ok(grid)), Some(solver)) =
+            (GRID.init_with(|| Grid::new(DEFAULT_CELL_M)), SOLVER.init_with(Solver::new))
+        else {
+            hprintln!("closed_loop: the grid or solver could not be made");
             return false;
         };
-        let mut solver = Solver::<SIDE, SIDE>::new();
         let source = Vec2::new(0.0, 0.0);
         let sink = Vec2::new(0.0, 2.5);
-        let mut counts = CycleCounts::default();
+        let mut phases = PhaseMeter::new(meter);
 
-        let (placed, sense) = meter.measure(|| {
-            let tau = core::f32::consts::TAU;
-            grid.mark_sector(source, RANGE_M, 0.0, tau, CellKind::Free, None);
-            grid.mark_segment(Vec2::new(-1.0, 1.2), Vec2::new(2.0, 1.2), CellKind::Obstacle);
-            grid.inflate_obstacles(DELTA_M);
-            let q_s = grid.cell_at(source).map(|c| grid.place_source(c));
-            let q_p = grid.cell_at(sink).map(|c| grid.place_sink(c));
-            matches!((q_s, q_p), (Some(Ok(())), Some(Ok(()))))
-        });
-        counts.add(Phase::Sense, sense);
-        if !placed {
+        phases.enter(Phase::Sense);
+        grid.mark_sector(source, RANGE_M, 0.0, core::f32::consts::TAU, CellKind::Free, None);
+        grid.mark_segment(Vec2::new(-1.0, 1.2), Vec2::new(2.0, 1.2), CellKind::Obstacle);
+        grid.inflate_obstacles(DELTA_M);
+        let q_s = grid.cell_at(source).map(|c| grid.place_source(c));
+        let q_p = grid.cell_at(sink).map(|c| grid.place_sink(c));
+
+        phases.enter(Phase::Solve);
+        let solved = solver.solve(grid, &SolverConfig::default(), Start::Cold);
+
+        phases.enter(Phase::Trace);
+        let line =
+            field::trace::<SIDE, SIDE, MAX_POINTS>(grid, source, sink, &TraceConfig::default());
+        let mut counts = phases.finish();
+
+        if !matches!((q_s, q_p), (Some(Ok(())), Some(Ok(())))) {
             hprintln!("closed_loop: could not place q_s or q_p");
             return false;
         }
-
-        let cfg = SolverConfig::default();
-        let (solved, solve) = meter.measure(|| solver.solve(&mut grid, &cfg, Start::Cold));
-        counts.add(Phase::Solve, solve);
         let solved = match solved {
             Ok(report) => report,
             Err(e) => {
@@ -97,16 +107,12 @@ mod workload {
             }
         };
         counts.sweeps = solved.sweeps;
-
-        let tcfg = TraceConfig::default();
-        let (line, trace) =
-            meter.measure(|| field::trace::<SIDE, SIDE, MAX_POINTS>(&grid, source, sink, &tcfg));
-        counts.add(Phase::Trace, trace);
         report::cycle(0, &counts);
+        // f32 bits, not `{:e}`: float formatting would add ~15 KiB of flash to the board.
         log::info!(
-            "solve: {} sweeps, residual {:e}, converged {}",
+            "solve: {} sweeps, residual bits {:08x}, converged {}",
             solved.sweeps,
-            solved.residual,
+            solved.residual.to_bits(),
             solved.converged
         );
         let line = match line {
@@ -116,11 +122,11 @@ mod workload {
                 return false;
             }
         };
+        log::info!("trace: {} points, {:?}", line.points.len(), line.outcome);
         for (i, p) in (0u32..).zip(line.points.iter()) {
             report::point(i, p.x, p.y);
         }
         let reached = line.outcome == TraceOutcome::Arrived;
-        log::info!("trace: {} points, {:?}", line.points.len(), line.outcome);
         report::result(reached, 1);
         reached
     }
