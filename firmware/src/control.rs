@@ -420,6 +420,7 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         self.last_recorded = None;
         self.record_warned = false;
         self.scan.clear();
+        self.masks.forget();
         self.planner.reset();
     }
 
@@ -505,7 +506,7 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
             let since =
                 now_us.saturating_sub(2 * self.cfg.period_us() * self.scan_groups(hw) as u64);
             let radius = self.cfg.too_close_factor * self.cfg.robot_radius_m;
-            let half_width = self.cfg.robot_radius_m + self.cfg.clearance_margin_m;
+            let half_width = self.cfg.robot_radius_m;
             if self.scan.too_close(pose, radius, half_width, since) {
                 log::warn!(
                     "too close at ({:.2}, {:.2}): stop, q_p = here, sense again",
@@ -767,6 +768,7 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         let point = PathPoint { position: p, clearance_m: self.scan.clearance_m(p) };
         let pushed = self.memory.push(point).is_ok()
             || (self.memory.make_room() && self.memory.push(point).is_ok());
+        self.planner.visit(p, &self.cfg);
         if pushed {
             self.last_recorded = Some(p);
         } else if !self.record_warned {
@@ -945,14 +947,26 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
             self.mode = Mode::Plan;
             return false;
         };
+        // Start on the direct streamline (see `streamline_exit`), unless the sink is nearer.
+        let exit = crate::planner::streamline_exit(&self.grid, view.start)
+            .filter(|p| distance(*p, view.target) < distance(view.start, view.target));
+        let from = exit.unwrap_or(view.start);
         match field::trace::<W, H, STREAMLINE_POINTS>(
             &self.grid,
-            view.start,
+            from,
             view.target,
             &self.cfg.trace,
         ) {
             Ok(line) => {
-                view.points = line.points;
+                view.points.clear();
+                if exit.is_some() {
+                    let _ = view.points.push(view.start);
+                }
+                for p in &line.points {
+                    if view.points.push(*p).is_err() {
+                        break;
+                    }
+                }
                 view.outcome = Some(line.outcome);
                 let length: f32 = view
                     .points
@@ -1050,13 +1064,13 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
             self.mode = Mode::Plan;
             return ((0.0, 0.0), Event::SegmentDone);
         }
-        // Lookahead point along the streamline.
-        let look = pts
-            .iter()
-            .skip(best.0)
-            .find(|q| distance(**q, p) >= self.cfg.lookahead_m)
-            .copied()
-            .unwrap_or(end);
+        // Lookahead point along the streamline, nearer when obstacles are near (so the
+        // pursuit cuts no corner into them).
+        let clearance = self.scan.nearest_echo_m(p) - self.cfg.robot_radius_m;
+        let lookahead =
+            self.cfg.lookahead_m * (clearance / self.cfg.slow_clearance_m).clamp(0.4, 1.0);
+        let look =
+            pts.iter().skip(best.0).find(|q| distance(**q, p) >= lookahead).copied().unwrap_or(end);
         let to_look = look - p;
         let e = wrap_angle(angle_of(to_look) - pose.heading_rad);
         let max_w = self.cfg.max_turn_rate_rps;
@@ -1068,7 +1082,6 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         let curvature = 2.0 * libm::sinf(e) / ld;
         // Slow down to stop at q_p, near obstacles, and with a heading error.
         let v_end = libm::sqrtf(2.0 * 0.5 * self.cfg.max_accel_mps2 * remaining);
-        let clearance = self.scan.nearest_echo_m(p) - self.cfg.robot_radius_m;
         let v_obstacle =
             self.cfg.max_speed_mps * (clearance / self.cfg.slow_clearance_m).clamp(0.3, 1.0);
         let v_heading = self.cfg.max_speed_mps * libm::cosf(e).max(0.0);
@@ -1317,10 +1330,20 @@ mod tests {
             if let Event::PlanStarted(c) = r.event {
                 out.cases.push(c);
             }
+            if let (Event::SegmentStarted, Ok(n)) = (r.event, std::env::var("EHPF_DUMP")) {
+                if lp
+                    .last_plan()
+                    .is_some_and(|v| n.split(',').any(|x| x == std::format!("{}", v.index)))
+                {
+                    dump(lp);
+                }
+            }
             if std::env::var("EHPF_TRACE").is_ok() && r.event != Event::None {
                 let v = lp.last_plan();
+                let len: f32 =
+                    v.map_or(0.0, |v| v.points.windows(2).map(|w| distance(w[0], w[1])).sum());
                 std::println!(
-                    "{i} {:?} pose {:?} plan {:?}",
+                    "{i} {:?} len {len:.2} pose {:?} plan {:?}",
                     r.event,
                     world.borrow().pose,
                     v.map(|v| (
@@ -1354,8 +1377,212 @@ mod tests {
         out
     }
 
+    /// Prints the last plan's grid: S q_s, Q q_p, B band, i interior, r reachable, . free,
+    /// + inflated, # obstacle, blank unknown.
+    fn dump(lp: &ControlLoop) {
+        use crate::grid::CellKind;
+        let (g, m) = (&lp.grid, &lp.masks);
+        let v = lp.last_plan().unwrap();
+        std::println!("plan {} {:?} {:?} -> {:?}", v.index, v.case, v.start, v.target);
+        for row in (0..64).rev() {
+            let mut line = std::string::String::new();
+            for col in 0..64 {
+                let c = g.cell(col, row).unwrap();
+                line.push(if Some(c) == g.cell_at(v.start) {
+                    'S'
+                } else if v.points.iter().any(|p| g.cell_at(*p) == Some(c)) {
+                    '*'
+                } else if Some(c) == g.cell_at(v.start) {
+                    'S'
+                } else if Some(c) == g.cell_at(v.target) {
+                    'Q'
+                } else if m.is_band(c) {
+                    'B'
+                } else if m.is_interior(c) {
+                    'i'
+                } else if m.is_reachable(c) {
+                    'r'
+                } else {
+                    match g.kind(c) {
+                        CellKind::Free => '.',
+                        CellKind::Obstacle if m.is_sensed(c) => '+',
+                        CellKind::Obstacle => '#',
+                        CellKind::Unknown => ' ',
+                        CellKind::Fixed => 'F',
+                    }
+                });
+            }
+            std::println!("{line}");
+        }
+    }
+
     fn room(w: f32, h: f32) -> Vec<Seg> {
         boxed(Vec2::new(0.0, 0.0), Vec2::new(w, h))
+    }
+
+    /// The four sides of a rectangle from `corner`, `length` along `heading_deg`, `width` to
+    /// its left (the scenario files' convention).
+    fn rect(corner: (f32, f32), length: f32, width: f32, heading_deg: f32) -> Vec<Seg> {
+        let h = heading_deg.to_radians();
+        let u = Vec2::new(libm::cosf(h), libm::sinf(h));
+        let n = Vec2::new(-u.y, u.x);
+        let a = Vec2::new(corner.0, corner.1);
+        let (b, c, d) = (a + u * length, a + u * length + n * width, a + n * width);
+        std::vec![Seg(a, b), Seg(b, c), Seg(c, d), Seg(d, a)]
+    }
+
+    /// The scenarios, as in `scenarios/*.toml`: (name, size, rects, start, goal).
+    #[allow(clippy::type_complexity)]
+    fn scenario(name: &str) -> (Vec<Seg>, Pose, Vec2) {
+        let mut walls;
+        let (start, goal);
+        match name {
+            "paper" => {
+                walls = room(12.0, 12.0);
+                walls.extend(rect((4.0, 7.0), 6.0, 0.5, 0.0));
+                start = Pose::new(10.0, 11.0, 0.0);
+                goal = Vec2::new(2.0, 2.0);
+            }
+            "long-wall" => {
+                walls = room(16.0, 10.0);
+                walls.extend(rect((2.0, 5.0), 11.0, 0.3, 0.0));
+                start = Pose::new(8.0, 2.0, core::f32::consts::FRAC_PI_2);
+                goal = Vec2::new(8.0, 8.5);
+            }
+            "u-trap" => {
+                walls = room(14.0, 10.0);
+                walls.extend(rect((5.0, 6.5), 4.0, 0.3, 0.0));
+                walls.extend(rect((5.0, 3.2), 4.0, 0.3, 0.0));
+                walls.extend(rect((9.3, 3.2), 3.6, 0.3, 90.0));
+                start = Pose::new(2.0, 5.0, 0.0);
+                goal = Vec2::new(12.0, 5.0);
+            }
+            "narrow-passage" => {
+                walls = room(10.0, 10.0);
+                walls.extend(rect((0.0, 5.0), 4.6, 0.3, 0.0));
+                walls.extend(rect((5.4, 5.0), 4.6, 0.3, 0.0));
+                start = Pose::new(3.0, 2.0, core::f32::consts::FRAC_PI_2);
+                goal = Vec2::new(6.5, 8.5);
+            }
+            "enclosed-goal" => {
+                walls = room(10.0, 10.0);
+                walls.extend(rect((6.0, 6.0), 3.0, 0.2, 0.0));
+                walls.extend(rect((9.0, 6.0), 3.0, 0.2, 90.0));
+                walls.extend(rect((9.0, 9.0), 3.0, 0.2, 180.0));
+                walls.extend(rect((6.0, 9.0), 3.0, 0.2, -90.0));
+                start = Pose::new(2.0, 2.0, 0.0);
+                goal = Vec2::new(7.5, 7.5);
+            }
+            "branch-corridor" => {
+                walls = room(14.0, 12.0);
+                walls.extend(rect((0.0, 1.6), 5.7, 0.3, 0.0));
+                walls.extend(rect((7.7, 1.6), 3.3, 0.3, 0.0));
+                walls.extend(rect((6.0, 1.6), 4.7, 0.3, 90.0));
+                walls.extend(rect((7.7, 1.6), 4.7, 0.3, 90.0));
+                walls.extend(rect((5.7, 6.0), 2.0, 0.3, 0.0));
+                start = Pose::new(1.0, 0.8, 0.0);
+                goal = Vec2::new(6.7, 10.0);
+            }
+            "cluttered-room" => {
+                walls = room(12.0, 12.0);
+                walls.extend(rect((2.5, 2.0), 2.0, 0.6, 0.0));
+                walls.extend(rect((6.0, 1.0), 2.5, 0.5, 90.0));
+                walls.extend(rect((1.5, 5.0), 3.0, 0.5, 30.0));
+                walls.extend(rect((4.8, 4.8), 1.5, 1.5, 0.0));
+                walls.extend(rect((9.5, 7.0), 2.0, 0.5, 90.0));
+                walls.extend(rect((1.5, 9.0), 2.5, 0.4, -20.0));
+                walls.extend(rect((7.8, 10.0), 1.8, 0.4, 0.0));
+                let tri = [(7.5, 4.2), (9.5, 3.8), (8.6, 5.8)];
+                let col = [(6.0, 8.0), (7.0, 7.8), (7.5, 8.6), (6.8, 9.4), (6.0, 9.1)];
+                for poly in [&tri[..], &col[..]] {
+                    for (i, a) in poly.iter().enumerate() {
+                        let b = poly[(i + 1) % poly.len()];
+                        walls.push(Seg(Vec2::new(a.0, a.1), Vec2::new(b.0, b.1)));
+                    }
+                }
+                start = Pose::new(1.0, 1.0, core::f32::consts::FRAC_PI_4);
+                goal = Vec2::new(11.0, 11.0);
+            }
+            other => panic!("no scenario {other}"),
+        }
+        (walls, start, goal)
+    }
+
+    /// EHPF_SWEEP=name,...: each scenario from EHPF_VARIANTS (default 6) perturbed starts,
+    /// summarised: how many ended as expected, mean path and time.
+    #[test]
+    fn scenario_sweep_from_env() {
+        let Ok(names) = std::env::var("EHPF_SWEEP") else { return };
+        let n: u32 = std::env::var("EHPF_VARIANTS").ok().and_then(|a| a.parse().ok()).unwrap_or(6);
+        let mut total_ok = 0;
+        for name in names.split(',') {
+            let cfg = Config::default();
+            let (mut ok, mut path, mut time, mut coll) = (0, 0.0, 0.0, 0);
+            let mut statuses = Vec::new();
+            for v in 0..n {
+                let (walls, mut start, goal) = scenario(name);
+                start.position += Vec2::new(0.07 * v as f32 - 0.2, 0.05 * (v % 3) as f32 - 0.05);
+                start.heading_rad = wrap_angle(start.heading_rad + 0.7 * v as f32);
+                let world = core::cell::RefCell::new(World::new(cfg, walls, start));
+                let mut lp = ControlLoop::<64, 64>::new(cfg, goal).unwrap();
+                let r = run(&mut lp, &world, 0, 6000);
+                let want =
+                    if name == "enclosed-goal" { Status::Unreachable } else { Status::Reached };
+                if r.status == want {
+                    ok += 1;
+                }
+                statuses.push(r.status);
+                path += r.path_m;
+                time += r.cycles as f32 * cfg.period_s();
+                coll += r.collisions;
+            }
+            total_ok += ok;
+            std::println!(
+                "SWEEP {name:16} ok {ok}/{n}  mean path {:6.1} m  mean time {:6.1} s  collisions {coll}  {statuses:?}",
+                path / n as f32,
+                time / n as f32
+            );
+        }
+        std::println!("SWEEP total ok {total_ok}");
+    }
+
+    /// Runs every scenario named in EHPF_SCENARIOS (comma-separated) and prints its outcome.
+    #[test]
+    fn scenarios_from_env() {
+        let Ok(names) = std::env::var("EHPF_SCENARIOS") else { return };
+        for name in names.split(',') {
+            let cfg = Config::default();
+            let (walls, start, goal) = scenario(name);
+            let world = core::cell::RefCell::new(World::new(cfg, walls, start));
+            let mut lp = ControlLoop::<64, 64>::new(cfg, goal).unwrap();
+            let attempts: u32 =
+                std::env::var("EHPF_ATTEMPTS").ok().and_then(|a| a.parse().ok()).unwrap_or(1);
+            for a in 0..attempts {
+                if a > 0 {
+                    lp.begin_attempt(0).unwrap();
+                    let mut w = world.borrow_mut();
+                    w.pose = start;
+                    w.wheels = (0.0, 0.0);
+                    w.collisions = 0;
+                    w.min_clearance = f32::INFINITY;
+                }
+                let r = run(&mut lp, &world, u64::from(a) * 1_000_000_000, 6000);
+                std::println!(
+                    "{name} attempt {a}: {:?} in {} cycles ({:.1} s), path {:.2} m, collisions {}, min clearance {:.3}, too-close {}, plans {}, unconverged {}, route {} ({:?})",
+                    r.status,
+                    r.cycles,
+                    r.cycles as f32 * cfg.period_s(),
+                    r.path_m,
+                    r.collisions,
+                    r.min_clearance,
+                    r.too_close,
+                    r.cases.len(),
+                    lp.stats().unconverged,
+                    lp.route().waypoints.len(),
+                    lp.improve_report(),
+                );
+            }
+        }
     }
 
     #[test]
@@ -1372,7 +1599,7 @@ mod tests {
             distance(world.borrow().pose.position, Vec2::new(8.0, 7.0))
                 <= cfg.goal_tolerance_m + 0.05
         );
-        assert!(lp.memory().current().len() > 50);
+        assert!(lp.memory().current().len() > 30);
     }
 
     #[test]

@@ -70,6 +70,8 @@ use core::f32::consts::PI;
 use crate::config::Config;
 use crate::geometry::{Vec2, angle_of, distance, norm, unit, wrap_angle};
 use crate::grid::{Cell, CellKind, LocalGrid};
+#[allow(unused_imports)]
+use crate::sensing::lattice_centre;
 use crate::sensing::{RasterReport, Scan, draw, finish};
 
 /// Most passes (one up, one down the rows each) of the reachability flood fill; a region
@@ -80,7 +82,7 @@ pub const MAX_FILL_PASSES: usize = 32;
 pub const MAX_RAY_STEPS: usize = 512;
 
 /// Entries of the visited set of coarse cells.
-pub const MAX_VISITED: usize = 48;
+pub const MAX_VISITED: usize = 64;
 
 /// Points one traced segment can hold.
 pub const STREAMLINE_POINTS: usize = 160;
@@ -194,6 +196,10 @@ pub struct Masks<const H: usize> {
     interior: [u64; H],
     /// Interior cells on its edge toward unknown space: the reachable, pulled-back Γ''.
     band: [u64; H],
+    /// Cells seen free by earlier scans, carried from grid to grid.
+    seen: [u64; H],
+    /// World-lattice index of cell (0, 0) of `seen`.
+    seen_origin: Option<(i32, i32)>,
 }
 
 impl<const H: usize> Default for Masks<H> {
@@ -249,7 +255,72 @@ fn spread(seed: u64, free: u64) -> u64 {
 impl<const H: usize> Masks<H> {
     /// Empty masks.
     pub const fn new() -> Self {
-        Self { sensed: [0; H], reach: [0; H], interior: [0; H], band: [0; H] }
+        Self {
+            sensed: [0; H],
+            reach: [0; H],
+            interior: [0; H],
+            band: [0; H],
+            seen: [0; H],
+            seen_origin: None,
+        }
+    }
+
+    /// Forgets what earlier scans saw free.
+    pub fn forget(&mut self) {
+        self.seen = [0; H];
+        self.seen_origin = None;
+    }
+
+    /// Carries the cells seen free by earlier scans onto a freshly drawn `grid` (moving them
+    /// to its lattice position): those that now read obstacle (another cone's smeared arc)
+    /// or unknown become free again; then adds this scan's free cells. Returns the cells
+    /// restored. A grid on another lattice (not drawn by [`draw`]) forgets everything.
+    pub fn remember<const W: usize>(&mut self, grid: &mut LocalGrid<W, H>) -> usize {
+        const { assert!(W <= 64, "fix: the planner's row masks hold at most 64 grid columns") };
+        let cell = grid.cell_m();
+        let to_index = |x: f32| {
+            let v = libm::roundf(x / cell);
+            if v.is_finite() && v.abs() < 1e8 { Some(v as i32) } else { None }
+        };
+        let (Some(ox), Some(oy)) = (to_index(grid.origin().x), to_index(grid.origin().y)) else {
+            self.forget();
+            return 0;
+        };
+        let full = full_row::<W>();
+        if let Some((px, py)) = self.seen_origin {
+            let (dx, dy) = (ox - px, oy - py);
+            let old = self.seen;
+            for (row, w) in self.seen.iter_mut().enumerate() {
+                let src = i64::from(dy) + row as i64;
+                let word = if (0..H as i64).contains(&src) {
+                    old.get(src as usize).copied().unwrap_or(0)
+                } else {
+                    0
+                };
+                *w = match dx {
+                    d if d >= 64 || d <= -64 => 0,
+                    d if d >= 0 => word >> d,
+                    d => word << (-d),
+                } & full;
+            }
+        }
+        self.seen_origin = Some((ox, oy));
+        let mut restored = 0;
+        for (row, w) in self.seen.iter_mut().enumerate() {
+            let mut bits = *w;
+            while bits != 0 {
+                let col = bits.trailing_zeros() as usize;
+                bits &= bits - 1;
+                if let Some(c) = grid.cell(col, row) {
+                    if matches!(grid.kind(c), CellKind::Obstacle | CellKind::Unknown) {
+                        grid.set_kind(c, CellKind::Free);
+                        restored += 1;
+                    }
+                }
+            }
+            *w |= kind_word(grid, row, CellKind::Free);
+        }
+        restored
     }
 
     /// Whether `c` is reachable from q_s.
@@ -335,20 +406,24 @@ impl<const H: usize> Masks<H> {
                 break;
             }
         }
-        // Unknown space, grown by `pull_cells` (band: one more).
+        // Unknown space, grown by `pull_cells` through free cells (band: one more).
         for (row, w) in self.band.iter_mut().enumerate() {
             *w = kind_word(grid, row, CellKind::Unknown);
         }
         for _ in 0..pull_cells {
-            dilate::<W, H>(&mut self.band, full);
+            dilate::<W, H>(&mut self.band, &self.interior, full);
         }
-        for (i, (b, r)) in self.interior.iter_mut().zip(self.reach.iter()).enumerate() {
-            let _ = i;
-            *b = *r & !word(&self.band, i);
-        }
-        dilate::<W, H>(&mut self.band, full);
-        for (b, i) in self.band.iter_mut().zip(self.interior.iter()) {
-            *b &= *i;
+        // `interior` still holds the free cells; keep them to grow the band once more.
+        let mut grown = self.band;
+        dilate::<W, H>(&mut grown, &self.interior, full);
+        for ((i, b), (r, g)) in self
+            .interior
+            .iter_mut()
+            .zip(self.band.iter_mut())
+            .zip(self.reach.iter().zip(grown.iter()))
+        {
+            *i = *r & !*b;
+            *b = *i & *g;
         }
     }
 
@@ -372,9 +447,10 @@ impl<const H: usize> Masks<H> {
     }
 }
 
-/// Grows the set bits of `m` by one cell in all eight directions; outside the grid counts
-/// as set (the grid edge is unknown space).
-fn dilate<const W: usize, const H: usize>(m: &mut [u64; H], full: u64) {
+/// Grows the set bits of `m` by one cell in all eight directions, into cells of `open` only
+/// (so unknown space behind a wall does not leak through it); outside the grid counts as
+/// set (the grid edge is unknown space).
+fn dilate<const W: usize, const H: usize>(m: &mut [u64; H], open: &[u64; H], full: u64) {
     let edge = 1u64 | 1u64 << (W.clamp(1, 64) - 1);
     let h = |x: u64| (x | x << 1 | x >> 1 | edge) & full;
     let mut prev = full;
@@ -382,27 +458,40 @@ fn dilate<const W: usize, const H: usize>(m: &mut [u64; H], full: u64) {
         let cur = word(m, row);
         let next = if row + 1 < H { word(m, row + 1) } else { full };
         if let Some(w) = m.get_mut(row) {
-            *w = h(prev) | h(cur) | h(next);
+            *w = cur | ((h(prev) | h(cur) | h(next)) & word(open, row));
         }
         prev = cur;
     }
 }
 
 /// A small set of coarse world cells with visit counts, to penalise explored places.
+///
+/// A visit is counted when the robot enters a coarse cell (driving through counts once;
+/// coming back later counts again). When full, the least recently visited entry makes way.
 #[derive(Clone, Debug, Default)]
 pub struct Visited {
-    cells: heapless::Vec<((i16, i16), u8), MAX_VISITED>,
+    cells: heapless::Vec<VisitEntry, MAX_VISITED>,
+    last: Option<(i16, i16)>,
+    clock: u16,
+}
+
+/// One coarse cell of [`Visited`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct VisitEntry {
+    key: (i16, i16),
+    count: u8,
+    stamp: u16,
 }
 
 impl Visited {
     /// An empty set.
     pub const fn new() -> Self {
-        Self { cells: heapless::Vec::new() }
+        Self { cells: heapless::Vec::new(), last: None, clock: 0 }
     }
 
     /// Forgets every visit.
     pub fn clear(&mut self) {
-        self.cells.clear();
+        *self = Self::new();
     }
 
     fn key(p: Vec2, size_m: f32) -> (i16, i16) {
@@ -413,27 +502,44 @@ impl Visited {
         (q(p.x), q(p.y))
     }
 
-    /// Counts a visit of the coarse cell holding `p`; when full, the least visited entry makes
-    /// way.
+    /// The robot is at `p`: counts a visit if that is a different coarse cell than the last.
+    pub fn visit(&mut self, p: Vec2, size_m: f32) {
+        let key = Self::key(p, size_m);
+        if self.last != Some(key) {
+            self.last = Some(key);
+            self.record(p, size_m);
+        }
+    }
+
+    /// Counts a visit of the coarse cell holding `p` (always).
     pub fn record(&mut self, p: Vec2, size_m: f32) {
         let key = Self::key(p, size_m);
-        if let Some(e) = self.cells.iter_mut().find(|e| e.0 == key) {
-            e.1 = e.1.saturating_add(1);
+        self.clock = self.clock.wrapping_add(1);
+        let stamp = self.clock;
+        if let Some(e) = self.cells.iter_mut().find(|e| e.key == key) {
+            e.count = e.count.saturating_add(1);
+            e.stamp = stamp;
             return;
         }
         if self.cells.is_full() {
-            let weakest = self.cells.iter().enumerate().min_by_key(|(_, e)| e.1).map(|(i, _)| i);
-            if let Some(i) = weakest {
+            let age = |e: &VisitEntry| stamp.wrapping_sub(e.stamp);
+            let oldest = self.cells.iter().enumerate().max_by_key(|(_, e)| age(e)).map(|(i, _)| i);
+            if let Some(i) = oldest {
                 self.cells.swap_remove(i);
             }
         }
-        let _ = self.cells.push((key, 1));
+        let _ = self.cells.push(VisitEntry { key, count: 1, stamp });
     }
 
-    /// Earlier visits of the coarse cell holding `p`.
+    /// Visits of the coarse cell holding `p`.
     pub fn visits(&self, p: Vec2, size_m: f32) -> u8 {
         let key = Self::key(p, size_m);
-        self.cells.iter().find(|e| e.0 == key).map_or(0, |e| e.1)
+        self.cells.iter().find(|e| e.key == key).map_or(0, |e| e.count)
+    }
+
+    /// Whether `a` and `b` lie in the same coarse cell.
+    pub fn same_cell(a: Vec2, b: Vec2, size_m: f32) -> bool {
+        Self::key(a, size_m) == Self::key(b, size_m)
     }
 
     /// Entries in use.
@@ -477,6 +583,8 @@ pub struct Planner {
     plans: u32,
     best_m: f32,
     since_progress: u32,
+    since_flip: u32,
+    revisiting: bool,
     enclosed: u32,
 }
 
@@ -495,6 +603,8 @@ impl Planner {
             plans: 0,
             best_m: f32::INFINITY,
             since_progress: 0,
+            since_flip: 0,
+            revisiting: false,
             enclosed: 0,
         }
     }
@@ -536,9 +646,19 @@ impl Planner {
         self.visited.record(p, cfg.visit_cell_m);
     }
 
+    /// The robot is at `p` (the control loop calls this as it records the path).
+    pub fn visit(&mut self, p: Vec2, cfg: &Config) {
+        self.visited.visit(p, cfg.visit_cell_m);
+    }
+
     /// Whether the planner has gone `no_progress_plans` plans without progress.
     pub fn is_stuck(&self, cfg: &Config) -> bool {
         self.since_progress >= cfg.no_progress_plans
+    }
+
+    /// Whether the last plan started where plans had started before (oscillating).
+    pub fn is_revisiting(&self) -> bool {
+        self.revisiting
     }
 
     /// Draws `scan` into `grid` around `q_s` and builds `masks`; returns the raster report.
@@ -555,6 +675,7 @@ impl Planner {
         let mut report = RasterReport::default();
         for inflation in [full, 0.5 * (full + cfg.robot_radius_m), 0.5 * cfg.robot_radius_m] {
             report = draw(scan, q_s, cfg.robot_radius_m, grid);
+            masks.remember(grid);
             masks.capture_sensed(grid);
             finish(grid, q_s, inflation, &mut report);
             let Some(seed) = grid.cell_at(q_s) else { break };
@@ -583,16 +704,17 @@ impl Planner {
         if d_aim <= aim_tolerance_m {
             return Decision::Arrived;
         }
-        let stuck = match self.account(cfg, d_aim) {
+        let stuck = match self.account(cfg, d_aim, q_s) {
             Ok(stuck) => stuck,
             Err(verdict) => return verdict,
         };
         let choice = self.choose(grid, masks, scan, cfg, q_s, aim, stuck);
-        self.visited.record(q_s, cfg.visit_cell_m);
+        self.visited.visit(q_s, cfg.visit_cell_m);
         match choice {
             Some(c) => {
                 self.enclosed = 0;
-                if c.case != PlanCase::Wall {
+                // The wall note: keep the side until the way toward the goal opens.
+                if matches!(c.case, PlanCase::Goal | PlanCase::LineOfSight) {
                     self.wall_side = None;
                 }
                 Decision::Plan(c)
@@ -613,9 +735,12 @@ impl Planner {
         }
     }
 
-    /// Counts a plan and watches progress toward an aim `d_aim` away: `Ok(stuck)`, or the
-    /// verdict [`Decision::Unreachable`] when a bound is hit.
-    fn account(&mut self, cfg: &Config, d_aim: f32) -> Result<bool, Decision> {
+    /// Counts a plan from `q_s` and watches progress toward an aim `d_aim` away:
+    /// `Ok(stuck)`, or the verdict [`Decision::Unreachable`] when a bound is hit. Stuck is
+    /// `no_progress_plans` plans without progress *and* starting where plans started before.
+    fn account(&mut self, cfg: &Config, d_aim: f32, q_s: Vec2) -> Result<bool, Decision> {
+        // Driving through counts one visit; a second means the robot came back.
+        self.revisiting = self.visited.visits(q_s, cfg.visit_cell_m) >= 2;
         self.plans = self.plans.saturating_add(1);
         if self.plans > cfg.max_plans {
             log::warn!("planner: {} plans without reaching the goal: unreachable", cfg.max_plans);
@@ -635,16 +760,17 @@ impl Planner {
             );
             return Err(Decision::Unreachable);
         }
-        let stuck = self.is_stuck(cfg);
-        let n = cfg.no_progress_plans.max(1);
-        if stuck && self.since_progress % n == 0 && (self.since_progress / n + 1).is_power_of_two()
-        {
+        let stuck = self.is_stuck(cfg) && self.revisiting;
+        if stuck && self.since_flip >= cfg.no_progress_plans {
+            self.since_flip = 0;
             self.wall_side = self.wall_side.map(Side::flip);
             log::warn!(
                 "planner: no progress for {} plans; wall side now {:?}",
                 self.since_progress,
                 self.wall_side
             );
+        } else {
+            self.since_flip = self.since_flip.saturating_add(1);
         }
         Ok(stuck)
     }
@@ -681,10 +807,10 @@ impl Planner {
         if !masks.is_reachable(cell) || distance(target, q_s) < cfg.min_segment_m.min(d_aim) {
             return None;
         }
-        if let Err(verdict) = self.account(cfg, d_aim) {
+        if let Err(verdict) = self.account(cfg, d_aim, q_s) {
             return Some(verdict);
         }
-        self.visited.record(q_s, cfg.visit_cell_m);
+        self.visited.visit(q_s, cfg.visit_cell_m);
         self.enclosed = 0;
         self.wall_side = None;
         let case = PlanCase::Corridor;
@@ -709,14 +835,21 @@ impl Planner {
                 return Some(Choice { target: aim, cell: c, case: PlanCase::Goal, side: None });
             }
         }
-        let ray = line_of_sight(grid, masks, q_s, aim);
-        // Step 3: along the line of sight to Γ'' (or up to a squeeze).
+        let squeeze_m = 2.0 * cfg.inflation_m() + 2.0 * cfg.cell_m;
+        let ray = line_of_sight(grid, masks, q_s, aim, squeeze_m);
+        // Step 3: along the line of sight to Γ'' (or up to a squeeze). A line of sight into
+        // open space the robot has already been in (it looked open from here before, and led
+        // back) gives way to the detour search; a squeeze only once the planner is stuck.
         if matches!(ray.exit, Exit::Open | Exit::Squeeze | Exit::Aim) {
             if let Some(c) = ray.last_interior {
                 let p = grid.centre(c);
-                let visited = self.visited.visits(p, cfg.visit_cell_m) > 0
-                    && Visited::key(p, cfg.visit_cell_m) != Visited::key(q_s, cfg.visit_cell_m);
-                if distance(p, q_s) >= cfg.min_segment_m && !(stuck && visited) {
+                let been = self.visited.visits(p, cfg.visit_cell_m) > 0
+                    && !Visited::same_cell(p, q_s, cfg.visit_cell_m);
+                let refuse = match ray.exit {
+                    Exit::Squeeze => stuck && been,
+                    _ => been,
+                };
+                if distance(p, q_s) >= cfg.min_segment_m && !refuse {
                     return Some(Choice {
                         target: p,
                         cell: c,
@@ -735,12 +868,10 @@ impl Planner {
         // Step 3 with the line of sight blocked: the reachable free edge nearest it.
         let u = unit(angle_of(aim - q_s));
         let projected = q_s + u * distance(q_s, aim).min(scan.range_m());
-        self.best_cell(grid, masks, cfg, q_s, projected, true).map(|c| Choice {
-            target: grid.centre(c),
-            cell: c,
-            case: PlanCase::Detour,
-            side: None,
-        })
+        let side = self.wall_side.map(|s| (s, u));
+        self.best_cell(grid, masks, cfg, q_s, projected, true, side)
+            .or_else(|| self.best_cell(grid, masks, cfg, q_s, projected, true, None))
+            .map(|c| Choice { target: grid.centre(c), cell: c, case: PlanCase::Detour, side: None })
     }
 
     /// Step 4: the α/β rule, keeping the side along a wall.
@@ -758,7 +889,7 @@ impl Planner {
             self.wall_side.unwrap_or(if ends.alpha > ends.beta { Side::Right } else { Side::Left });
         for s in [side, side.flip()] {
             let t = ends.beyond(s, q_s, cfg.wall_offset_factor * cfg.robot_radius_m);
-            if let Some(c) = self.best_cell(grid, masks, cfg, q_s, t, false) {
+            if let Some(c) = self.best_cell(grid, masks, cfg, q_s, t, false, None) {
                 self.wall_side = Some(s);
                 return Some(Choice {
                     target: grid.centre(c),
@@ -772,7 +903,9 @@ impl Planner {
     }
 
     /// The reachable cell (band cells only with `band`, else any interior cell) at least
-    /// `min_segment_m` from q_s that minimises distance to `toward` plus the visit penalty.
+    /// `min_segment_m` from q_s that minimises distance to `toward` plus the visit penalty;
+    /// with `side = Some((s, u))` only cells on side `s` of direction `u` from q_s.
+    #[allow(clippy::too_many_arguments)]
     fn best_cell<const W: usize, const H: usize>(
         &self,
         grid: &LocalGrid<W, H>,
@@ -781,6 +914,7 @@ impl Planner {
         q_s: Vec2,
         toward: Vec2,
         band: bool,
+        side: Option<(Side, Vec2)>,
     ) -> Option<Cell> {
         let set = if band { &masks.band } else { &masks.interior };
         let mut best: Option<(f32, Cell)> = None;
@@ -788,6 +922,13 @@ impl Planner {
             let p = grid.centre(c);
             if distance(p, q_s) < cfg.min_segment_m {
                 continue;
+            }
+            if let Some((s, u)) = side {
+                let d = p - q_s;
+                let cross = u.x * d.y - u.y * d.x;
+                if (s == Side::Left) != (cross > 0.0) {
+                    continue;
+                }
             }
             let base = distance(p, toward);
             if best.is_some_and(|(b, _)| base >= b) {
@@ -809,12 +950,16 @@ fn pull_cells(cfg: &Config) -> usize {
     if n.is_finite() { n.clamp(0.0, 16.0) as usize } else { 0 }
 }
 
-/// Walks the line of sight from `q_s` to `aim` in half-cell steps.
+/// Walks the line of sight from `q_s` to `aim` in half-cell steps. Past the reachable
+/// stretch, a layer of at most `squeeze_m` of obstacle cells followed by free cells (seen
+/// free, beyond the inflation) is a squeeze; unknown space right after the layer, or a
+/// thicker layer, is an obstacle.
 fn line_of_sight<const W: usize, const H: usize>(
     grid: &LocalGrid<W, H>,
     masks: &Masks<H>,
     q_s: Vec2,
     aim: Vec2,
+    squeeze_m: f32,
 ) -> Ray {
     let len = distance(q_s, aim);
     let step = 0.5 * grid.cell_m();
@@ -822,45 +967,42 @@ fn line_of_sight<const W: usize, const H: usize>(
     let steps = libm::ceilf(len / step);
     let steps = if steps.is_finite() { (steps as usize).min(MAX_RAY_STEPS) } else { 0 };
     let mut ray = Ray { last_interior: None, exit: Exit::Open };
-    let mut in_reach = true;
+    let mut left_at: Option<f32> = None;
     for i in 0..=steps {
-        let p = q_s + u * (step * i as f32).min(len);
+        let t = (step * i as f32).min(len);
+        let p = q_s + u * t;
         let Some(c) = grid.cell_at(p) else {
-            // Off the grid: the line of sight ran into unknown space (or on through a squeeze).
-            ray.exit = if in_reach { Exit::Open } else { Exit::Squeeze };
+            // Off the grid: unknown space, or nothing seen free past an obstacle layer.
+            ray.exit = if left_at.is_none() { Exit::Open } else { Exit::Obstacle };
             return ray;
         };
-        if in_reach {
-            if masks.is_reachable(c) {
-                if masks.is_interior(c) {
-                    ray.last_interior = Some(c);
+        match left_at {
+            None => {
+                if masks.is_reachable(c) {
+                    if masks.is_interior(c) {
+                        ray.last_interior = Some(c);
+                    }
+                    continue;
                 }
-                continue;
-            }
-            match grid.kind(c) {
-                CellKind::Unknown => {
+                if grid.kind(c) == CellKind::Unknown {
                     ray.exit = Exit::Open;
                     return ray;
                 }
-                _ if masks.is_sensed(c) => in_reach = false,
-                _ => {
+                left_at = Some(t);
+            }
+            Some(t0) => {
+                if masks.is_reachable(c) || grid.kind(c) == CellKind::Free {
+                    ray.exit = Exit::Squeeze;
+                    return ray;
+                }
+                if grid.kind(c) == CellKind::Unknown || t - t0 > squeeze_m {
                     ray.exit = Exit::Obstacle;
                     return ray;
                 }
             }
-        } else {
-            // Past the inflated squeeze: sensed-free or reachable again means it is only tight.
-            if masks.is_reachable(c) || grid.kind(c) == CellKind::Unknown {
-                ray.exit = Exit::Squeeze;
-                return ray;
-            }
-            if !masks.is_sensed(c) {
-                ray.exit = Exit::Obstacle;
-                return ray;
-            }
         }
     }
-    ray.exit = if in_reach { Exit::Aim } else { Exit::Squeeze };
+    ray.exit = if left_at.is_none() { Exit::Aim } else { Exit::Squeeze };
     ray
 }
 
@@ -950,6 +1092,48 @@ pub fn wall_ends<const N: usize>(scan: &Scan<N>, q_s: Vec2, aim: Vec2) -> Option
     let alpha = wrap_angle(angle_of(o1 - q_s) - los).abs();
     let beta = wrap_angle(angle_of(o2 - q_s) - los).abs();
     Some(WallEnds { o1, o2, before_o1, before_o2, alpha, beta })
+}
+
+/// Where the main streamline leaves the source q_s: the open cell of lowest potential on
+/// the ring two cells around the source cell, reachable in a straight open move from `q_s`.
+///
+/// Near a point source the field is nearly radial, so streamlines leave q_s in every
+/// direction and the sink's pull is a small asymmetry; a trace started at q_s itself can
+/// set off the wrong way and loop around Ω_s. The ring minimum is where the flux toward the
+/// sink is densest: the start of the direct streamline. `None` if no ring cell qualifies.
+pub fn streamline_exit<const W: usize, const H: usize>(
+    grid: &LocalGrid<W, H>,
+    q_s: Vec2,
+) -> Option<Vec2> {
+    const RING: isize = 2;
+    let s = grid.cell_at(q_s)?;
+    let (c0, r0) = (s.col() as isize, s.row() as isize);
+    let mut best: Option<(f32, Vec2)> = None;
+    for dr in -RING..=RING {
+        for dc in -RING..=RING {
+            if dr.abs().max(dc.abs()) != RING {
+                continue;
+            }
+            let (Ok(col), Ok(row)) = (usize::try_from(c0 + dc), usize::try_from(r0 + dr)) else {
+                continue;
+            };
+            let Some(c) = grid.cell(col, row) else { continue };
+            if grid.kind(c).is_wall() {
+                continue;
+            }
+            let p = grid.centre(c);
+            // The straight move there must stay in open cells.
+            let open = (1..8).all(|i| {
+                let q = q_s + (p - q_s) * (i as f32 / 8.0);
+                grid.cell_at(q).is_some_and(|x| !grid.kind(x).is_wall())
+            });
+            let v = grid.potential(c);
+            if open && best.is_none_or(|(b, _)| v < b) {
+                best = Some((v, p));
+            }
+        }
+    }
+    best.map(|(_, p)| p)
 }
 
 /// §2.3 case 4: makes the corridor of `half_width_m` around segment `from`–`to` the whole of
@@ -1255,9 +1439,16 @@ mod tests {
         for i in 0..(MAX_VISITED as i32 + 10) {
             v.record(Vec2::new(i as f32, 0.0), 1.0);
         }
-        v.record(Vec2::new(0.5, 0.5), 1.0);
         assert_eq!(v.len(), MAX_VISITED);
-        assert!(v.visits(Vec2::new(0.2, 0.2), 1.0) >= 1);
+        // The oldest went first; the newest is kept.
+        assert_eq!(v.visits(Vec2::new(0.5, 0.5), 1.0), 0);
+        assert_eq!(v.visits(Vec2::new(MAX_VISITED as f32 + 9.5, 0.5), 1.0), 1);
+        // Driving through a cell counts once; coming back counts again.
+        let mut w = Visited::new();
+        for x in [0.1, 0.2, 0.3, 1.5, 0.4] {
+            w.visit(Vec2::new(x, 0.0), 1.0);
+        }
+        assert_eq!(w.visits(Vec2::new(0.0, 0.0), 1.0), 2);
     }
 
     #[test]

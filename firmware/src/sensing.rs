@@ -23,6 +23,9 @@
 //!    only meet 1.8 m out and leave thin unseen wedges that would cut Ω_s apart). A cone's free claim is
 //!    certain, while an arc only says "somewhere on here", so where another beam saw through
 //!    a part of an arc, that part is carved away. `Invalid` draws nothing (stays unknown);
+//!    Behind each echo within ε a shadow [`SHADOW_M`] deep is an obstacle too (unknown cells
+//!    only): what stands there hides what is behind, and without it the unknown notches
+//!    between the arcs of neighbouring cones would look like ways through a solid wall;
 //! 4. the robot's own disk is free (it stands there);
 //! 5. obstacles are inflated by δ + margin (configuration space; unknown stays unknown);
 //! 6. the cell under q_s is free (the source must be open).
@@ -288,7 +291,7 @@ pub fn rasterise<const W: usize, const H: usize, const N: usize>(
     report
 }
 
-/// Steps 1–4 of the model: recentres `grid` at `q_s` and draws arcs, free cones and the
+/// Steps 1–4 of the model: recentres `grid` on the lattice cell of `q_s` and draws arcs, free cones and the
 /// robot's disk, before any inflation.
 pub fn draw<const W: usize, const H: usize, const N: usize>(
     scan: &Scan<N>,
@@ -297,7 +300,7 @@ pub fn draw<const W: usize, const H: usize, const N: usize>(
     grid: &mut LocalGrid<W, H>,
 ) -> RasterReport {
     let mut report = RasterReport::default();
-    grid.recentre(q_s);
+    grid.recentre(lattice_centre(q_s, grid.cell_m()));
     let half = scan.half_beam_rad();
     // 2. Obstacle arcs at each echo, across the whole cone.
     for k in 0..scan.len() {
@@ -333,6 +336,21 @@ pub fn draw<const W: usize, const H: usize, const N: usize>(
             );
         }
     }
+    // 3b. Behind each echo within ε, a shadow `SHADOW_M` deep across the cone: what stands
+    //     there hides what is behind it, so unknown cells just behind an echo are no way
+    //     through. Only unknown cells change (another cone's free claim stands).
+    for k in 0..scan.len() {
+        let (Some(s), Some(o), Some(axis)) = (scan.sample(k), scan.origin(k), scan.axis_rad(k))
+        else {
+            continue;
+        };
+        if let Reading::Range(r) = s.reading {
+            if r <= scan.range_m() {
+                report.arc_cells +=
+                    mark_band(grid, o, r - shy, r + SHADOW_M, axis, half, CellKind::Obstacle);
+            }
+        }
+    }
     // 4. The robot stands on its own disk.
     grid.mark_sector(
         q_s,
@@ -343,6 +361,63 @@ pub fn draw<const W: usize, const H: usize, const N: usize>(
         Some(CellKind::Unknown),
     );
     report
+}
+
+/// The centre of the world-lattice cell holding `q_s`: recentring there keeps every grid's
+/// cells on one world lattice (origin a whole number of cells), so what was seen free
+/// earlier can be carried from grid to grid ([`crate::planner::Masks::remember`]).
+pub fn lattice_centre(q_s: Vec2, cell_m: f32) -> Vec2 {
+    let snap = |x: f32| (libm::floorf(x / cell_m) + 0.5) * cell_m;
+    Vec2::new(snap(q_s.x), snap(q_s.y))
+}
+
+/// Depth of the shadow drawn behind each echo, metres.
+pub const SHADOW_M: f32 = 0.3;
+
+/// Sets to `k` every *unknown* cell whose centre lies between `r_in` and `r_out` from
+/// `apex` within `half_rad` of direction `axis_rad`; returns how many. Visits at most the
+/// cells of the annulus' bounding box (≤ W·H).
+fn mark_band<const W: usize, const H: usize>(
+    grid: &mut LocalGrid<W, H>,
+    apex: Vec2,
+    r_in: f32,
+    r_out: f32,
+    axis_rad: f32,
+    half_rad: f32,
+    k: CellKind,
+) -> usize {
+    if !(r_out.is_finite() && apex.x.is_finite() && apex.y.is_finite() && r_out > 0.0) {
+        return 0;
+    }
+    let cell = grid.cell_m();
+    let lo = apex - Vec2::new(r_out, r_out) - grid.origin();
+    let hi = apex + Vec2::new(r_out, r_out) - grid.origin();
+    let span = |a: f32, b: f32, n: usize| {
+        let a = libm::floorf(a / cell).clamp(0.0, n as f32) as usize;
+        let b = (libm::floorf(b / cell) + 1.0).clamp(0.0, n as f32) as usize;
+        a..b.max(a)
+    };
+    let (cols, rows) = (span(lo.x, hi.x, W), span(lo.y, hi.y, H));
+    let cos_half = libm::cosf(half_rad);
+    let u = unit(axis_rad);
+    let (r_in2, r_out2) = (r_in.max(0.0) * r_in.max(0.0), r_out * r_out);
+    let mut count = 0;
+    for row in rows {
+        for col in cols.clone() {
+            let Some(c) = grid.cell(col, row) else { continue };
+            if grid.kind(c) != CellKind::Unknown {
+                continue;
+            }
+            let d = grid.centre(c) - apex;
+            let d2 = d.dot(&d);
+            if d2 < r_in2 || d2 > r_out2 || d.dot(&u) < cos_half * libm::sqrtf(d2) {
+                continue;
+            }
+            grid.set_kind(c, k);
+            count += 1;
+        }
+    }
+    count
 }
 
 /// Steps 5–6 of the model: inflates obstacles by `inflation_m` and opens the cell under
@@ -454,7 +529,8 @@ pub(crate) mod tests {
         // Free along +x up to the echo, the arc at 0.2 + 1.5 m, unknown behind it.
         assert_eq!(kind_at(&grid, Vec2::new(1.0, 0.0)), CellKind::Free);
         assert_eq!(kind_at(&grid, Vec2::new(1.7, 0.0)), CellKind::Obstacle);
-        assert_eq!(kind_at(&grid, Vec2::new(1.7, 0.3)), CellKind::Obstacle, "arc spans the cone");
+        let on_arc = Vec2::new(0.2, 0.0) + unit(10.0 * PI / 180.0) * 1.5;
+        assert_eq!(kind_at(&grid, on_arc), CellKind::Obstacle, "arc spans the cone");
         assert_eq!(kind_at(&grid, Vec2::new(2.2, 0.0)), CellKind::Unknown);
         // No echo: free out to ε (Γ''), unknown beyond.
         assert_eq!(kind_at(&grid, Vec2::new(0.0, 3.0)), CellKind::Free);
