@@ -69,8 +69,14 @@ pub fn clippy_board(route: Route) -> Result<(), String> {
         println!("==> board clippy: skipped (the Debian route has no clippy)");
         return Ok(());
     }
-    let args = ["clippy", "--release", "--bins", "--lib", "--", "-D", "warnings"];
-    run_in(&board_dir(), &cargo_program(), &args, &[])
+    // Default features (closed_loop), then all (no_panic and its panic-never handler).
+    for features in [None, Some("--all-features")] {
+        let mut args = vec!["clippy", "--release", "--bins", "--lib"];
+        args.extend(features);
+        args.extend(["--", "-D", "warnings"]);
+        run_in(&board_dir(), &cargo_program(), &args, &[])?;
+    }
+    Ok(())
 }
 
 /// `cargo xtask no-panic`: links `src/bin/no_panic.rs` with `panic-never` in release. The

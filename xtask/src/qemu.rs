@@ -1,9 +1,11 @@
 //! Runs the board binary in `qemu-system-arm` and reads its report.
 //!
 //! The binary prints one record per line (`firmware/qemu/src/report.rs` owns the format):
-//! `calibrate`, `cycle`, `point`, `stack`, `result`; anything else (`log ...`) is passed
-//! through. The path goes to `target/qemu-path.txt`, one point per line as the hex bits of
-//! its f32 coordinates (`xxxxxxxx yyyyyyyy`), for the host/chip comparison.
+//! `calibrate`, `cycle`, `point`, `digest`, `stack`, `result`; anything else (`log ...`) is
+//! passed through. For the host/chip comparison the path goes to `target/qemu-path.txt`, one
+//! point (a cycle's pose) per line as the hex bits of its f32 x, y and heading
+//! (`xxxxxxxx yyyyyyyy hhhhhhhh`), and the `hal_sim::sim::PathDigest` to
+//! `target/qemu-digest.txt` (`value cycles`, the value in hex).
 
 use crate::budget::{
     CYCLE_INSTRUCTIONS_HARD, CYCLE_INSTRUCTIONS_TARGET, INSTRUCTIONS_PER_TICK,
@@ -41,10 +43,14 @@ pub struct BoardRun {
     pub calibration: Option<(u64, u64)>,
     /// Every control cycle, in order.
     pub cycles: Vec<Cycle>,
-    /// Path points as f32 bits (x, y).
-    pub points: Vec<(u32, u32)>,
-    /// Stack high-water mark, bytes.
+    /// Path points as f32 bits (x, y, heading; heading 0 when not printed).
+    pub points: Vec<(u32, u32, u32)>,
+    /// The path digest: (value, cycles).
+    pub digest: Option<(u64, u64)>,
+    /// Stack high-water mark of the whole run, bytes.
     pub stack_used_bytes: Option<u64>,
+    /// Stack high-water mark after start-up (the control cycles), bytes.
+    pub stack_run_bytes: Option<u64>,
     /// The `result` record: goal reached.
     pub reached: Option<bool>,
     /// QEMU's exit status (the binary's semihosting exit code).
@@ -77,7 +83,7 @@ pub fn run(elf: &Path) -> Result<BoardRun, String> {
     if matches!(run.exit_code, Some(124) | Some(137)) {
         return Err(format!("QEMU did not finish in {QEMU_TIMEOUT_S} s (hung or too slow)"));
     }
-    write_path(&run.points)?;
+    write_path(&run)?;
     println!("==> path: {} points written to {}", run.points.len(), path_file().display());
     Ok(run)
 }
@@ -134,10 +140,14 @@ pub fn parse(text: &str) -> Result<BoardRun, String> {
             let v = get(key)?;
             v.parse().map_err(|_| format!("line {}: `{key}={v}` is not a number", number + 1))
         };
-        let bits = |key: &str| -> Result<u32, String> {
+        let hex = |key: &str| -> Result<u64, String> {
             let v = get(key)?;
-            u32::from_str_radix(v, 16)
-                .map_err(|_| format!("line {}: `{key}={v}` is not f32 bits in hex", number + 1))
+            u64::from_str_radix(v, 16)
+                .map_err(|_| format!("line {}: `{key}={v}` is not hex", number + 1))
+        };
+        let bits = |key: &str| -> Result<u32, String> {
+            let v = hex(key)?;
+            u32::try_from(v).map_err(|_| format!("line {}: `{key}=` is wider than f32", number + 1))
         };
         match kind {
             "calibrate" => run.calibration = Some((num("instructions")?, num("ticks")?)),
@@ -148,8 +158,15 @@ pub fn parse(text: &str) -> Result<BoardRun, String> {
                 }
                 run.cycles.push(cycle);
             }
-            "point" => run.points.push((bits("x")?, bits("y")?)),
-            "stack" => run.stack_used_bytes = Some(num("used_bytes")?),
+            "point" => {
+                let heading = if get("h").is_ok() { bits("h")? } else { 0 };
+                run.points.push((bits("x")?, bits("y")?, heading));
+            }
+            "digest" => run.digest = Some((hex("value")?, num("cycles")?)),
+            "stack" => {
+                run.stack_used_bytes = Some(num("used_bytes")?);
+                run.stack_run_bytes = num("run_bytes").ok();
+            }
             "result" => run.reached = Some(num("reached")? == 1),
             _ => {}
         }
@@ -213,14 +230,27 @@ pub fn path_file() -> PathBuf {
     root().join("target").join("qemu-path.txt")
 }
 
-fn write_path(points: &[(u32, u32)]) -> Result<(), String> {
-    let file = path_file();
-    let text: String = points.iter().map(|(x, y)| format!("{x:08x} {y:08x}\n")).collect();
+/// Where the chip's path digest is written.
+pub fn digest_file() -> PathBuf {
+    root().join("target").join("qemu-digest.txt")
+}
+
+fn write_path(run: &BoardRun) -> Result<(), String> {
+    let text: String =
+        run.points.iter().map(|(x, y, h)| format!("{x:08x} {y:08x} {h:08x}\n")).collect();
+    write(&path_file(), &text)?;
+    match run.digest {
+        Some((value, cycles)) => write(&digest_file(), &format!("{value:016x} {cycles}\n")),
+        None => Ok(()),
+    }
+}
+
+fn write(file: &Path, text: &str) -> Result<(), String> {
     if let Some(dir) = file.parent() {
         std::fs::create_dir_all(dir)
             .map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
     }
-    std::fs::write(&file, text).map_err(|e| format!("cannot write {}: {e}", file.display()))
+    std::fs::write(file, text).map_err(|e| format!("cannot write {}: {e}", file.display()))
 }
 
 /// The host test that compares the host simulation's path with [`path_file`], bit for bit.
@@ -229,20 +259,24 @@ const HOST_COMPARISON_TEST: &str = "qemu_path";
 /// Runs the host/chip comparison test once it exists; until then says so and passes.
 ///
 /// The test (`tests/tests/qemu_path.rs`, `#[ignore]` so a plain `cargo test` skips it) runs
-/// the host simulation of the paper scenario and compares its path, bit for bit, with the
-/// file named by `EHPF_QEMU_PATH` (the format of [`path_file`]).
+/// the host simulation of the paper scenario (`hal_sim::sim::run_recorded(&paper_world()?,
+/// &SimSetup::paper())`) and compares its per-cycle poses, bit for bit, with the file named by
+/// `EHPF_QEMU_PATH` (the format of [`path_file`]) and its `PathDigest` with the one in
+/// `EHPF_QEMU_DIGEST` ([`digest_file`]).
 pub fn compare_with_host() -> Result<(), String> {
     let test = root().join("tests").join("tests").join(format!("{HOST_COMPARISON_TEST}.rs"));
     if !test.is_file() {
         println!("==> host/chip path: skipped, {} does not exist yet", test.display());
         return Ok(());
     }
-    let file = path_file();
-    let file = file.to_string_lossy();
+    let (path, digest) = (path_file(), digest_file());
     crate::run_env(
         &crate::cargo_program(),
         &["test", "-p", "ehpf-tests", "--test", HOST_COMPARISON_TEST, "--", "--include-ignored"],
-        &[("EHPF_QEMU_PATH", &file)],
+        &[
+            ("EHPF_QEMU_PATH", &path.to_string_lossy()),
+            ("EHPF_QEMU_DIGEST", &digest.to_string_lossy()),
+        ],
     )
     .map_err(|e| format!("the chip's path differs from the host's: {e}"))
 }
@@ -257,8 +291,9 @@ log INFO firmware::control: segment 1
 cycle index=0 sense=100 solve=9000 trace=400 follow=50 sweeps=12
 cycle index=1 sense=120 solve=7000 trace=300 follow=40 sweeps=9
 point index=0 x=41200000 y=41300000
-point index=1 x=3f800000 y=bf800000
-stack used_bytes=5120 size_bytes=4190208
+point index=1 x=3f800000 y=bf800000 h=40490fdb
+digest value=952eb134a219f963 cycles=2
+stack used_bytes=5120 size_bytes=4190208 run_bytes=4000
 result reached=1 cycles=2
 ";
 
@@ -269,9 +304,14 @@ result reached=1 cycles=2
         assert_eq!(run.cycles.len(), 2);
         assert_eq!(run.cycles[0], Cycle { phases: [100, 9000, 400, 50], sweeps: 12 });
         assert_eq!(run.cycles[1].total(), 7460);
-        assert_eq!(run.points, [(0x4120_0000, 0x4130_0000), (0x3f80_0000, 0xbf80_0000)]);
+        assert_eq!(
+            run.points,
+            [(0x4120_0000, 0x4130_0000, 0), (0x3f80_0000, 0xbf80_0000, 0x4049_0fdb)]
+        );
         assert_eq!(f32::from_bits(run.points[1].1), -1.0);
+        assert_eq!(run.digest, Some((0x952e_b134_a219_f963, 2)));
         assert_eq!(run.stack_used_bytes, Some(5120));
+        assert_eq!(run.stack_run_bytes, Some(4000));
         assert_eq!(run.reached, Some(true));
         assert!(check_timing(&run).is_ok());
         assert!(check_outcome(&BoardRun { exit_code: Some(0), ..run.clone() }).is_ok());

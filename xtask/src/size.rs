@@ -100,6 +100,13 @@ pub fn check_memory(run: &BoardRun) -> Result<(), String> {
     let sizes = classify(&sections);
     let stack = run.stack_used_bytes.ok_or("the board printed no `stack` record")?;
     let ram = sizes.static_ram + stack;
+    if let Some(cycles) = run.stack_run_bytes.filter(|c| *c < stack) {
+        println!(
+            "    stack: {stack} bytes at start-up (values built on the stack before they move to \
+             their statics), {cycles} in the control cycles ({:.1} KiB RAM + stack then)",
+            (sizes.static_ram + cycles) as f64 / 1024.0
+        );
+    }
     println!(
         "    RAM   {} static + {stack} stack = {ram} bytes ({:.1} KiB) vs target {} KiB, \
          budget {} KiB: {}",

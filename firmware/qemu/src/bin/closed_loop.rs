@@ -25,7 +25,7 @@ fn main() -> ! {
     let meter = Meter::start(peripherals.SYST);
     report::calibration(&meter::calibrate(&meter));
     let reached = run(&meter);
-    report::stack(&stack::high_water());
+    report::stack(&stack::report());
     exit(reached)
 }
 
@@ -47,7 +47,7 @@ fn run(meter: &Meter) -> bool {
 /// Eq. 3 from cold, "trace" the streamline from q_s to q_p.
 mod workload {
     use super::*;
-    use ehpf_qemu::report::PhaseMeter;
+    use ehpf_qemu::report::{PhaseMeter, Profiler};
     use ehpf_qemu::static_cell::StaticCell;
     use firmware::Vec2;
     use firmware::field::{self, TraceConfig, TraceOutcome};
@@ -124,7 +124,7 @@ mod workload {
         };
         log::info!("trace: {} points, {:?}", line.points.len(), line.outcome);
         for (i, p) in (0u32..).zip(line.points.iter()) {
-            report::point(i, p.x, p.y);
+            report::point(i, p.x, p.y, 0.0);
         }
         let reached = line.outcome == TraceOutcome::Arrived;
         report::result(reached, 1);
