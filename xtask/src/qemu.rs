@@ -71,9 +71,11 @@ pub fn run(elf: &Path) -> Result<BoardRun, String> {
         })?;
     let stdout = String::from_utf8_lossy(&output.stdout);
     let stderr = String::from_utf8_lossy(&output.stderr);
-    for line in stdout.lines().filter(|l| !l.starts_with("point ")) {
+    // Per-cycle records go to the files below; everything else is shown.
+    for line in stdout.lines().filter(|l| !l.starts_with("point ") && !l.starts_with("cycle ")) {
         println!("    | {line}");
     }
+    write(&output_file(), &stdout)?;
     if !stderr.trim().is_empty() {
         eprintln!("{stderr}");
     }
@@ -205,21 +207,27 @@ pub fn check_timing(run: &BoardRun) -> Result<(), String> {
         let mean = run.cycles.iter().map(|c| c.phases[i] as f64).sum::<f64>() / n;
         println!("    {phase:<7} worst {worst:>11}  mean {mean:>13.0} instructions");
     }
-    let worst = run.cycles.iter().map(Cycle::total).max().unwrap_or(0);
+    let (worst_index, worst) =
+        run.cycles.iter().map(Cycle::total).enumerate().max_by_key(|(_, t)| *t).unwrap_or((0, 0));
+    let over = run.cycles.iter().filter(|c| c.total() > CYCLE_INSTRUCTIONS_HARD).count();
+    let over_target = run.cycles.iter().filter(|c| c.total() > CYCLE_INSTRUCTIONS_TARGET).count();
     let mean = run.cycles.iter().map(|c| c.total() as f64).sum::<f64>() / n;
     let sweeps = run.cycles.iter().map(|c| c.sweeps).max().unwrap_or(0);
     println!(
         "    cycle   worst {worst:>11}  mean {mean:>13.0} instructions; max {sweeps} SOR sweeps"
     );
     println!(
-        "    worst cycle {worst} vs target {CYCLE_INSTRUCTIONS_TARGET} and budget \
-         {CYCLE_INSTRUCTIONS_HARD}: {}",
-        verdict(worst, CYCLE_INSTRUCTIONS_TARGET, CYCLE_INSTRUCTIONS_HARD)
+        "    worst cycle (index {worst_index}) {worst} vs target {CYCLE_INSTRUCTIONS_TARGET} and \
+         budget {CYCLE_INSTRUCTIONS_HARD}: {}; {over_target} cycles over the target, {over} \
+         over the budget (all cycles in {})",
+        verdict(worst, CYCLE_INSTRUCTIONS_TARGET, CYCLE_INSTRUCTIONS_HARD),
+        output_file().display()
     );
     if worst > CYCLE_INSTRUCTIONS_HARD {
         return Err(format!(
-            "worst control cycle takes {worst} instructions, over the budget of \
-             {CYCLE_INSTRUCTIONS_HARD} (10 Hz at 168 MHz with a CPI margin of 1.5)"
+            "{over} control cycles exceed the budget of {CYCLE_INSTRUCTIONS_HARD} instructions \
+             (10 Hz at 168 MHz with a CPI margin of 1.5); the worst, cycle {worst_index}, takes \
+             {worst}"
         ));
     }
     Ok(())
@@ -228,6 +236,11 @@ pub fn check_timing(run: &BoardRun) -> Result<(), String> {
 /// Where the chip's path is written.
 pub fn path_file() -> PathBuf {
     root().join("target").join("qemu-path.txt")
+}
+
+/// Where the board's whole output is kept (every `cycle` and `point` record).
+pub fn output_file() -> PathBuf {
+    root().join("target").join("qemu-output.txt")
 }
 
 /// Where the chip's path digest is written.
@@ -336,7 +349,7 @@ result reached=1 cycles=2
         let mut run = parse(SAMPLE).unwrap();
         run.cycles[1].phases[1] = CYCLE_INSTRUCTIONS_HARD;
         let e = check_timing(&run).unwrap_err();
-        assert!(e.contains("over the budget"), "{e}");
+        assert!(e.contains("1 control cycles exceed the budget") && e.contains("cycle 1,"), "{e}");
     }
 
     #[test]

@@ -1,6 +1,9 @@
 //! The ehpf closed loop on QEMU's mps2-an386, measured.
 //!
-//! Prints the records of `ehpf_qemu::report` — the calibration of the instruction counter,
+//! Runs the firmware's `ControlLoop` with its real drivers against `hal_sim`'s no_std world on
+//! the paper's scenario (`hal_sim::sim::paper_world`, `SimSetup::paper`: 12 × 12 m room, wall
+//! from (4, 7) 6 m long and 0.5 m wide, start (10, 11, 0°), goal (2, 2), δ = 0.2 m, 16 sonars
+//! of ε = 3 m, 3 attempts, seed 1) — the same setup the host runs. Prints the records of `ehpf_qemu::report` — the calibration of the instruction counter,
 //! per-cycle instruction counts per phase, the path points as f32 bits, the stack high-water
 //! mark — and exits 0 when the goal is reached, 1 otherwise (or on a panic).
 //!
@@ -12,7 +15,7 @@
 use cortex_m_rt::entry;
 use cortex_m_semihosting::{debug, hprintln};
 use ehpf_qemu::meter::{self, Meter};
-use ehpf_qemu::report::{self, Phase};
+use ehpf_qemu::report;
 use ehpf_qemu::{logger, stack};
 
 #[entry]
@@ -24,110 +27,122 @@ fn main() -> ! {
     };
     let meter = Meter::start(peripherals.SYST);
     report::calibration(&meter::calibrate(&meter));
-    let reached = run(&meter);
+    let reached = closed::run(&meter);
     report::stack(&stack::report());
     exit(reached)
 }
 
-/// The measured run: `true` when the goal is reached.
+/// The paper's scenario, closed over `hal_sim`'s world: the firmware's `ControlLoop` with its
+/// real drivers over simulated devices, one `Simulation::step` per control cycle.
 ///
-/// Until `firmware::control::ControlLoop` exists this runs [`workload::run`], one planning
-/// cycle of the numeric core on a fixed grid. The wiring of the loop replaces this body (see
-/// the README, "Wiring the control loop").
-fn run(meter: &Meter) -> bool {
-    workload::run(meter)
-}
-
-/// One planning cycle of the numeric core on a 64 × 64 grid, measured phase by phase.
-///
-/// The robot (q_s) sits at the grid centre; the sensed region is the disc of the sonar range
-/// ε = 3 m around it; a 3 m wall 1.2 m ahead, from 1 m left to 2 m right (inflated by δ =
-/// 0.2 m), stands between it and the sink q_p 2.5 m ahead, so the streamline goes round its
-/// left end. "sense" is the rasterisation, "solve" the SOR/multigrid solve of
-/// Eq. 3 from cold, "trace" the streamline from q_s to q_p.
-mod workload {
+/// Where things live: the simulation (the firmware's `ControlLoop` and its drivers) in `.bss`,
+/// counted as the firmware's RAM; the world and the simulated devices' core in `.sim`, apart.
+mod closed {
     use super::*;
-    use ehpf_qemu::report::{PhaseMeter, Profiler};
+    use core::cell::RefCell;
+    use ehpf_qemu::report::PhaseMeter;
     use ehpf_qemu::static_cell::StaticCell;
-    use firmware::Vec2;
-    use firmware::field::{self, TraceConfig, TraceOutcome};
-    use firmware::grid::{CellKind, DEFAULT_CELL_M, GridError, LocalGrid};
-    use firmware::solver::{Solver, SolverConfig, Start};
+    use firmware::control::ControlLoop;
+    use hal_sim::devices::SimCore;
+    use hal_sim::sim::{
+        AttemptEnd, AttemptSummary, CycleRecord, Observer, PathDigest, SimError, SimSetup,
+        Simulation, paper_world,
+    };
+    use hal_sim::world::{World, WorldError};
 
     /// Grid side, cells (DESIGN's 64 × 64 local grid).
     const SIDE: usize = 64;
-    /// Most points of one traced segment.
-    const MAX_POINTS: usize = 512;
-    /// Sonar range ε, metres.
-    const RANGE_M: f32 = 3.0;
-    /// Robot radius δ, metres.
-    const DELTA_M: f32 = 0.2;
 
-    type Grid = LocalGrid<SIDE, SIDE>;
+    type Sim = Simulation<'static, 'static, 'static, SIDE, SIDE>;
 
-    /// The firmware's large state, in `.bss` (counted as static RAM, not stack).
-    static GRID: StaticCell<Result<Grid, GridError>> = StaticCell::new();
-    static SOLVER: StaticCell<Solver<SIDE, SIDE>> = StaticCell::new();
+    #[unsafe(link_section = ".sim")]
+    static WORLD: StaticCell<Result<World<'static>, WorldError>> = StaticCell::new();
+    #[unsafe(link_section = ".sim")]
+    static CORE: StaticCell<RefCell<SimCore<'static, 'static>>> = StaticCell::new();
+    static SIM: StaticCell<Result<Sim, SimError>> = StaticCell::new();
 
+    /// Builds the world, the simulated devices and the simulation in their statics.
+    ///
+    /// Not inlined: the values are built on the stack before they move into the statics, and
+    /// that space must be given back before the control cycles run, or their stack would start
+    /// below it.
+    #[inline(never)]
+    fn start() -> Option<&'static mut Sim> {
+        let setup = SimSetup::paper();
+        let Some(Ok(world)) = WORLD.init_with(paper_world) else {
+            hprintln!("closed_loop: the paper world could not be built");
+            return None;
+        };
+        let world: &'static World<'static> = world;
+        let core: &'static RefCell<SimCore<'static, 'static>> =
+            CORE.init_with(|| RefCell::new(setup.core(world)))?;
+        match SIM.init_with(|| Simulation::new(core, &setup))? {
+            Ok(sim) => Some(sim),
+            Err(e) => {
+                hprintln!("closed_loop: the simulation could not start: {}", e);
+                None
+            }
+        }
+    }
+
+    /// Prints each cycle's pose (the path, bit for bit) and keeps the path digest.
+    struct Chip {
+        digest: PathDigest,
+        points: u32,
+        /// SOR sweeps of the last step.
+        sweeps: u32,
+    }
+
+    impl Observer<SIDE, SIDE> for Chip {
+        fn on_cycle(&mut self, record: &CycleRecord, control: &ControlLoop<SIDE, SIDE>) {
+            Observer::<SIDE, SIDE>::on_cycle(&mut self.digest, record, control);
+            self.sweeps = record.report.sweeps;
+            let p = record.pose.position;
+            report::point(self.points, p.x, p.y, record.pose.heading_rad);
+            self.points += 1;
+        }
+
+        fn on_attempt_end(&mut self, summary: &AttemptSummary, control: &ControlLoop<SIDE, SIDE>) {
+            Observer::<SIDE, SIDE>::on_attempt_end(&mut self.digest, summary, control);
+            log::info!(
+                "attempt {} ended {} after {} cycles",
+                summary.attempt,
+                summary.end.map_or("running", AttemptEnd::as_str),
+                summary.cycles
+            );
+        }
+    }
+
+    /// Runs every attempt; `true` when the last one reached the goal.
     pub fn run(meter: &Meter) -> bool {
-        let (Some(Ok(grid)), Some(solver)) =
-            (GRID.init_with(|| Grid::new(DEFAULT_CELL_M)), SOLVER.init_with(Solver::new))
-        else {
-            hprintln!("closed_loop: the grid or solver could not be made");
-            return false;
-        };
-        let source = Vec2::new(0.0, 0.0);
-        let sink = Vec2::new(0.0, 2.5);
-        let mut phases = PhaseMeter::new(meter);
-
-        phases.enter(Phase::Sense);
-        grid.mark_sector(source, RANGE_M, 0.0, core::f32::consts::TAU, CellKind::Free, None);
-        grid.mark_segment(Vec2::new(-1.0, 1.2), Vec2::new(2.0, 1.2), CellKind::Obstacle);
-        grid.inflate_obstacles(DELTA_M);
-        let q_s = grid.cell_at(source).map(|c| grid.place_source(c));
-        let q_p = grid.cell_at(sink).map(|c| grid.place_sink(c));
-
-        phases.enter(Phase::Solve);
-        let solved = solver.solve(grid, &SolverConfig::default(), Start::Cold);
-
-        phases.enter(Phase::Trace);
-        let line =
-            field::trace::<SIDE, SIDE, MAX_POINTS>(grid, source, sink, &TraceConfig::default());
-        let mut counts = phases.finish();
-
-        if !matches!((q_s, q_p), (Some(Ok(())), Some(Ok(())))) {
-            hprintln!("closed_loop: could not place q_s or q_p");
-            return false;
-        }
-        let solved = match solved {
-            Ok(report) => report,
-            Err(e) => {
-                hprintln!("closed_loop: solve failed: {}", e);
-                return false;
-            }
-        };
-        counts.sweeps = solved.sweeps;
-        report::cycle(0, &counts);
-        // f32 bits, not `{:e}`: float formatting would add ~15 KiB of flash to the board.
+        let Some(sim) = start() else { return false };
         log::info!(
-            "solve: {} sweeps, residual bits {:08x}, converged {}",
-            solved.sweeps,
-            solved.residual.to_bits(),
-            solved.converged
+            "sizes: ControlLoop {} B, Simulation {} B, World {} B, SimCore {} B",
+            core::mem::size_of::<ControlLoop<SIDE, SIDE>>(),
+            core::mem::size_of::<Sim>(),
+            core::mem::size_of::<World<'static>>(),
+            core::mem::size_of::<SimCore<'static, 'static>>()
         );
-        let line = match line {
-            Ok(line) => line,
-            Err(e) => {
-                hprintln!("closed_loop: trace failed: {}", e);
-                return false;
+        stack::end_of_start_up();
+        let mut chip = Chip { digest: PathDigest::new(), points: 0, sweeps: 0 };
+        let mut phases = PhaseMeter::new(meter);
+        let mut index = 0u32;
+        // `step` is bounded by the run's own limits; `max_cycles` bounds this loop too.
+        for _ in 0..sim.max_cycles() {
+            let going = sim.step(&mut chip, &mut phases);
+            let mut counts = phases.finish();
+            counts.sweeps = core::mem::take(&mut chip.sweeps);
+            report::cycle(index, &counts);
+            index += 1;
+            if !going {
+                break;
             }
-        };
-        log::info!("trace: {} points, {:?}", line.points.len(), line.outcome);
-        for (i, p) in (0u32..).zip(line.points.iter()) {
-            report::point(i, p.x, p.y, 0.0);
         }
-        let reached = line.outcome == TraceOutcome::Arrived;
-        report::result(reached, 1);
+        let summary = sim.summary();
+        report::digest(chip.digest.value(), chip.digest.cycles());
+        log::info!("run: {} attempts, ended {}", summary.attempts, summary.end.as_str());
+        let reached = summary.end == AttemptEnd::Reached;
+        report::result(reached, index);
         reached
     }
 }

@@ -1,18 +1,18 @@
-//! Link-time proof that the firmware's code paths contain no reachable panic.
+//! Link-time proof that the firmware's control cycle contains no reachable panic.
 //!
 //! Built as `cargo build --release --bin no_panic --features panic-never` (run by
 //! `cargo xtask no-panic`). `panic-never`'s panic handler calls a symbol that does not exist,
 //! so the link fails if any panic path is still reachable after optimisation. With only
 //! `--features no-log` it links with a plain panic handler instead, so the panic call sites
-//! that survive can be found in the ELF. Every input comes
-//! from a volatile read and every result goes to a volatile write, so the optimiser can neither
-//! fold the calls into constants nor drop them. Logging is compiled out (`log/max_level_off`)
-//! so that `core::fmt`'s own internals are not what is tested.
+//! that survive can be found in the ELF.
 //!
-//! What it links: the numeric core (grid rasterisation and inflation, the solver, the
-//! streamline tracer) and geometry. When `firmware::control::ControlLoop` lands, its `step`
-//! replaces the body of [`cycle`], with the drivers over buses whose answers are volatile
-//! reads, and so covers everything a control cycle runs.
+//! What it links: `ControlLoop::new`, `step_profiled` (sensing, planning, the solver, the
+//! tracer, path memory and improvement, the follower) and `begin_attempt`, with the real
+//! drivers — the SRF08 `SonarRing` and two `HBridge`s in `DiffDriveMotors` behind
+//! `MotorDrive` — over an I2C bus, PWM channels and pins whose every answer (data, errors) is
+//! a volatile read, as is the pose and the time. The optimiser can neither fold any of it into
+//! constants nor drop it, since the results go to volatile writes. Logging is compiled out
+//! (`log/max_level_off`) so that `core::fmt`'s own internals are not what is tested.
 //!
 //! Debug builds keep every overflow and bounds check, so this is meaningful in release only.
 #![no_std]
@@ -20,10 +20,15 @@
 
 use core::ptr::{read_volatile, write_volatile};
 use cortex_m_rt::entry;
-use firmware::Vec2;
-use firmware::field::{self, TraceConfig};
-use firmware::grid::{CellKind, LocalGrid};
-use firmware::solver::{Solver, SolverConfig, Start};
+use embedded_hal::digital::{self, OutputPin};
+use embedded_hal::i2c::{self, I2c, Operation};
+use embedded_hal::pwm::{self, SetDutyCycle};
+use firmware::config::{Config, MAX_SONARS};
+use firmware::control::{ControlLoop, Hardware, MotorDrive, PoseSource, Status};
+use firmware::drivers::motor::{DiffDriveMotors, HBridge};
+use firmware::drivers::sonar::{SonarConfig, SonarRing};
+use firmware::geometry::{Pose, Vec2};
+
 #[cfg(feature = "panic-never")]
 use panic_never as _;
 
@@ -34,79 +39,130 @@ fn panic(_: &core::panic::PanicInfo) -> ! {
     cortex_m::asm::udf()
 }
 
-/// Grid side, cells: the size the board runs.
-const SIDE: usize = 64;
 /// Inputs the optimiser cannot know.
-const INPUTS: usize = 12;
+const INPUTS: usize = 16;
 
 static mut INPUT: [u32; INPUTS] = [0; INPUTS];
 static mut OUTPUT: [u32; 4] = [0; 4];
 
 /// The `i`-th input (taken modulo [`INPUTS`]).
-fn input_u32(i: usize) -> u32 {
+fn input(i: usize) -> u32 {
     // SAFETY: a volatile read of a static only this single-threaded program touches; the index
     // is reduced into range first.
     unsafe { read_volatile((&raw const INPUT).cast::<u32>().wrapping_add(i % INPUTS)) }
 }
 
 /// The `i`-th input as an f32 (any bits: NaN and infinities included).
-fn input(i: usize) -> f32 {
-    f32::from_bits(input_u32(i))
+fn input_f32(i: usize) -> f32 {
+    f32::from_bits(input(i))
 }
 
 fn output(i: usize, value: u32) {
-    // SAFETY: as in `input_u32`.
+    // SAFETY: as in `input`.
     unsafe { write_volatile((&raw mut OUTPUT).cast::<u32>().wrapping_add(i % 4), value) }
 }
 
-fn point(i: usize) -> Vec2 {
-    Vec2::new(input(i), input(i + 1))
+/// An I2C bus whose reads return unknown bytes and whose every transaction may fail.
+struct Bus;
+
+impl i2c::ErrorType for Bus {
+    type Error = i2c::ErrorKind;
 }
 
-/// One planning cycle of the numeric core on arbitrary inputs.
-fn cycle(grid: &mut LocalGrid<SIDE, SIDE>, solver: &mut Solver<SIDE, SIDE>) {
-    grid.recentre(point(0));
-    grid.mark_sector(point(0), input(2), input(3), input(4), CellKind::Free, None);
-    grid.mark_arc(point(0), input(5), input(3), input(4), CellKind::Obstacle);
-    grid.mark_segment(point(6), point(8), CellKind::Obstacle);
-    grid.inflate_obstacles(input(10));
-    if let Some(c) = grid.cell_at(point(0)) {
-        let _ = grid.place_source(c);
+impl I2c for Bus {
+    fn transaction(&mut self, address: u8, ops: &mut [Operation<'_>]) -> Result<(), Self::Error> {
+        output(0, u32::from(address));
+        for (k, op) in ops.iter_mut().enumerate() {
+            match op {
+                Operation::Read(buf) => {
+                    for (j, b) in buf.iter_mut().enumerate() {
+                        *b = input(k + j) as u8;
+                    }
+                }
+                Operation::Write(bytes) => output(1, bytes.iter().map(|b| u32::from(*b)).sum()),
+            }
+        }
+        if input(2) & 1 == 0 { Ok(()) } else { Err(i2c::ErrorKind::Other) }
     }
-    if let Some(c) = grid.cell_at(point(8)) {
-        let _ = grid.place_sink(c);
+}
+
+/// A PWM channel with an unknown maximum duty that may refuse.
+struct Pwm;
+
+impl pwm::ErrorType for Pwm {
+    type Error = pwm::ErrorKind;
+}
+
+impl SetDutyCycle for Pwm {
+    fn max_duty_cycle(&self) -> u16 {
+        input(3) as u16
     }
-    let cfg = SolverConfig { omega: input(11), max_sweeps: input_u32(1), tolerance: input(2) };
-    let start = if input_u32(3) & 1 == 0 { Start::Cold } else { Start::Warm };
-    if let Ok(report) = solver.solve(grid, &cfg, start) {
-        output(0, report.sweeps);
-        output(1, report.residual.to_bits());
+
+    fn set_duty_cycle(&mut self, duty: u16) -> Result<(), Self::Error> {
+        output(2, u32::from(duty));
+        if input(4) & 1 == 0 { Ok(()) } else { Err(pwm::ErrorKind::Other) }
     }
-    let tcfg = TraceConfig {
-        step_m: input(4),
-        max_steps: input_u32(5) as u16,
-        min_gradient: input(6),
-        arrive_m: input(7),
-    };
-    if let Ok(line) = field::trace::<SIDE, SIDE, 512>(grid, point(0), point(8), &tcfg) {
-        let last = line.points.last().copied().unwrap_or(Vec2::zeros());
-        output(2, last.x.to_bits() ^ last.y.to_bits());
-        output(3, line.outcome as u32);
+}
+
+/// A direction pin that may refuse.
+struct Pin;
+
+impl digital::ErrorType for Pin {
+    type Error = digital::ErrorKind;
+}
+
+impl OutputPin for Pin {
+    fn set_low(&mut self) -> Result<(), Self::Error> {
+        if input(5) & 1 == 0 { Ok(()) } else { Err(digital::ErrorKind::Other) }
     }
-    output(2, firmware::geometry::wrap_angle(input(9)).to_bits());
-    output(3, firmware::geometry::distance(point(0), point(6)).to_bits());
+
+    fn set_high(&mut self) -> Result<(), Self::Error> {
+        if input(6) & 1 == 0 { Ok(()) } else { Err(digital::ErrorKind::Other) }
+    }
+}
+
+/// A pose source of unknown poses.
+struct Odometry;
+
+impl PoseSource for Odometry {
+    fn pose(&mut self) -> Pose {
+        Pose::new(input_f32(7), input_f32(8), input_f32(9))
+    }
+}
+
+/// Stops here: nothing to run when a driver cannot start.
+fn halt() -> ! {
+    loop {
+        cortex_m::asm::wfi();
+    }
 }
 
 #[entry]
 fn main() -> ! {
-    let mut grid = match LocalGrid::<SIDE, SIDE>::new(input(0)) {
-        Ok(grid) => grid,
-        Err(_) => loop {
-            cortex_m::asm::wfi();
-        },
+    let cfg = Config::default();
+    let goal = Vec2::new(input_f32(10), input_f32(11));
+    let Ok(mut control) = ControlLoop::<64, 64>::new(cfg, goal) else { halt() };
+    let ring_cfg = SonarConfig {
+        max_range_m: cfg.sonar_range_m,
+        groups: cfg.sonar_groups,
+        ..SonarConfig::default()
     };
-    let mut solver = Solver::<SIDE, SIDE>::new();
+    let Ok(ring) = SonarRing::<Bus, MAX_SONARS>::new(Bus, ring_cfg) else { halt() };
+    let (Ok(left), Ok(right)) = (HBridge::new(Pwm, Pin, Pin), HBridge::new(Pwm, Pin, Pin)) else {
+        halt()
+    };
+    let drive = MotorDrive::new(DiffDriveMotors::new(left, right), cfg.max_wheel_speed_mps);
+    let mut hw = Hardware { ranger: ring, drive, pose: Odometry };
     loop {
-        cycle(&mut grid, &mut solver);
+        let now_us = u64::from(input(12)) << 32 | u64::from(input(13));
+        match control.step_profiled(now_us, &mut hw, &mut ()) {
+            Ok(report) => {
+                output(3, report.sweeps ^ report.left_mps.to_bits() ^ report.right_mps.to_bits());
+                if report.status == Status::Reached && input(14) & 1 == 0 {
+                    let _ = control.begin_attempt(now_us);
+                }
+            }
+            Err(_) => output(3, 0),
+        }
     }
 }
