@@ -67,6 +67,9 @@ pub struct Config {
     pub too_close_factor: f32,
     /// Step 4 places q_p this × δ beyond the end of the wall (2.0).
     pub wall_offset_factor: f32,
+    /// Step 4 along a wall: the target beyond the sensed end is pushed along the wall until
+    /// it lies at least this far from q_s, metres (1.5).
+    pub wall_step_m: f32,
     /// Step 2a: the wall case needs S_k = 1 for every transducer whose axis lies within this
     /// of the line of sight, radians (50°: for 16 transducers, those at 0, ±22.5° and ±45°).
     pub wall_half_angle_rad: f32,
@@ -101,11 +104,11 @@ pub struct Config {
     /// Plans without getting `progress_m` nearer the goal before the planner counts as stuck
     /// and switches side (8).
     pub no_progress_plans: u32,
-    /// Plans without progress after which the goal is unreachable (40).
+    /// Plans without progress after which the goal is unreachable (30).
     pub give_up_plans: u32,
-    /// Most plans in one attempt before the goal is unreachable (400).
+    /// Most plans in one attempt before the goal is unreachable (150).
     pub max_plans: u32,
-    /// Getting this much nearer the goal than ever before counts as progress, metres (0.25).
+    /// Getting this much nearer the goal than ever before counts as progress, metres (0.5).
     pub progress_m: f32,
     /// Size of the coarse cells of the visited set, metres (0.8).
     pub visit_cell_m: f32,
@@ -135,6 +138,7 @@ impl Default for Config {
             waypoint_tolerance_m: 0.3,
             too_close_factor: 1.5,
             wall_offset_factor: 2.0,
+            wall_step_m: 1.5,
             wall_half_angle_rad: 50.0 * PI / 180.0,
             sharp_turn_rad: 45.0 * PI / 180.0,
             loop_lambda_m: 0.5,
@@ -150,9 +154,9 @@ impl Default for Config {
             path_spacing_m: 0.15,
             corridor_half_width_m: 0.15,
             no_progress_plans: 8,
-            give_up_plans: 40,
-            max_plans: 400,
-            progress_m: 0.25,
+            give_up_plans: 30,
+            max_plans: 150,
+            progress_m: 0.5,
             visit_cell_m: 0.8,
             visit_penalty_m: 1.5,
             max_follow_cycles: 300,
@@ -198,6 +202,8 @@ pub enum ConfigError {
     TooCloseFactor,
     /// `wall_offset_factor` is not finite and ≥ 0.
     WallOffsetFactor,
+    /// `wall_step_m` is not finite and ≥ 0.
+    WallStep,
     /// `wall_half_angle_rad` is not in (0, π].
     WallHalfAngle,
     /// `sharp_turn_rad` is not in (0, π).
@@ -263,6 +269,7 @@ impl ConfigError {
             Self::WaypointTolerance => "waypoint_tolerance_m",
             Self::TooCloseFactor => "too_close_factor",
             Self::WallOffsetFactor => "wall_offset_factor",
+            Self::WallStep => "wall_step_m",
             Self::WallHalfAngle => "wall_half_angle_rad",
             Self::SharpTurn => "sharp_turn_rad",
             Self::LoopLambda => "loop_lambda_m",
@@ -355,6 +362,7 @@ impl Config {
         check(positive(self.waypoint_tolerance_m), E::WaypointTolerance)?;
         check(positive(self.too_close_factor), E::TooCloseFactor)?;
         check(non_negative(self.wall_offset_factor), E::WallOffsetFactor)?;
+        check(non_negative(self.wall_step_m), E::WallStep)?;
         check(
             positive(self.wall_half_angle_rad) && self.wall_half_angle_rad <= PI,
             E::WallHalfAngle,
@@ -435,6 +443,7 @@ mod tests {
             (|c| c.waypoint_tolerance_m = 0.0, ConfigError::WaypointTolerance),
             (|c| c.too_close_factor = 0.0, ConfigError::TooCloseFactor),
             (|c| c.wall_offset_factor = -1.0, ConfigError::WallOffsetFactor),
+            (|c| c.wall_step_m = -1.0, ConfigError::WallStep),
             (|c| c.wall_half_angle_rad = 0.0, ConfigError::WallHalfAngle),
             (|c| c.sharp_turn_rad = 0.0, ConfigError::SharpTurn),
             (|c| c.loop_lambda_m = 0.0, ConfigError::LoopLambda),

@@ -506,8 +506,10 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
             let since =
                 now_us.saturating_sub(2 * self.cfg.period_us() * self.scan_groups(hw) as u64);
             let radius = self.cfg.too_close_factor * self.cfg.robot_radius_m;
-            let half_width = self.cfg.robot_radius_m;
-            if self.scan.too_close(pose, radius, half_width, since) {
+            let body = self.cfg.robot_radius_m + 0.5 * self.cfg.clearance_margin_m;
+            let ahead =
+                self.view.as_ref().and_then(|v| v.points.get(self.follow.index..)).unwrap_or(&[]);
+            if self.scan.threat(pose, ahead, radius, body, since) {
                 log::warn!(
                     "too close at ({:.2}, {:.2}): stop, q_p = here, sense again",
                     pose.position.x,
@@ -1343,8 +1345,9 @@ mod tests {
                 let len: f32 =
                     v.map_or(0.0, |v| v.points.windows(2).map(|w| distance(w[0], w[1])).sum());
                 std::println!(
-                    "{i} {:?} len {len:.2} pose {:?} plan {:?}",
+                    "{i} {:?} np={} len {len:.2} pose {:?} plan {:?}",
                     r.event,
+                    lp.planner.plans_without_progress(),
                     world.borrow().pose,
                     v.map(|v| (
                         v.index,
@@ -1362,7 +1365,16 @@ mod tests {
             if r.event == Event::TooClose {
                 out.too_close += 1;
             }
+            let before = world.borrow().collisions;
             world.borrow_mut().advance(lp.config().period_s());
+            if before == 0 && world.borrow().collisions > 0 && std::env::var("EHPF_TRACE").is_ok() {
+                std::println!(
+                    "FIRST COLLISION at cycle {i}, pose {:?}, wheels {:?}",
+                    world.borrow().pose,
+                    world.borrow().wheels
+                );
+                dump(lp);
+            }
             let p = world.borrow().pose.position;
             out.path_m += distance(p, last);
             last = p;
@@ -1508,6 +1520,30 @@ mod tests {
         (walls, start, goal)
     }
 
+    /// Config::default() with EHPF_CFG="field=value,..." overrides (f32 and u32 fields).
+    fn env_config() -> Config {
+        let mut c = Config::default();
+        for kv in std::env::var("EHPF_CFG").unwrap_or_default().split(',').filter(|s| !s.is_empty())
+        {
+            let (k, v) = kv.split_once('=').unwrap();
+            let f: f32 = v.parse().unwrap();
+            match k {
+                "visit_cell_m" => c.visit_cell_m = f,
+                "visit_penalty_m" => c.visit_penalty_m = f,
+                "no_progress_plans" => c.no_progress_plans = f as u32,
+                "give_up_plans" => c.give_up_plans = f as u32,
+                "clearance_margin_m" => c.clearance_margin_m = f,
+                "wall_half_angle_deg" => c.wall_half_angle_rad = f.to_radians(),
+                "lookahead_m" => c.lookahead_m = f,
+                "min_segment_m" => c.min_segment_m = f,
+                "progress_m" => c.progress_m = f,
+                "wall_step_m" => c.wall_step_m = f,
+                other => panic!("unknown EHPF_CFG field {other}"),
+            }
+        }
+        c
+    }
+
     /// EHPF_SWEEP=name,...: each scenario from EHPF_VARIANTS (default 6) perturbed starts,
     /// summarised: how many ended as expected, mean path and time.
     #[test]
@@ -1516,7 +1552,7 @@ mod tests {
         let n: u32 = std::env::var("EHPF_VARIANTS").ok().and_then(|a| a.parse().ok()).unwrap_or(6);
         let mut total_ok = 0;
         for name in names.split(',') {
-            let cfg = Config::default();
+            let cfg = env_config();
             let (mut ok, mut path, mut time, mut coll) = (0, 0.0, 0.0, 0);
             let mut statuses = Vec::new();
             for v in 0..n {
@@ -1531,7 +1567,14 @@ mod tests {
                 if r.status == want {
                     ok += 1;
                 }
-                statuses.push(r.status);
+                statuses.push((r.status, r.collisions));
+                if r.collisions > 0 {
+                    std::println!(
+                        "COLLISION {name} variant {v}: {} (min clearance {:.3})",
+                        r.collisions,
+                        r.min_clearance
+                    );
+                }
                 path += r.path_m;
                 time += r.cycles as f32 * cfg.period_s();
                 coll += r.collisions;
@@ -1551,8 +1594,13 @@ mod tests {
     fn scenarios_from_env() {
         let Ok(names) = std::env::var("EHPF_SCENARIOS") else { return };
         for name in names.split(',') {
-            let cfg = Config::default();
-            let (walls, start, goal) = scenario(name);
+            let cfg = env_config();
+            let (walls, mut start, goal) = scenario(name);
+            if let Some(v) = std::env::var("EHPF_VARIANT").ok().and_then(|v| v.parse::<u32>().ok())
+            {
+                start.position += Vec2::new(0.07 * v as f32 - 0.2, 0.05 * (v % 3) as f32 - 0.05);
+                start.heading_rad = wrap_angle(start.heading_rad + 0.7 * v as f32);
+            }
             let world = core::cell::RefCell::new(World::new(cfg, walls, start));
             let mut lp = ControlLoop::<64, 64>::new(cfg, goal).unwrap();
             let attempts: u32 =

@@ -82,7 +82,7 @@ pub const MAX_FILL_PASSES: usize = 32;
 pub const MAX_RAY_STEPS: usize = 512;
 
 /// Entries of the visited set of coarse cells.
-pub const MAX_VISITED: usize = 64;
+pub const MAX_VISITED: usize = 96;
 
 /// Points one traced segment can hold.
 pub const STREAMLINE_POINTS: usize = 160;
@@ -188,8 +188,6 @@ pub struct PlanView {
 /// Row bit masks over the grid (bit `col` of word `row`): what the planner knows of Ω_s.
 #[derive(Clone, Debug)]
 pub struct Masks<const H: usize> {
-    /// Free before inflation: some beam saw it free.
-    sensed: [u64; H],
     /// Reachable from q_s over free cells.
     reach: [u64; H],
     /// Reachable and at least δ + margin from unknown space.
@@ -198,6 +196,8 @@ pub struct Masks<const H: usize> {
     band: [u64; H],
     /// Cells seen free by earlier scans, carried from grid to grid.
     seen: [u64; H],
+    /// Cells seen as obstacles by earlier scans and never seen free.
+    blocked: [u64; H],
     /// World-lattice index of cell (0, 0) of `seen`.
     seen_origin: Option<(i32, i32)>,
 }
@@ -256,25 +256,29 @@ impl<const H: usize> Masks<H> {
     /// Empty masks.
     pub const fn new() -> Self {
         Self {
-            sensed: [0; H],
             reach: [0; H],
             interior: [0; H],
             band: [0; H],
             seen: [0; H],
+            blocked: [0; H],
             seen_origin: None,
         }
     }
 
-    /// Forgets what earlier scans saw free.
+    /// Forgets what earlier scans saw.
     pub fn forget(&mut self) {
         self.seen = [0; H];
+        self.blocked = [0; H];
         self.seen_origin = None;
     }
 
-    /// Carries the cells seen free by earlier scans onto a freshly drawn `grid` (moving them
-    /// to its lattice position): those that now read obstacle (another cone's smeared arc)
-    /// or unknown become free again; then adds this scan's free cells. Returns the cells
-    /// restored. A grid on another lattice (not drawn by [`draw`]) forgets everything.
+    /// Carries what earlier scans saw onto a freshly drawn `grid` (moving it to the grid's
+    /// lattice position): cells seen free before that now read obstacle (another cone's
+    /// smeared arc) or unknown become free; cells seen as obstacles before that now read
+    /// unknown (out of view, or in the blind zone next to the body) become obstacles. Free
+    /// wins: a cone's free claim is certain, an arc only says "somewhere on here". Then adds
+    /// this scan's free and obstacle cells. Returns the cells changed. A grid on another
+    /// lattice (not drawn by [`draw`]) forgets everything first.
     pub fn remember<const W: usize>(&mut self, grid: &mut LocalGrid<W, H>) -> usize {
         const { assert!(W <= 64, "fix: the planner's row masks hold at most 64 grid columns") };
         let cell = grid.cell_m();
@@ -289,38 +293,42 @@ impl<const H: usize> Masks<H> {
         let full = full_row::<W>();
         if let Some((px, py)) = self.seen_origin {
             let (dx, dy) = (ox - px, oy - py);
-            let old = self.seen;
-            for (row, w) in self.seen.iter_mut().enumerate() {
-                let src = i64::from(dy) + row as i64;
-                let word = if (0..H as i64).contains(&src) {
-                    old.get(src as usize).copied().unwrap_or(0)
-                } else {
-                    0
-                };
-                *w = match dx {
-                    d if d >= 64 || d <= -64 => 0,
-                    d if d >= 0 => word >> d,
-                    d => word << (-d),
-                } & full;
-            }
+            shift::<H>(&mut self.seen, dx, dy, full);
+            shift::<H>(&mut self.blocked, dx, dy, full);
+        } else {
+            self.seen = [0; H];
+            self.blocked = [0; H];
         }
         self.seen_origin = Some((ox, oy));
-        let mut restored = 0;
-        for (row, w) in self.seen.iter_mut().enumerate() {
-            let mut bits = *w;
-            while bits != 0 {
-                let col = bits.trailing_zeros() as usize;
-                bits &= bits - 1;
-                if let Some(c) = grid.cell(col, row) {
-                    if matches!(grid.kind(c), CellKind::Obstacle | CellKind::Unknown) {
-                        grid.set_kind(c, CellKind::Free);
-                        restored += 1;
+        let mut changed = 0;
+        for row in 0..H {
+            let (free, blocked) =
+                (word(&self.seen, row), word(&self.blocked, row) & !word(&self.seen, row));
+            for (bits, kind) in [(free, CellKind::Free), (blocked, CellKind::Obstacle)] {
+                let mut bits = bits;
+                while bits != 0 {
+                    let col = bits.trailing_zeros() as usize;
+                    bits &= bits - 1;
+                    let Some(c) = grid.cell(col, row) else { continue };
+                    let now = grid.kind(c);
+                    let change = match kind {
+                        CellKind::Free => matches!(now, CellKind::Obstacle | CellKind::Unknown),
+                        _ => now == CellKind::Unknown,
+                    };
+                    if change {
+                        grid.set_kind(c, kind);
+                        changed += 1;
                     }
                 }
             }
-            *w |= kind_word(grid, row, CellKind::Free);
+            let free_now = kind_word(grid, row, CellKind::Free);
+            let blocked_now = kind_word(grid, row, CellKind::Obstacle);
+            if let (Some(f), Some(b)) = (self.seen.get_mut(row), self.blocked.get_mut(row)) {
+                *f |= free_now;
+                *b = (*b | blocked_now) & !*f;
+            }
         }
-        restored
+        changed
     }
 
     /// Whether `c` is reachable from q_s.
@@ -338,9 +346,9 @@ impl<const H: usize> Masks<H> {
         bit(&self.band, c)
     }
 
-    /// Whether some beam saw `c` free (before inflation).
+    /// Whether some beam saw `c` free, now or earlier (before inflation).
     pub fn is_sensed(&self, c: Cell) -> bool {
-        bit(&self.sensed, c)
+        bit(&self.seen, c)
     }
 
     /// Reachable cells.
@@ -351,14 +359,6 @@ impl<const H: usize> Masks<H> {
     /// Band cells.
     pub fn band_count(&self) -> u32 {
         self.band.iter().map(|w| w.count_ones()).sum()
-    }
-
-    /// Records the free cells of `grid` as sensed (call between drawing and inflating).
-    pub fn capture_sensed<const W: usize>(&mut self, grid: &LocalGrid<W, H>) {
-        const { assert!(W <= 64, "fix: the planner's row masks hold at most 64 grid columns") };
-        for (row, w) in self.sensed.iter_mut().enumerate() {
-            *w = kind_word(grid, row, CellKind::Free);
-        }
     }
 
     /// Flood-fills the free cells of `grid` from `seed` into the reach mask, then derives the
@@ -444,6 +444,25 @@ impl<const H: usize> Masks<H> {
             })
             .filter_map(|(col, row)| grid.cell(col, row))
         })
+    }
+}
+
+/// Moves row masks by (`dx`, `dy`) cells: what was at (col, row) goes to
+/// (col − dx, row − dy); what leaves the grid is dropped.
+fn shift<const H: usize>(m: &mut [u64; H], dx: i32, dy: i32, full: u64) {
+    let old = *m;
+    for (row, w) in m.iter_mut().enumerate() {
+        let src = i64::from(dy) + row as i64;
+        let word = if (0..H as i64).contains(&src) {
+            old.get(src as usize).copied().unwrap_or(0)
+        } else {
+            0
+        };
+        *w = match dx {
+            d if !(-63..=63).contains(&d) => 0,
+            d if d >= 0 => word >> d,
+            d => word << (-d),
+        } & full;
     }
 }
 
@@ -537,6 +556,24 @@ impl Visited {
         self.cells.iter().find(|e| e.key == key).map_or(0, |e| e.count)
     }
 
+    /// Whether the segment `from`–`to`, past the coarse cells around `from`, crosses a
+    /// visited coarse cell: the robot has already been that way.
+    pub fn crossed(&self, from: Vec2, to: Vec2, size_m: f32) -> bool {
+        let len = distance(from, to);
+        let step = 0.5 * size_m;
+        let steps = libm::ceilf(len / step);
+        let steps = if steps.is_finite() { (steps as usize).min(MAX_RAY_STEPS) } else { 0 };
+        let home = Self::key(from, size_m);
+        let near_home = |k: (i16, i16)| {
+            (i32::from(k.0) - i32::from(home.0)).abs() <= 1
+                && (i32::from(k.1) - i32::from(home.1)).abs() <= 1
+        };
+        (1..=steps).any(|i| {
+            let p = from + (to - from) * ((i as f32 * step).min(len) / len.max(1e-6));
+            !near_home(Self::key(p, size_m)) && self.visits(p, size_m) > 0
+        })
+    }
+
     /// Whether `a` and `b` lie in the same coarse cell.
     pub fn same_cell(a: Vec2, b: Vec2, size_m: f32) -> bool {
         Self::key(a, size_m) == Self::key(b, size_m)
@@ -585,6 +622,7 @@ pub struct Planner {
     since_progress: u32,
     since_flip: u32,
     revisiting: bool,
+    exhausted: u32,
     enclosed: u32,
 }
 
@@ -605,6 +643,7 @@ impl Planner {
             since_progress: 0,
             since_flip: 0,
             revisiting: false,
+            exhausted: 0,
             enclosed: 0,
         }
     }
@@ -618,6 +657,7 @@ impl Planner {
     pub fn reset_progress(&mut self) {
         self.best_m = f32::INFINITY;
         self.since_progress = 0;
+        self.exhausted = 0;
         self.wall_side = None;
     }
 
@@ -676,7 +716,6 @@ impl Planner {
         for inflation in [full, 0.5 * (full + cfg.robot_radius_m), 0.5 * cfg.robot_radius_m] {
             report = draw(scan, q_s, cfg.robot_radius_m, grid);
             masks.remember(grid);
-            masks.capture_sensed(grid);
             finish(grid, q_s, inflation, &mut report);
             let Some(seed) = grid.cell_at(q_s) else { break };
             masks.build(grid, seed, pull_cells(cfg));
@@ -710,6 +749,24 @@ impl Planner {
         };
         let choice = self.choose(grid, masks, scan, cfg, q_s, aim, stuck);
         self.visited.visit(q_s, cfg.visit_cell_m);
+        // Every exit explored: plan after plan without progress toward places already
+        // driven through.
+        let known = choice.is_some_and(|c| {
+            self.visited.visits(c.target, cfg.visit_cell_m) > 0
+                && !Visited::same_cell(c.target, q_s, cfg.visit_cell_m)
+        });
+        if known && self.since_progress > 0 {
+            self.exhausted += 1;
+        } else {
+            self.exhausted = 0;
+        }
+        if self.exhausted >= cfg.no_progress_plans {
+            log::warn!(
+                "planner: {} plans in a row back to explored places without progress: unreachable",
+                self.exhausted
+            );
+            return Decision::Unreachable;
+        }
         match choice {
             Some(c) => {
                 self.enclosed = 0;
@@ -843,8 +900,7 @@ impl Planner {
         if matches!(ray.exit, Exit::Open | Exit::Squeeze | Exit::Aim) {
             if let Some(c) = ray.last_interior {
                 let p = grid.centre(c);
-                let been = self.visited.visits(p, cfg.visit_cell_m) > 0
-                    && !Visited::same_cell(p, q_s, cfg.visit_cell_m);
+                let been = self.visited.crossed(q_s, p, cfg.visit_cell_m);
                 let refuse = match ray.exit {
                     Exit::Squeeze => stuck && been,
                     _ => been,
@@ -888,7 +944,8 @@ impl Planner {
         let side =
             self.wall_side.unwrap_or(if ends.alpha > ends.beta { Side::Right } else { Side::Left });
         for s in [side, side.flip()] {
-            let t = ends.beyond(s, q_s, cfg.wall_offset_factor * cfg.robot_radius_m);
+            let offset = cfg.wall_offset_factor * cfg.robot_radius_m;
+            let t = ends.beyond_at_least(s, q_s, offset, cfg.wall_step_m);
             if let Some(c) = self.best_cell(grid, masks, cfg, q_s, t, false, None) {
                 self.wall_side = Some(s);
                 return Some(Choice {
@@ -1043,6 +1100,30 @@ pub struct WallEnds {
 }
 
 impl WallEnds {
+    /// The point `offset_m` beyond the end on `side`, along the wall (the direction from the
+    /// previous echo to the end), or across the ray to the end if that is degenerate — and
+    /// further along that direction if needed to lie at least `min_step_m` from `q_s` (a
+    /// wall along the way ends, as sensed, where the beams graze it, often just ahead).
+    pub fn beyond_at_least(&self, side: Side, q_s: Vec2, offset_m: f32, min_step_m: f32) -> Vec2 {
+        let t = self.beyond(side, q_s, offset_m);
+        let end = match side {
+            Side::Left => self.o1,
+            Side::Right => self.o2,
+        };
+        let along = t - end;
+        let n = norm(along);
+        if n < 1e-6 || distance(t, q_s) >= min_step_m {
+            return t;
+        }
+        let dir = along / n;
+        let rel = end - q_s;
+        let b = rel.dot(&dir);
+        let c = rel.dot(&rel) - min_step_m * min_step_m;
+        let disc = b * b - c;
+        let extra = if disc > 0.0 { -b + libm::sqrtf(disc) } else { offset_m };
+        end + dir * extra.max(offset_m)
+    }
+
     /// The point `offset_m` beyond the end on `side`, along the wall (the direction from the
     /// previous echo to the end), or across the ray to the end if that is degenerate.
     pub fn beyond(&self, side: Side, q_s: Vec2, offset_m: f32) -> Vec2 {

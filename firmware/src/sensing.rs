@@ -264,6 +264,58 @@ impl<const N: usize> Scan<N> {
     }
 }
 
+impl<const N: usize> Scan<N> {
+    /// The too-close test against the path about to be driven: whether an echo taken at or
+    /// after `since_us` lies ahead of the robot, nearer than `radius_m` to its centre, and
+    /// within `body_m` of the path (the robot's position, then `ahead` in order, as far as
+    /// the points within `2·radius_m`). Each echo is tested at the middle and both edges of
+    /// its cone. Unlike [`Scan::too_close`] it lets the robot pass close to a corner its path
+    /// curves away from, and never lets it creep into one its path runs into.
+    pub fn threat(
+        &self,
+        pose: Pose,
+        ahead: &[Vec2],
+        radius_m: f32,
+        body_m: f32,
+        since_us: u64,
+    ) -> bool {
+        let fwd = unit(pose.heading_rad);
+        let at = pose.position;
+        let near = |p: Vec2| distance(p, at) <= 2.0 * radius_m;
+        for k in 0..self.count {
+            let Some(s) = self.sample(k) else { continue };
+            if s.time_us < since_us {
+                continue;
+            }
+            let (Some(r), Some(o), Some(axis)) =
+                (s.reading.range_m(), self.origin(k), self.axis_rad(k))
+            else {
+                continue;
+            };
+            for off in [-self.half_beam_rad, 0.0, self.half_beam_rad] {
+                let e = o + unit(axis + off) * r;
+                let d = e - at;
+                if d.dot(&fwd) <= 0.0 || d.dot(&d) >= radius_m * radius_m {
+                    continue;
+                }
+                let mut prev = at;
+                let mut hit = distance(e, at) < body_m;
+                for &q in ahead.iter().take_while(|q| near(**q)) {
+                    if hit {
+                        break;
+                    }
+                    hit = crate::planner::point_segment_distance(e, prev, q) < body_m;
+                    prev = q;
+                }
+                if hit {
+                    return true;
+                }
+            }
+        }
+        false
+    }
+}
+
 /// Cells drawn by one [`rasterise`].
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct RasterReport {
@@ -594,6 +646,21 @@ pub(crate) mod tests {
         let mut partial: Scan = Scan::new(&cfg);
         partial.update(0, Reading::NoEcho, pose, 0);
         assert!((partial.clearance_m(pose.position) - 0.2).abs() < 1e-6);
+    }
+
+    #[test]
+    fn threat_follows_the_path_to_be_driven() {
+        let cfg = Config::default();
+        let pose = Pose::new(0.0, 0.0, 0.0);
+        // A post 0.28 m ahead and 0.1 m to the left.
+        let post = boxed(Vec2::new(0.28, 0.05), Vec2::new(0.4, 0.15));
+        let scan = scan_of(&cfg, pose, &post);
+        let straight: std::vec::Vec<Vec2> =
+            (1..10).map(|i| Vec2::new(0.05 * i as f32, 0.0)).collect();
+        assert!(scan.threat(pose, &straight, 0.3, 0.22, 0), "straight on runs into it");
+        let away: std::vec::Vec<Vec2> =
+            (1..10).map(|i| Vec2::new(0.03 * i as f32, -0.05 * i as f32)).collect();
+        assert!(!scan.threat(pose, &away, 0.3, 0.22, 0), "curving away passes it");
     }
 
     #[test]
