@@ -350,6 +350,428 @@ impl CompareReport {
     }
 }
 
+/// The picture of a run, like the paper's Figs. 8–10: the world with start and goal; the
+/// local potential field of the first recorded planning step as a heat map with its
+/// streamline and q_s, q_p (Fig. 8); the sensed region Ω_s and the sonar rays at the other
+/// recorded planning steps; and every attempt's driven path in its own colour with a legend
+/// (Figs. 9–10).
+pub fn picture<'a>(
+    world: &'a crate::world::World<'a>,
+    scenario: &crate::scenario::Scenario,
+    run: &crate::sim::RunOutput,
+    report: &RunReport,
+) -> crate::svg::Picture<'a> {
+    let attempts = run.recorder.attempts.len();
+    let mut pic = crate::svg::Picture::for_scenario(world, scenario).title(&format!(
+        "{}: EHPF, {} attempt{}, {}",
+        scenario.name,
+        attempts,
+        if attempts == 1 { "" } else { "s" },
+        report.status
+    ));
+    let snapshots: Vec<_> = run.recorder.attempts.iter().flat_map(|a| a.snapshots.iter()).collect();
+    let range = run.setup.config.sonar_range_m + run.setup.config.sonar_mount_radius_m;
+    for (i, snap) in snapshots.iter().enumerate() {
+        if i == 0 {
+            pic = pic
+                .heat_map(snap.origin, snap.cell_m, snap.width, snap.height, &snap.potentials)
+                .streamline(&snap.streamline);
+        } else {
+            pic = pic.grid_kinds(snap.origin, snap.cell_m, snap.width, snap.height, &snap.kinds);
+        }
+        pic = pic.sonar_rays(snap.pose, &snap.rays, range).marker(
+            snap.plan.target,
+            &format!("q_p{} ({:?})", snap.plan.index, snap.plan.case).to_lowercase(),
+        );
+        if i == 0 {
+            pic = pic.marker(snap.plan.start, "q_s1");
+        }
+    }
+    for (i, a) in report.attempts.iter().enumerate() {
+        pic = pic
+            .path(&format!("attempt {}: {}, {:.1} m", i + 1, a.status, a.path_length_m), &a.path);
+    }
+    pic
+}
+
+/// The human summary of a run for `ehpf-sim run`: the totals, then one line per attempt.
+pub fn run_summary(name: &str, run: &crate::sim::RunOutput, report: &RunReport) -> String {
+    use std::fmt::Write as _;
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "{name}: {} after {} attempt(s); final path {:.2} m, {} collision(s), min clearance \
+         {:.3} m, {} sharp turn(s), max turn {:.0} deg; {:.1} s simulated, {} cycles, at most \
+         {} SOR sweeps in a cycle",
+        report.status,
+        report.attempts.len(),
+        report.path_length_m,
+        report.collisions,
+        report.min_clearance_m,
+        report.sharp_turns,
+        report.max_heading_change_deg,
+        report.sim_time_s,
+        report.cycles,
+        report.max_sor_sweeps_per_cycle
+    );
+    for (i, (a, log)) in report.attempts.iter().zip(&run.recorder.attempts).enumerate() {
+        let summary = log.summary;
+        let mean = summary.map_or(0.0, |s| s.total_sweeps as f64 / f64::from(s.cycles.max(1)));
+        let plans = summary.map_or(0, |s| s.plans);
+        let stops = summary.map_or(0, |s| s.too_close_stops);
+        let _ = writeln!(
+            s,
+            "  attempt {}: {:<11} {:6.2} m {:7.1} s {:5} cycles  sweeps max {:3} mean {:5.2}  \
+             collisions {}  clearance {:.3} m  sharp turns {}  plans {}  too-close stops {}",
+            i + 1,
+            a.status.as_str(),
+            a.path_length_m,
+            a.sim_time_s,
+            a.cycles,
+            a.max_sor_sweeps_per_cycle,
+            mean,
+            a.collisions,
+            a.min_clearance_m,
+            a.sharp_turns,
+            plans,
+            stops
+        );
+    }
+    s
+}
+
+/// A baseline planner: world, start, goal, settings.
+type BaselinePlanner = fn(
+    &crate::world::World<'_>,
+    Vec2,
+    Vec2,
+    &crate::baseline::BaselineConfig,
+) -> crate::baseline::BaselineRun;
+
+/// Baseline settings for a scenario: its robot radius and the firmware's goal tolerance.
+pub fn baseline_config(setup: &crate::sim::SimSetup) -> crate::baseline::BaselineConfig {
+    crate::baseline::BaselineConfig {
+        radius_m: setup.config.robot_radius_m,
+        goal_tolerance_m: setup.config.goal_tolerance_m,
+        ..crate::baseline::BaselineConfig::default()
+    }
+}
+
+/// EHPF against the baselines on one world: the compare report and the baselines' notes.
+#[derive(Debug)]
+pub struct Comparison {
+    /// The `--json` report.
+    pub report: CompareReport,
+    /// Each baseline's run (with its note), in table order.
+    pub baselines: Vec<crate::baseline::BaselineRun>,
+    /// Wall time of the EHPF run and of each baseline, seconds, in table order.
+    pub wall_s: Vec<(String, f64)>,
+}
+
+/// Runs EHPF (every attempt) and every baseline on `scenario`.
+///
+/// # Errors
+/// One line naming the scenario and the setting at fault.
+pub fn compare(scenario: &crate::scenario::Scenario) -> Result<Comparison, String> {
+    let world = scenario.world().map_err(|e| e.to_string())?;
+    let setup = crate::sim::SimSetup::from_scenario(scenario)
+        .map_err(|e| format!("{}: {e}", scenario.source))?;
+    let t = std::time::Instant::now();
+    let run = crate::sim::run_recorded(&world, &setup)
+        .map_err(|e| format!("{}: {e}", scenario.source))?;
+    let mut wall_s = vec![("EHPF".to_string(), t.elapsed().as_secs_f64())];
+    let run_report = run.report(&world);
+    let cfg = baseline_config(&setup);
+    let (start, goal) = (setup.start.position, setup.goal);
+    let mut baselines = Vec::new();
+    let planners: [BaselinePlanner; 5] = [
+        crate::baseline::shortest_path,
+        crate::baseline::harmonic_dirichlet,
+        crate::baseline::harmonic_dirichlet_f64,
+        crate::baseline::harmonic_neumann,
+        crate::baseline::attractive_repulsive,
+    ];
+    for planner in planners {
+        let t = std::time::Instant::now();
+        let b = planner(&world, start, goal, &cfg);
+        wall_s.push((b.name.to_string(), t.elapsed().as_secs_f64()));
+        baselines.push(b);
+    }
+    let optimal_length_m = baselines
+        .first()
+        .filter(|b| b.outcome == Outcome::Reached)
+        .map_or(f64::NAN, |b| path_length_m(&b.path));
+    let speed = setup.config.max_speed_mps;
+    let by_name = baselines
+        .iter()
+        .map(|b| (b.name.to_string(), b.report(&world, setup.config.robot_radius_m, speed)))
+        .collect();
+    Ok(Comparison {
+        report: CompareReport { run: run_report, optimal_length_m, baselines: by_name },
+        baselines,
+        wall_s,
+    })
+}
+
+/// The compare table: one row for each EHPF attempt and each baseline, then the notes.
+pub fn compare_table(name: &str, c: &Comparison) -> String {
+    use std::fmt::Write as _;
+    let opt = c.report.optimal_length_m;
+    let mut s = String::new();
+    let _ = writeln!(s, "{name}: EHPF against whole-map baselines (optimal length {opt:.2} m)");
+    let _ = writeln!(
+        s,
+        "  {:<24} {:<11} {:>8} {:>7} {:>6} {:>9} {:>10} {:>10} {:>9} {:>9}",
+        "method",
+        "status",
+        "length",
+        "vs opt",
+        "sharp",
+        "max turn",
+        "clearance",
+        "collisions",
+        "time",
+        "wall"
+    );
+    let wall = |key: &str| {
+        c.wall_s.iter().find(|(k, _)| k == key).map_or(String::from("-"), |(_, w)| {
+            if *w < 1.0 { format!("{:.1} ms", w * 1e3) } else { format!("{w:.2} s") }
+        })
+    };
+    let mut row = |label: &str, a: &AttemptReport, wall: String| {
+        let _ = writeln!(
+            s,
+            "  {:<24} {:<11} {:>6.2} m {:>6.2}x {:>6} {:>7.0}° {:>8.3} m {:>10} {:>7.1} s {:>9}",
+            label,
+            a.status.as_str(),
+            a.path_length_m,
+            a.path_length_m / opt,
+            a.sharp_turns,
+            a.max_heading_change_deg,
+            a.min_clearance_m,
+            a.collisions,
+            a.sim_time_s,
+            wall
+        );
+    };
+    let n = c.report.run.attempts.len();
+    for (i, a) in c.report.run.attempts.iter().enumerate() {
+        let w = if i + 1 == n { wall("EHPF") } else { String::new() };
+        row(&format!("EHPF attempt {}", i + 1), a, w);
+    }
+    for b in &c.baselines {
+        if let Some(a) = c.report.baselines.get(b.name) {
+            row(b.name, a, wall(b.name));
+        }
+    }
+    let _ = writeln!(
+        s,
+        "  (baselines know the whole map; their time is the path driven at top speed, wall is \
+         host time of the planner; EHPF wall is all attempts)"
+    );
+    for b in &c.baselines {
+        let _ = writeln!(s, "  {}: {}", b.name, b.note);
+    }
+    s
+}
+
+/// Timed repetitions of each benchmark run; a cycle's time is its fastest repetition.
+pub const TIMING_REPEATS: usize = 5;
+
+/// One scenario of `ehpf-sim bench scenarios`.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ScenarioBench {
+    /// Scenario name.
+    pub name: String,
+    /// How the run ended.
+    pub status: Outcome,
+    /// Attempts run.
+    pub attempts: u32,
+    /// Simulated time over all attempts, seconds.
+    pub sim_time_s: f64,
+    /// Control cycles over all attempts.
+    pub cycles: u64,
+    /// Most SOR sweeps in one cycle.
+    pub sweeps_max: u32,
+    /// Mean SOR sweeps per cycle.
+    pub sweeps_mean: f64,
+    /// Mean host wall time of one firmware control step, microseconds (each step timed as
+    /// the fastest of [`TIMING_REPEATS`] identical runs).
+    pub cycle_wall_mean_us: f64,
+    /// Worst host wall time of one firmware control step, microseconds.
+    pub cycle_wall_worst_us: f64,
+    /// Host wall time of the whole closed-loop run (all attempts, simulator included), ms.
+    pub run_wall_ms: f64,
+    /// Final path length, metres.
+    pub path_length_m: f64,
+    /// Optimal length (Theta*), metres.
+    pub optimal_length_m: f64,
+    /// Baselines measured in the same run.
+    pub baselines: Vec<BaselineBench>,
+}
+
+/// One baseline's cost in the benchmark, and EHPF's against it.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct BaselineBench {
+    /// Baseline name.
+    pub name: String,
+    /// How it ended.
+    pub status: Outcome,
+    /// Host wall time of the baseline planner, ms.
+    pub wall_ms: f64,
+    /// Its path length, metres.
+    pub path_length_m: f64,
+    /// EHPF's worst control step divided by this planner's wall time.
+    pub worst_cycle_ratio: f64,
+    /// EHPF's whole run (all attempts) divided by this planner's wall time.
+    pub run_ratio: f64,
+}
+
+/// Benchmarks one scenario: a timed closed-loop run (per-step wall times), an untimed one
+/// (whole-run wall time), and every baseline on the same world.
+///
+/// # Errors
+/// One line naming the scenario and the setting at fault.
+pub fn bench_scenario(scenario: &crate::scenario::Scenario) -> Result<ScenarioBench, String> {
+    let world = scenario.world().map_err(|e| e.to_string())?;
+    let setup = crate::sim::SimSetup::from_scenario(scenario)
+        .map_err(|e| format!("{}: {e}", scenario.source))?;
+    let fail = |e: crate::sim::SimError| format!("{}: {e}", scenario.source);
+    // Warm the caches once, then measure the whole run.
+    let _ = crate::sim::run_digest(&world, &setup).map_err(fail)?;
+    let t = std::time::Instant::now();
+    let (summary, _) = crate::sim::run_digest(&world, &setup).map_err(fail)?;
+    let run_wall_s = t.elapsed().as_secs_f64();
+    // The run is deterministic, so each cycle does the same work every time: time it as the
+    // fastest of a few repetitions, which keeps the host's scheduling noise out.
+    let mut steps: Vec<u64> = Vec::new();
+    for _ in 0..TIMING_REPEATS {
+        let (_, timer) = crate::sim::run_timed(&world, &setup).map_err(fail)?;
+        if steps.is_empty() {
+            steps = timer.steps_ns;
+        } else {
+            for (best, t) in steps.iter_mut().zip(timer.steps_ns) {
+                *best = (*best).min(t);
+            }
+        }
+    }
+    let mean_us = steps.iter().sum::<u64>() as f64 / steps.len().max(1) as f64 * 1e-3;
+    let worst_us = steps.iter().copied().max().unwrap_or(0) as f64 * 1e-3;
+    let run = crate::sim::run_recorded(&world, &setup).map_err(fail)?;
+    let report = run.report(&world);
+    let total_sweeps: u64 =
+        run.recorder.attempts.iter().filter_map(|a| a.summary).map(|s| s.total_sweeps).sum();
+    let cfg = baseline_config(&setup);
+    let (start, goal) = (setup.start.position, setup.goal);
+    let mut baselines = Vec::new();
+    let mut optimal = f64::NAN;
+    for b in [
+        crate::baseline::shortest_path as BaselinePlanner,
+        crate::baseline::harmonic_dirichlet,
+        crate::baseline::harmonic_neumann,
+        crate::baseline::attractive_repulsive,
+    ] {
+        let t = std::time::Instant::now();
+        let r = b(&world, start, goal, &cfg);
+        let wall = t.elapsed().as_secs_f64();
+        let len = path_length_m(&r.path);
+        if r.name == "optimal" && r.outcome == Outcome::Reached {
+            optimal = len;
+        }
+        baselines.push(BaselineBench {
+            name: r.name.to_string(),
+            status: r.outcome,
+            wall_ms: wall * 1e3,
+            path_length_m: len,
+            worst_cycle_ratio: worst_us * 1e-6 / wall,
+            run_ratio: run_wall_s / wall,
+        });
+    }
+    Ok(ScenarioBench {
+        name: scenario.name.clone(),
+        status: report.status,
+        attempts: summary.attempts,
+        sim_time_s: report.sim_time_s,
+        cycles: report.cycles,
+        sweeps_max: report.max_sor_sweeps_per_cycle,
+        sweeps_mean: total_sweeps as f64 / report.cycles.max(1) as f64,
+        cycle_wall_mean_us: mean_us,
+        cycle_wall_worst_us: worst_us,
+        run_wall_ms: run_wall_s * 1e3,
+        path_length_m: report.path_length_m,
+        optimal_length_m: optimal,
+        baselines,
+    })
+}
+
+/// The scenario benchmark as a table, with the targets checked.
+pub fn bench_table(rows: &[ScenarioBench]) -> String {
+    use std::fmt::Write as _;
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "{:<22} {:<11} {:>8} {:>6} {:>10} {:>16} {:>9} {:>13}",
+        "scenario", "status", "sim s", "cycles", "sweeps", "step wall us", "run ms", "len/opt"
+    );
+    let _ = writeln!(
+        s,
+        "{:<22} {:<11} {:>8} {:>6} {:>10} {:>16} {:>9} {:>13}",
+        "", "", "", "", "max/mean", "mean/worst", "", ""
+    );
+    for r in rows {
+        let _ = writeln!(
+            s,
+            "{:<22} {:<11} {:>8.1} {:>6} {:>4}/{:<5.2} {:>7.1}/{:<8.1} {:>9.1} {:>6.2}/{:<6.2}",
+            r.name,
+            r.status.as_str(),
+            r.sim_time_s,
+            r.cycles,
+            r.sweeps_max,
+            r.sweeps_mean,
+            r.cycle_wall_mean_us,
+            r.cycle_wall_worst_us,
+            r.run_wall_ms,
+            r.path_length_m,
+            r.optimal_length_m
+        );
+    }
+    let _ =
+        writeln!(s, "\nbaselines in the same run (wall ms; EHPF worst step / it; EHPF run / it):");
+    for r in rows {
+        let line: Vec<String> = r
+            .baselines
+            .iter()
+            .map(|b| {
+                format!(
+                    "{} {} {:.1} ms ({:.3}x, {:.2}x)",
+                    b.name,
+                    b.status.as_str(),
+                    b.wall_ms,
+                    b.worst_cycle_ratio,
+                    b.run_ratio
+                )
+            })
+            .collect();
+        let _ = writeln!(s, "  {:<22} {}", r.name, line.join("; "));
+    }
+    let worst = rows.iter().map(|r| r.cycle_wall_worst_us).fold(0.0, f64::max);
+    let _ = writeln!(
+        s,
+        "\ntarget: worst control step on the 64x64 grid under 1 ms: {:.1} us, {}",
+        worst,
+        if worst < 1000.0 { "met" } else { "NOT met" }
+    );
+    if let Some(p) = rows.iter().find(|r| r.name == "paper-single-obstacle") {
+        let _ = writeln!(
+            s,
+            "target: the whole paper scenario under 1 s of wall time: {:.1} ms, {}",
+            p.run_wall_ms,
+            if p.run_wall_ms < 1000.0 { "met" } else { "NOT met" }
+        );
+    }
+    s
+}
+
 fn ser_path<S: serde::Serializer>(path: &[Vec2], s: S) -> Result<S::Ok, S::Error> {
     use serde::ser::SerializeSeq;
     let mut seq = s.serialize_seq(Some(path.len()))?;

@@ -1145,6 +1145,60 @@ mod host {
         }
     }
 
+    /// Wall time of every firmware step (from entering `Sense` to `Idle`), for the benchmark.
+    #[derive(Debug, Default)]
+    pub struct StepTimer {
+        started: Option<std::time::Instant>,
+        /// Nanoseconds of each step, in order.
+        pub steps_ns: Vec<u64>,
+    }
+
+    impl Profiler for StepTimer {
+        fn enter(&mut self, phase: Phase) {
+            match phase {
+                Phase::Sense => self.started = Some(std::time::Instant::now()),
+                Phase::Idle => {
+                    if let Some(t) = self.started.take() {
+                        let ns = u64::try_from(t.elapsed().as_nanos()).unwrap_or(u64::MAX);
+                        self.steps_ns.push(ns);
+                    }
+                }
+                Phase::Solve | Phase::Trace | Phase::Follow => {}
+            }
+        }
+    }
+
+    /// Runs `setup` in `world` keeping only the path digest: the cheapest whole run (what
+    /// the wall-time benchmark measures) and the bit-for-bit fingerprint.
+    ///
+    /// # Errors
+    /// A [`SimError`] if the simulation cannot be built.
+    pub fn run_digest(
+        world: &World<'_>,
+        setup: &SimSetup,
+    ) -> Result<(RunSummary, PathDigest), SimError> {
+        let core = RefCell::new(setup.core(world));
+        let mut sim = Box::new(Simulation::<64, 64>::new(&core, setup)?);
+        let mut digest = PathDigest::new();
+        let summary = sim.run(&mut digest);
+        Ok((summary, digest))
+    }
+
+    /// Runs `setup` in `world` timing every firmware step.
+    ///
+    /// # Errors
+    /// A [`SimError`] if the simulation cannot be built.
+    pub fn run_timed(
+        world: &World<'_>,
+        setup: &SimSetup,
+    ) -> Result<(RunSummary, StepTimer), SimError> {
+        let core = RefCell::new(setup.core(world));
+        let mut sim = Box::new(Simulation::<64, 64>::new(&core, setup)?);
+        let mut timer = StepTimer::default();
+        let summary = sim.run_profiled(&mut (), &mut timer);
+        Ok((summary, timer))
+    }
+
     /// Runs `setup` in `world` on the firmware's default 64×64 grid, recording everything.
     ///
     /// # Errors
