@@ -35,6 +35,66 @@ enum Command {
     Check(CheckArgs),
     /// Draw a scenario's world, start and goal as SVG, before anything runs.
     Render(RenderArgs),
+    /// Run EHPF in closed loop (the paper's single-obstacle case without a scenario).
+    Run(RunArgs),
+    /// Run EHPF and the whole-map baselines on one world, as a table.
+    Compare(CompareArgs),
+    /// The benchmark suite, with ratios against baselines measured in the same run.
+    Bench(BenchArgs),
+}
+
+#[derive(Debug, clap::Args)]
+struct RunArgs {
+    /// The scenario file (TOML); without it, the paper's single-obstacle case.
+    #[arg(conflicts_with = "map")]
+    scenario: Option<PathBuf>,
+    /// Run on a map file alone (ROS YAML or MovingAI .map), with `--start` and `--goal`.
+    #[arg(long, value_name = "FILE", requires_all = ["start", "goal"])]
+    map: Option<PathBuf>,
+    /// Metres per cell of a MovingAI `.map` given with `--map`.
+    #[arg(long, value_name = "M", requires = "map")]
+    map_resolution: Option<f32>,
+    /// Start pose for `--map`: X,Y[,DEG] (metres, degrees).
+    #[arg(long, value_name = "X,Y[,DEG]", requires = "map", allow_hyphen_values = true)]
+    start: Option<String>,
+    /// Goal for `--map`: X,Y (metres).
+    #[arg(long, value_name = "X,Y", requires = "map", allow_hyphen_values = true)]
+    goal: Option<String>,
+    /// Write the JSON run report here.
+    #[arg(long, value_name = "FILE")]
+    json: Option<PathBuf>,
+    /// Write the SVG picture of the run here.
+    #[arg(long, value_name = "FILE")]
+    svg: Option<PathBuf>,
+}
+
+#[derive(Debug, clap::Args)]
+struct CompareArgs {
+    /// The scenario file (TOML).
+    scenario: PathBuf,
+    /// Write the JSON compare report here.
+    #[arg(long, value_name = "FILE")]
+    json: Option<PathBuf>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum BenchSuite {
+    /// The numeric core: SOR against Gauss–Seidel on the local grid.
+    Solver,
+    /// Every scenario in the scenarios folder, closed loop, against the baselines.
+    Scenarios,
+}
+
+#[derive(Debug, clap::Args)]
+struct BenchArgs {
+    /// Which suite (both without it).
+    suite: Option<BenchSuite>,
+    /// Folder of scenario files for the `scenarios` suite.
+    #[arg(long, value_name = "DIR", default_value = "scenarios")]
+    dir: PathBuf,
+    /// Write the results as JSON here.
+    #[arg(long, value_name = "FILE")]
+    json: Option<PathBuf>,
 }
 
 #[derive(Debug, clap::Args)]
@@ -94,6 +154,9 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Check(args) => check(&args),
         Command::Render(args) => render(&args),
+        Command::Run(args) => run(&args),
+        Command::Compare(args) => compare(&args),
+        Command::Bench(args) => bench(&args),
     };
     match result {
         Ok(code) => code,
@@ -143,6 +206,114 @@ fn render(args: &RenderArgs) -> Result<ExitCode, Failure> {
     write_output(&args.svg, svg.as_bytes())?;
     println!("{}: wrote {}", args.scenario.display(), args.svg.display());
     Ok(ExitCode::SUCCESS)
+}
+
+/// The scenario `run` was asked for: a file, a map with start and goal, or the paper's case.
+fn run_scenario(args: &RunArgs) -> Result<Scenario, Failure> {
+    if let Some(map) = &args.map {
+        let start = parse_numbers("--start", args.start.as_deref().unwrap_or(""), 2, 3)?;
+        let goal = parse_numbers("--goal", args.goal.as_deref().unwrap_or(""), 2, 2)?;
+        let heading = start.get(2).copied().unwrap_or(0.0).to_radians();
+        let pose = firmware::Pose::new(start[0], start[1], heading);
+        let goal = firmware::Vec2::new(goal[0], goal[1]);
+        return Ok(Scenario::on_map(map, args.map_resolution, pose, goal)?);
+    }
+    match &args.scenario {
+        Some(path) => Ok(Scenario::load(path)?),
+        None => Ok(Scenario::paper_single_obstacle()),
+    }
+}
+
+/// `X,Y[,Z]`: between `min` and `max` finite numbers separated by commas.
+fn parse_numbers(flag: &str, text: &str, min: usize, max: usize) -> Result<Vec<f32>, Failure> {
+    let what = if max > min { "X,Y[,DEG]" } else { "X,Y" };
+    let bad = || {
+        Failure::bad_input(format_args!(
+            "<command line>: {flag}: expected {what} as finite numbers, got {text:?}"
+        ))
+    };
+    let values: Vec<f32> = text
+        .split(',')
+        .map(|v| v.trim().parse::<f32>().ok().filter(|x| x.is_finite()))
+        .collect::<Option<_>>()
+        .ok_or_else(bad)?;
+    if values.len() < min || values.len() > max {
+        return Err(bad());
+    }
+    Ok(values)
+}
+
+/// `run [SCENARIO.toml] [--json FILE] [--svg FILE]`: the closed loop, its summary, report
+/// and picture; exit 0 when the final attempt reached the goal, 3 otherwise.
+fn run(args: &RunArgs) -> Result<ExitCode, Failure> {
+    let scenario = run_scenario(args)?;
+    let world = scenario.world()?;
+    let setup = hal_sim::sim::SimSetup::from_scenario(&scenario)
+        .map_err(|e| Failure::bad_input(format_args!("{}: {e}", scenario.source)))?;
+    let output = hal_sim::sim::run_recorded(&world, &setup)
+        .map_err(|e| Failure::bad_input(format_args!("{}: {e}", scenario.source)))?;
+    let report = output.report(&world);
+    print!("{}", hal_sim::report::run_summary(&scenario.name, &output, &report));
+    if let Some(path) = &args.json {
+        write_output(path, report.to_json().as_bytes())?;
+        println!("wrote {}", path.display());
+    }
+    if let Some(path) = &args.svg {
+        let svg = hal_sim::report::picture(&world, &scenario, &output, &report).render();
+        write_output(path, svg.as_bytes())?;
+        println!("wrote {}", path.display());
+    }
+    Ok(reached_code(report.reached))
+}
+
+/// `compare SCENARIO.toml [--json FILE]`: EHPF against the baselines; exit as `run`.
+fn compare(args: &CompareArgs) -> Result<ExitCode, Failure> {
+    let scenario = Scenario::load(&args.scenario)?;
+    let comparison = hal_sim::report::compare(&scenario).map_err(Failure::bad_input)?;
+    print!("{}", hal_sim::report::compare_table(&scenario.name, &comparison));
+    if let Some(path) = &args.json {
+        write_output(path, comparison.report.to_json().as_bytes())?;
+        println!("wrote {}", path.display());
+    }
+    Ok(reached_code(comparison.report.run.reached))
+}
+
+/// `bench [solver|scenarios] [--dir DIR] [--json FILE]`: the benchmark suites.
+fn bench(args: &BenchArgs) -> Result<ExitCode, Failure> {
+    let mut json = serde_json::Map::new();
+    if matches!(args.suite, None | Some(BenchSuite::Scenarios)) {
+        let mut paths: Vec<PathBuf> = std::fs::read_dir(&args.dir)
+            .map_err(|e| {
+                Failure::bad_input(format_args!("{}: cannot read folder: {e}", args.dir.display()))
+            })?
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+            .collect();
+        paths.sort();
+        let mut rows = Vec::new();
+        for path in &paths {
+            let scenario = Scenario::load(path)?;
+            rows.push(hal_sim::report::bench_scenario(&scenario).map_err(Failure::bad_input)?);
+        }
+        print!("{}", hal_sim::report::bench_table(&rows));
+        json.insert("scenarios".into(), serde_json::to_value(&rows).unwrap_or_default());
+    }
+    if matches!(args.suite, Some(BenchSuite::Solver)) {
+        return Err(Failure::bad_input(
+            "bench solver: the solver suite (hal_sim::bench::solver_suite) is not available yet",
+        ));
+    }
+    if let Some(path) = &args.json {
+        let text = serde_json::to_string_pretty(&json).unwrap_or_default();
+        write_output(path, text.as_bytes())?;
+        println!("wrote {}", path.display());
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// 0 when the goal was reached, 3 when not.
+fn reached_code(reached: bool) -> ExitCode {
+    if reached { ExitCode::SUCCESS } else { ExitCode::from(EXIT_NOT_REACHED) }
 }
 
 /// Writes an output file; a path that cannot be written is bad input naming the file.
