@@ -114,6 +114,8 @@ pub struct Config {
     pub visit_cell_m: f32,
     /// Extra cost of a candidate q_p per earlier visit of its coarse cell, metres (1.5).
     pub visit_penalty_m: f32,
+    /// Targets this near a dead end (where Step 4 met a wall) count as explored, metres (0.6).
+    pub dead_end_radius_m: f32,
     /// Most control cycles spent following one segment before replanning (300).
     pub max_follow_cycles: u32,
 }
@@ -159,6 +161,7 @@ impl Default for Config {
             progress_m: 0.5,
             visit_cell_m: 0.8,
             visit_penalty_m: 1.5,
+            dead_end_radius_m: 0.6,
             max_follow_cycles: 300,
         }
     }
@@ -244,6 +247,8 @@ pub enum ConfigError {
     VisitCell,
     /// `visit_penalty_m` is not finite and ≥ 0.
     VisitPenalty,
+    /// `dead_end_radius_m` is not finite and ≥ 0.
+    DeadEndRadius,
     /// `max_follow_cycles` is 0.
     MaxFollowCycles,
 }
@@ -290,6 +295,7 @@ impl ConfigError {
             Self::Progress => "progress_m",
             Self::VisitCell => "visit_cell_m",
             Self::VisitPenalty => "visit_penalty_m",
+            Self::DeadEndRadius => "dead_end_radius_m",
             Self::MaxFollowCycles => "max_follow_cycles",
         }
     }
@@ -386,6 +392,7 @@ impl Config {
         check(positive(self.progress_m), E::Progress)?;
         check(positive(self.visit_cell_m), E::VisitCell)?;
         check(non_negative(self.visit_penalty_m), E::VisitPenalty)?;
+        check(non_negative(self.dead_end_radius_m), E::DeadEndRadius)?;
         check(self.max_follow_cycles >= 1, E::MaxFollowCycles)?;
         Ok(())
     }
@@ -464,6 +471,7 @@ mod tests {
             (|c| c.progress_m = 0.0, ConfigError::Progress),
             (|c| c.visit_cell_m = 0.0, ConfigError::VisitCell),
             (|c| c.visit_penalty_m = -1.0, ConfigError::VisitPenalty),
+            (|c| c.dead_end_radius_m = f32::NAN, ConfigError::DeadEndRadius),
             (|c| c.max_follow_cycles = 0, ConfigError::MaxFollowCycles),
         ];
         for (edit, want) in cases {

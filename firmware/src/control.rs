@@ -425,7 +425,8 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
     }
 
     /// After an attempt (normally [`Status::Reached`]), with the robot back at its start:
-    /// builds the next attempt's route from the last attempt that reached the goal (§2.3)
+    /// builds the next attempt's route from the shortest stored attempt that reached the goal
+    /// (§2.3)
     /// and starts that attempt. Without such an attempt the route is empty (the goal alone).
     ///
     /// # Errors
@@ -436,7 +437,11 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         }
         self.route.clear();
         self.improve_report = ImproveReport::default();
-        if let Some(i) = self.memory.last_reached() {
+        // The agent learns from its best attempt so far: the shortest that reached the goal.
+        let best = (0..self.memory.attempts())
+            .filter(|&i| self.memory.reached(i))
+            .min_by(|&a, &b| self.memory.path_length_m(a).total_cmp(&self.memory.path_length_m(b)));
+        if let Some(i) = best {
             let path = self.memory.attempt(i).unwrap_or(&[]);
             self.improve_report = improve::improve(path, self.goal, &self.cfg, &mut self.route);
         }
@@ -518,6 +523,10 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
                 self.wheels = (0.0, 0.0);
                 self.drive_result(hw.drive.stop())?;
                 self.stats.too_close_stops += 1;
+                // That segment led into something: its q_p is not to be tried again soon.
+                if let Some(v) = self.view.as_ref() {
+                    self.planner.penalise(v.target, &self.cfg);
+                }
                 self.after_too_close = true;
                 self.mode = Mode::Plan;
                 report.event = Event::TooClose;
@@ -807,7 +816,21 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
             self.pass_waypoint();
             event = Event::WaypointPassed;
         }
-        let raster = Planner::prepare(&mut self.grid, &mut self.masks, &self.scan, &self.cfg, q_s);
+        // After a too-close stop the next segment keeps the too-close distance.
+        let extra = if self.after_too_close {
+            (self.cfg.too_close_factor * self.cfg.robot_radius_m - self.cfg.inflation_m()).max(0.0)
+                + 0.5 * self.cfg.cell_m
+        } else {
+            0.0
+        };
+        let raster = Planner::prepare_with(
+            &mut self.grid,
+            &mut self.masks,
+            &self.scan,
+            &self.cfg,
+            q_s,
+            extra,
+        );
         // A later regional goal already reachable in this view: aim there instead.
         for _ in 0..self.route.waypoints.len() {
             if self.route_index + 1 >= self.route.waypoints.len() {
@@ -841,7 +864,14 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
                 tol,
             );
             if decision.is_none() {
-                Planner::prepare(&mut self.grid, &mut self.masks, &self.scan, &self.cfg, q_s);
+                Planner::prepare_with(
+                    &mut self.grid,
+                    &mut self.masks,
+                    &self.scan,
+                    &self.cfg,
+                    q_s,
+                    extra,
+                );
             }
         }
         let decision = match decision {
@@ -1538,6 +1568,7 @@ mod tests {
                 "min_segment_m" => c.min_segment_m = f,
                 "progress_m" => c.progress_m = f,
                 "wall_step_m" => c.wall_step_m = f,
+                "dead_end_radius_m" => c.dead_end_radius_m = f,
                 other => panic!("unknown EHPF_CFG field {other}"),
             }
         }
@@ -1762,7 +1793,8 @@ mod tests {
         let mut lp = ControlLoop::<64, 64>::new(cfg, Vec2::new(6.0, 6.0)).unwrap();
         let r = run(&mut lp, &world, 0, 3000);
         assert!(r.max_sweeps <= 7);
-        assert!(r.cycles > 200 && r.collisions == 0);
+        assert_eq!(r.collisions, 0);
+        assert_eq!(r.status, Status::Reached);
     }
 
     #[test]

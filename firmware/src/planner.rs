@@ -53,6 +53,11 @@
 //! line-of-sight target in a visited place gives way to the detour search once the planner is
 //! stuck. Stuck means `no_progress_plans` plans without getting `progress_m` nearer the goal
 //! than ever before; then (and again after 3×, 7×, … that many) the wall side is switched.
+//! Every Step 4 plan also records its q_s as a *dead end* ([`MAX_DEAD_ENDS`], oldest
+//! forgotten first): the way toward the goal was walled there. Targets within
+//! `dead_end_radius_m` of a dead end pay twice the visit penalty, and a line of sight ending
+//! near one gives way to the detour search — the world memory that lets the robot leave a
+//! U-shaped trap whose base it can no longer see from the mouth.
 //! The goal is declared unreachable after `give_up_plans` plans without progress, after
 //! `max_plans` plans in all, or when no reachable exit exists ([`MAX_ENCLOSED_PLANS`] plans
 //! in a row, turning a little between them for a different sonar view). So an attempt always
@@ -87,6 +92,9 @@ pub const MAX_VISITED: usize = 96;
 /// Points one traced segment can hold.
 pub const STREAMLINE_POINTS: usize = 160;
 
+/// Dead ends remembered (places where Step 4 found a wall across the way).
+pub const MAX_DEAD_ENDS: usize = 24;
+
 /// Plans in a row that find no reachable exit before the goal is unreachable.
 pub const MAX_ENCLOSED_PLANS: u32 = 3;
 
@@ -105,6 +113,9 @@ pub enum PlanCase {
     Detour,
     /// Step 4: q_p 2δ beyond an end of the wall.
     Wall,
+    /// Step 3 toward a passage too tight to trust from here (closed only by the inflation):
+    /// q_p where the robot can see it from close by.
+    Squeeze,
     /// §2.3 case 4: q_p at the end of a known-free extension corridor.
     Corridor,
 }
@@ -194,6 +205,8 @@ pub struct Masks<const H: usize> {
     interior: [u64; H],
     /// Interior cells on its edge toward unknown space: the reachable, pulled-back Γ''.
     band: [u64; H],
+    /// Free-edge cells reachable only without the inflation (see [`Masks::is_probe`]).
+    probe: [u64; H],
     /// Cells seen free by earlier scans, carried from grid to grid.
     seen: [u64; H],
     /// Cells seen as obstacles by earlier scans and never seen free.
@@ -259,6 +272,7 @@ impl<const H: usize> Masks<H> {
             reach: [0; H],
             interior: [0; H],
             band: [0; H],
+            probe: [0; H],
             seen: [0; H],
             blocked: [0; H],
             seen_origin: None,
@@ -371,41 +385,18 @@ impl<const H: usize> Masks<H> {
         for (row, w) in self.interior.iter_mut().enumerate() {
             *w = kind_word(grid, row, CellKind::Free) | kind_word(grid, row, CellKind::Fixed);
         }
-        self.reach = [0; H];
-        let free = &self.interior;
-        if let Some(r) = self.reach.get_mut(seed.row()) {
-            *r = spread(1u64 << (seed.col() % 64), word(free, seed.row()));
+        flood::<H>(&self.interior, &mut self.reach, seed);
+        // Optimistic reach: cells seen free and not next to a sensed obstacle, i.e. without
+        // the inflation — where a passage too tight to trust might still lead.
+        let mut opt_free = self.blocked;
+        grow8::<H>(&mut opt_free, full);
+        for (o, s) in opt_free.iter_mut().zip(self.seen.iter()) {
+            *o = *s & !*o;
         }
-        for _ in 0..MAX_FILL_PASSES {
-            let mut changed = false;
-            for row in 1..H {
-                let below = word(&self.reach, row - 1);
-                let f = word(free, row);
-                let old = word(&self.reach, row);
-                let new = spread(old | (below & f), f);
-                if new != old {
-                    changed = true;
-                    if let Some(r) = self.reach.get_mut(row) {
-                        *r = new;
-                    }
-                }
-            }
-            for row in (0..H.saturating_sub(1)).rev() {
-                let above = word(&self.reach, row + 1);
-                let f = word(free, row);
-                let old = word(&self.reach, row);
-                let new = spread(old | (above & f), f);
-                if new != old {
-                    changed = true;
-                    if let Some(r) = self.reach.get_mut(row) {
-                        *r = new;
-                    }
-                }
-            }
-            if !changed {
-                break;
-            }
+        if let Some(w) = opt_free.get_mut(seed.row()) {
+            *w |= 1u64 << (seed.col() % 64);
         }
+        flood::<H>(&opt_free, &mut self.probe, seed);
         // Unknown space, grown by `pull_cells` through free cells (band: one more).
         for (row, w) in self.band.iter_mut().enumerate() {
             *w = kind_word(grid, row, CellKind::Unknown);
@@ -425,6 +416,16 @@ impl<const H: usize> Masks<H> {
             *i = *r & !*b;
             *b = *i & *g;
         }
+        // Probe cells: optimistically reachable, not really, on the free edge.
+        for (row, p) in self.probe.iter_mut().enumerate() {
+            *p &=
+                !word(&self.reach, row) & word(&grown, row) & kind_word(grid, row, CellKind::Free);
+        }
+    }
+
+    /// Whether `c` is a probe cell: on the free edge beyond a passage too tight to trust.
+    pub fn is_probe(&self, c: Cell) -> bool {
+        bit(&self.probe, c)
     }
 
     /// Interior cells, as (cell) in row order.
@@ -444,6 +445,59 @@ impl<const H: usize> Masks<H> {
             })
             .filter_map(|(col, row)| grid.cell(col, row))
         })
+    }
+}
+
+/// Flood-fills `free` from `seed` into `out` (row-wise occluded fills, up then down, for at
+/// most [`MAX_FILL_PASSES`] passes; a region needing more is under-approximated).
+fn flood<const H: usize>(free: &[u64; H], out: &mut [u64; H], seed: Cell) {
+    *out = [0; H];
+    if let Some(r) = out.get_mut(seed.row()) {
+        *r = spread(1u64 << (seed.col() % 64), word(free, seed.row()));
+    }
+    for _ in 0..MAX_FILL_PASSES {
+        let mut changed = false;
+        for row in 1..H {
+            let below = word(out, row - 1);
+            let f = word(free, row);
+            let old = word(out, row);
+            let new = spread(old | (below & f), f);
+            if new != old {
+                changed = true;
+                if let Some(r) = out.get_mut(row) {
+                    *r = new;
+                }
+            }
+        }
+        for row in (0..H.saturating_sub(1)).rev() {
+            let above = word(out, row + 1);
+            let f = word(free, row);
+            let old = word(out, row);
+            let new = spread(old | (above & f), f);
+            if new != old {
+                changed = true;
+                if let Some(r) = out.get_mut(row) {
+                    *r = new;
+                }
+            }
+        }
+        if !changed {
+            break;
+        }
+    }
+}
+
+/// Grows the set bits of `m` by one cell in all eight directions (nothing from outside).
+fn grow8<const H: usize>(m: &mut [u64; H], full: u64) {
+    let h = |x: u64| (x | x << 1 | x >> 1) & full;
+    let mut prev = 0u64;
+    for row in 0..H {
+        let cur = word(m, row);
+        let next = if row + 1 < H { word(m, row + 1) } else { 0 };
+        if let Some(w) = m.get_mut(row) {
+            *w = h(prev) | h(cur) | h(next);
+        }
+        prev = cur;
     }
 }
 
@@ -590,6 +644,29 @@ impl Visited {
     }
 }
 
+/// Turns in place to look again at one place, at most.
+const MAX_LOOKS: u8 = 2;
+
+/// What [`Planner::choose`] picked.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Pick {
+    /// Plan toward this q_p.
+    Go(Choice),
+    /// Turn in place and sense again (a passage to look at more closely).
+    Look,
+}
+
+/// Which candidate cells [`Planner::best_cell`] looks at.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Set {
+    /// The reachable, pulled-back free edge.
+    Band,
+    /// Any reachable interior cell.
+    Interior,
+    /// Free-edge cells beyond a passage too tight to trust.
+    Probe,
+}
+
 /// Where the line of sight leaves the reachable region.
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct Ray {
@@ -624,6 +701,9 @@ pub struct Planner {
     revisiting: bool,
     exhausted: u32,
     enclosed: u32,
+    dead_ends: heapless::Deque<Vec2, MAX_DEAD_ENDS>,
+    looked_at: Option<Vec2>,
+    looks: u8,
 }
 
 impl Default for Planner {
@@ -645,6 +725,9 @@ impl Planner {
             revisiting: false,
             exhausted: 0,
             enclosed: 0,
+            dead_ends: heapless::Deque::new(),
+            looked_at: None,
+            looks: 0,
         }
     }
 
@@ -681,6 +764,35 @@ impl Planner {
         &self.visited
     }
 
+    /// Cost of a candidate q_p at `p` aiming at `toward`: the distance plus the visit and
+    /// dead-end penalties.
+    fn cost(&self, p: Vec2, toward: Vec2, q_s: Vec2, cfg: &Config) -> f32 {
+        distance(p, toward)
+            + cfg.visit_penalty_m * f32::from(self.visited.visits(p, cfg.visit_cell_m))
+            + if self.near_dead_end(p, q_s, cfg) { 2.0 * cfg.visit_penalty_m } else { 0.0 }
+    }
+
+    /// Remembers `p` as a dead end: Step 4 found a wall across the way there (or the
+    /// too-close stop fired there).
+    pub fn note_dead_end(&mut self, p: Vec2) {
+        if self.dead_ends.is_full() {
+            let _ = self.dead_ends.pop_front();
+        }
+        let _ = self.dead_ends.push_back(p);
+    }
+
+    /// Whether `p` lies within `dead_end_radius_m` of a remembered dead end that `q_s` is not
+    /// at itself (the robot standing at a dead end may still leave along it).
+    fn near_dead_end(&self, p: Vec2, q_s: Vec2, cfg: &Config) -> bool {
+        let r = cfg.dead_end_radius_m;
+        self.dead_ends.iter().any(|&d| distance(d, p) < r && distance(d, q_s) >= r)
+    }
+
+    /// Dead ends remembered, oldest first.
+    pub fn dead_ends(&self) -> impl Iterator<Item = Vec2> + '_ {
+        self.dead_ends.iter().copied()
+    }
+
     /// Counts a visit at `p` (e.g. a target that could not be driven to).
     pub fn penalise(&mut self, p: Vec2, cfg: &Config) {
         self.visited.record(p, cfg.visit_cell_m);
@@ -711,9 +823,25 @@ impl Planner {
         cfg: &Config,
         q_s: Vec2,
     ) -> RasterReport {
-        let full = cfg.inflation_m();
+        Self::prepare_with(grid, masks, scan, cfg, q_s, 0.0)
+    }
+
+    /// [`prepare`](Self::prepare) with `extra_m` more inflation (after a too-close stop the
+    /// next segment keeps the too-close distance, so it does not stop again at once).
+    pub fn prepare_with<const W: usize, const H: usize, const N: usize>(
+        grid: &mut LocalGrid<W, H>,
+        masks: &mut Masks<H>,
+        scan: &Scan<N>,
+        cfg: &Config,
+        q_s: Vec2,
+        extra_m: f32,
+    ) -> RasterReport {
+        let normal = cfg.inflation_m();
+        let wide = normal + extra_m.max(0.0);
         let mut report = RasterReport::default();
-        for inflation in [full, 0.5 * (full + cfg.robot_radius_m), 0.5 * cfg.robot_radius_m] {
+        for inflation in
+            [wide, normal, 0.5 * (normal + cfg.robot_radius_m), 0.5 * cfg.robot_radius_m]
+        {
             report = draw(scan, q_s, cfg.robot_radius_m, grid);
             masks.remember(grid);
             finish(grid, q_s, inflation, &mut report);
@@ -747,7 +875,14 @@ impl Planner {
             Ok(stuck) => stuck,
             Err(verdict) => return verdict,
         };
-        let choice = self.choose(grid, masks, scan, cfg, q_s, aim, stuck);
+        let choice = match self.choose(grid, masks, scan, cfg, q_s, aim, stuck) {
+            Some(Pick::Look) => {
+                log::info!("planner: a passage too tight to trust from here; looking again");
+                return Decision::Rotate(PI / scan.len().max(1) as f32);
+            }
+            Some(Pick::Go(c)) => Some(c),
+            None => None,
+        };
         self.visited.visit(q_s, cfg.visit_cell_m);
         // Every exit explored: plan after plan without progress toward places already
         // driven through.
@@ -885,11 +1020,12 @@ impl Planner {
         q_s: Vec2,
         aim: Vec2,
         stuck: bool,
-    ) -> Option<Choice> {
+    ) -> Option<Pick> {
+        let go = |c: Choice| Some(Pick::Go(c));
         // Step 3, last segment: the aim is reachable.
         if let Some(c) = grid.cell_at(aim) {
             if masks.is_reachable(c) {
-                return Some(Choice { target: aim, cell: c, case: PlanCase::Goal, side: None });
+                return go(Choice { target: aim, cell: c, case: PlanCase::Goal, side: None });
             }
         }
         let squeeze_m = 2.0 * cfg.inflation_m() + 2.0 * cfg.cell_m;
@@ -900,34 +1036,84 @@ impl Planner {
         if matches!(ray.exit, Exit::Open | Exit::Squeeze | Exit::Aim) {
             if let Some(c) = ray.last_interior {
                 let p = grid.centre(c);
-                let been = self.visited.crossed(q_s, p, cfg.visit_cell_m);
+                let been = self.visited.crossed(q_s, p, cfg.visit_cell_m)
+                    || self.near_dead_end(p, q_s, cfg);
                 let refuse = match ray.exit {
                     Exit::Squeeze => stuck && been,
                     _ => been,
                 };
                 if distance(p, q_s) >= cfg.min_segment_m && !refuse {
-                    return Some(Choice {
-                        target: p,
-                        cell: c,
-                        case: PlanCase::LineOfSight,
-                        side: None,
-                    });
+                    let case = if ray.exit == Exit::Squeeze {
+                        PlanCase::Squeeze
+                    } else {
+                        PlanCase::LineOfSight
+                    };
+                    return go(Choice { target: p, cell: c, case, side: None });
+                }
+                // At the squeeze already: look again with the beams shifted.
+                if ray.exit == Exit::Squeeze && !refuse && self.may_look(q_s, cfg) {
+                    return Some(Pick::Look);
                 }
             }
         }
         // Step 2a → Step 4: a wall across the way.
         if ray.exit == Exit::Obstacle && is_wall(scan, q_s, aim, cfg) {
             if let Some(c) = self.wall_choice(grid, masks, scan, cfg, q_s, aim) {
-                return Some(c);
+                return go(c);
             }
         }
         // Step 3 with the line of sight blocked: the reachable free edge nearest it.
         let u = unit(angle_of(aim - q_s));
         let projected = q_s + u * distance(q_s, aim).min(scan.range_m());
         let side = self.wall_side.map(|s| (s, u));
-        self.best_cell(grid, masks, cfg, q_s, projected, true, side)
-            .or_else(|| self.best_cell(grid, masks, cfg, q_s, projected, true, None))
-            .map(|c| Choice { target: grid.centre(c), cell: c, case: PlanCase::Detour, side: None })
+        let normal = self
+            .best_cell(grid, masks, cfg, q_s, projected, Set::Band, side)
+            .or_else(|| self.best_cell(grid, masks, cfg, q_s, projected, Set::Band, None));
+        // A free edge beyond a passage too tight to trust, much nearer the projection:
+        // drive up to the passage and look from close by.
+        let cost = |c: Cell| self.cost(grid.centre(c), projected, q_s, cfg);
+        if let Some(p) = self.best_cell(grid, masks, cfg, q_s, projected, Set::Probe, None) {
+            if normal.is_none_or(|n| cost(p) + cfg.min_segment_m * 2.0 < cost(n)) {
+                let gate = grid.centre(p);
+                if let Some(c) = self.best_cell(grid, masks, cfg, q_s, gate, Set::Interior, None) {
+                    // As near the passage as the robot can get already: look again, with the
+                    // beams shifted, rather than shuffle beside it.
+                    let at_gate =
+                        distance(q_s, gate) <= distance(grid.centre(c), gate) + cfg.cell_m;
+                    if at_gate && self.may_look(q_s, cfg) {
+                        return Some(Pick::Look);
+                    }
+                    if !at_gate && (!self.near_dead_end(grid.centre(c), q_s, cfg) || !stuck) {
+                        return go(Choice {
+                            target: grid.centre(c),
+                            cell: c,
+                            case: PlanCase::Squeeze,
+                            side: None,
+                        });
+                    }
+                }
+            }
+        }
+        normal.map(|c| {
+            Pick::Go(Choice { target: grid.centre(c), cell: c, case: PlanCase::Detour, side: None })
+        })
+    }
+
+    /// Whether the robot may turn in place to look again from `q_s` (twice per place).
+    fn may_look(&mut self, q_s: Vec2, cfg: &Config) -> bool {
+        match self.looked_at {
+            Some(p) if distance(p, q_s) < cfg.min_segment_m => {
+                if self.looks >= MAX_LOOKS {
+                    return false;
+                }
+                self.looks += 1;
+            }
+            _ => {
+                self.looked_at = Some(q_s);
+                self.looks = 1;
+            }
+        }
+        true
     }
 
     /// Step 4: the α/β rule, keeping the side along a wall.
@@ -946,8 +1132,9 @@ impl Planner {
         for s in [side, side.flip()] {
             let offset = cfg.wall_offset_factor * cfg.robot_radius_m;
             let t = ends.beyond_at_least(s, q_s, offset, cfg.wall_step_m);
-            if let Some(c) = self.best_cell(grid, masks, cfg, q_s, t, false, None) {
+            if let Some(c) = self.best_cell(grid, masks, cfg, q_s, t, Set::Interior, None) {
                 self.wall_side = Some(s);
+                self.note_dead_end(q_s);
                 return Some(Choice {
                     target: grid.centre(c),
                     cell: c,
@@ -970,10 +1157,14 @@ impl Planner {
         cfg: &Config,
         q_s: Vec2,
         toward: Vec2,
-        band: bool,
+        set: Set,
         side: Option<(Side, Vec2)>,
     ) -> Option<Cell> {
-        let set = if band { &masks.band } else { &masks.interior };
+        let set = match set {
+            Set::Band => &masks.band,
+            Set::Interior => &masks.interior,
+            Set::Probe => &masks.probe,
+        };
         let mut best: Option<(f32, Cell)> = None;
         for c in Masks::<H>::cells_of(set, grid) {
             let p = grid.centre(c);
@@ -991,8 +1182,7 @@ impl Planner {
             if best.is_some_and(|(b, _)| base >= b) {
                 continue;
             }
-            let cost =
-                base + cfg.visit_penalty_m * f32::from(self.visited.visits(p, cfg.visit_cell_m));
+            let cost = self.cost(p, toward, q_s, cfg);
             if best.is_none_or(|(b, _)| cost < b) {
                 best = Some((cost, c));
             }
