@@ -952,6 +952,9 @@ mod host {
         pub plans: Vec<PlanRecord>,
         /// Snapshots of the chosen planning steps.
         pub snapshots: Vec<Snapshot>,
+        /// What §2.3 changed in the stored path to make this attempt's route (attempts after
+        /// the first).
+        pub improve: Option<firmware::improve::ImproveReport>,
     }
 
     impl AttemptLog {
@@ -1044,6 +1047,9 @@ mod host {
             let i = self.ensure(attempt);
             let (snapshot_plans, first_wall) = (&self.snapshot_plans, self.snapshot_first_wall);
             let Some(log) = self.attempts.get_mut(i) else { return };
+            if record.cycle == 1 && attempt > 1 {
+                log.improve = Some(*control.improve_report());
+            }
             log.cycles.push(*record);
             let Some(view) = control.last_plan() else { return };
             match record.report.event {

@@ -1,0 +1,97 @@
+//! `ehpf-sim run` and `compare` through the binary: the DESIGN.md contract (exit 0 reached,
+//! 3 not reached, 2 bad input with one line on stderr; the JSON and SVG written).
+//!
+//! The binary is `hal_sim`'s, so it is looked up next to this test's own build folder
+//! (`target/<profile>/ehpf-sim`); `cargo test --workspace` builds it before any test runs.
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn bin() -> PathBuf {
+    let exe = std::env::current_exe().unwrap();
+    // target/<profile>/deps/cli-<hash> → target/<profile>/ehpf-sim
+    let dir = exe.parent().and_then(|d| d.parent()).unwrap();
+    let bin = dir.join(format!("ehpf-sim{}", std::env::consts::EXE_SUFFIX));
+    assert!(
+        bin.exists(),
+        "{} is missing: build it with `cargo build -p hal_sim --bin ehpf-sim` (same profile) or \
+         run `cargo test --workspace`",
+        bin.display()
+    );
+    bin
+}
+
+fn scenario(name: &str) -> String {
+    ehpf_tests::scenarios_dir().join(format!("{name}.toml")).display().to_string()
+}
+
+fn ehpf_sim(args: &[&str]) -> Output {
+    Command::new(bin()).args(args).env_remove("RUST_LOG").output().unwrap()
+}
+
+fn temp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("ehpf-tests-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(name)
+}
+
+#[test]
+fn run_without_a_scenario_reaches_the_paper_goal_and_writes_json_and_svg() {
+    let (json, svg) = (temp("paper.json"), temp("paper.svg"));
+    let out = ehpf_sim(&["run", "--json", json.to_str().unwrap(), "--svg", svg.to_str().unwrap()]);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(0), "{stdout}{}", String::from_utf8_lossy(&out.stderr));
+    assert!(stdout.starts_with("paper-single-obstacle: reached"), "{stdout}");
+    assert!(stdout.contains("attempt 3:"), "{stdout}");
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    assert_eq!(v["status"], "reached");
+    assert_eq!(v["collisions"], 0);
+    let picture = std::fs::read_to_string(&svg).unwrap();
+    assert!(picture.starts_with("<svg") && picture.contains("attempt 3"));
+}
+
+#[test]
+fn run_of_an_enclosed_goal_exits_3() {
+    let out = ehpf_sim(&["run", &scenario("enclosed-goal")]);
+    assert_eq!(out.status.code(), Some(3));
+    assert!(String::from_utf8_lossy(&out.stdout).contains("unreachable"));
+}
+
+#[test]
+fn bad_input_exits_2_with_one_line_naming_the_problem() {
+    let missing = ehpf_sim(&["run", "no-such-file.toml"]);
+    assert_eq!(missing.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&missing.stderr);
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(err.contains("no-such-file.toml"), "{err}");
+
+    let bad_start = ehpf_sim(&["run", "--map", "x.map", "--start", "1,a", "--goal", "2,2"]);
+    assert_eq!(bad_start.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&bad_start.stderr);
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(err.contains("--start"), "{err}");
+
+    // A rate the sonar cannot keep up with is refused by name, not run.
+    let text = std::fs::read_to_string(scenario("paper-single-obstacle")).unwrap();
+    let fast = temp("fast.toml");
+    std::fs::write(&fast, text.replace("rate_hz = 10", "rate_hz = 50")).unwrap();
+    let out = ehpf_sim(&["run", fast.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(err.contains("fast.toml") && err.contains("run.rate_hz"), "{err}");
+}
+
+#[test]
+fn compare_prints_a_table_and_writes_the_baselines() {
+    let json = temp("compare.json");
+    let out = ehpf_sim(&["compare", &scenario("u-trap"), "--json", json.to_str().unwrap()]);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(0), "{stdout}");
+    for row in ["EHPF attempt 1", "optimal", "harmonic_eq1", "attractive_repulsive"] {
+        assert!(stdout.contains(row), "no {row} row:\n{stdout}");
+    }
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    assert!(v["optimal_length_m"].as_f64().unwrap() > 10.0);
+    assert_eq!(v["attractive_repulsive"]["status"], "stuck");
+}
