@@ -1,0 +1,61 @@
+//! Criterion benchmarks of the closed loop and of the baselines it is compared with, measured
+//! in the same run: the whole paper scenario (all attempts, simulator included), its first
+//! attempt, every shipped scenario's first attempt, and the whole-map planners on the paper
+//! world. `ehpf-sim bench scenarios` reports per-cycle times; this is the statistical view.
+
+use std::hint::black_box;
+use std::path::Path;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use hal_sim::baseline::{self, BaselineConfig};
+use hal_sim::scenario::Scenario;
+use hal_sim::sim::{self, SimSetup};
+
+fn paper(c: &mut Criterion) {
+    let world = sim::paper_world().unwrap();
+    let setup = SimSetup::paper();
+    let mut g = c.benchmark_group("paper");
+    g.sample_size(10);
+    g.bench_function("whole_run_3_attempts", |b| {
+        b.iter(|| black_box(sim::run_digest(&world, &setup).unwrap()))
+    });
+    let first = SimSetup { attempts: 1, ..setup };
+    g.bench_function("first_attempt", |b| {
+        b.iter(|| black_box(sim::run_digest(&world, &first).unwrap()))
+    });
+    let cfg = BaselineConfig::default();
+    let (s, goal) = (setup.start.position, setup.goal);
+    g.bench_function("baseline_theta_star", |b| {
+        b.iter(|| black_box(baseline::shortest_path(&world, s, goal, &cfg)))
+    });
+    g.bench_function("baseline_harmonic_eq1_f32", |b| {
+        b.iter(|| black_box(baseline::harmonic_dirichlet(&world, s, goal, &cfg)))
+    });
+    g.bench_function("baseline_attractive_repulsive", |b| {
+        b.iter(|| black_box(baseline::attractive_repulsive(&world, s, goal, &cfg)))
+    });
+    g.finish();
+}
+
+fn scenarios(c: &mut Criterion) {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios");
+    let mut paths: Vec<_> = std::fs::read_dir(&dir)
+        .map(|d| d.filter_map(|e| e.ok().map(|e| e.path())).collect())
+        .unwrap_or_default();
+    paths.retain(|p: &std::path::PathBuf| p.extension().is_some_and(|x| x == "toml"));
+    paths.sort();
+    let mut g = c.benchmark_group("scenario_first_attempt");
+    g.sample_size(10);
+    for path in paths {
+        let scenario = Scenario::load(&path).unwrap();
+        let world = scenario.world().unwrap();
+        let setup = SimSetup { attempts: 1, ..SimSetup::from_scenario(&scenario).unwrap() };
+        g.bench_function(&scenario.name, |b| {
+            b.iter(|| black_box(sim::run_digest(&world, &setup).unwrap()))
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, paper, scenarios);
+criterion_main!(benches);
