@@ -384,7 +384,7 @@ pub fn picture<'a>(
             &format!("q_p{} ({:?})", snap.plan.index, snap.plan.case).to_lowercase(),
         );
         if i == 0 {
-            pic = pic.marker(snap.plan.start, "q_s1");
+            pic = pic.marker(snap.plan.start, &format!("q_s{}", snap.plan.index));
         }
     }
     for (i, a) in report.attempts.iter().enumerate() {

@@ -586,6 +586,7 @@ pub struct Simulation<'a, 'w, 'm, const W: usize = 64, const H: usize = 64> {
     next_due_us: u64,
     collisions_before: u32,
     current: AttemptSummary,
+    last_plan: Option<u32>,
     total_cycles: u64,
     max_sweeps: u32,
     finished: Option<AttemptEnd>,
@@ -635,6 +636,7 @@ impl<'a, 'w, 'm, const W: usize, const H: usize> Simulation<'a, 'w, 'm, W, H> {
             next_due_us: now,
             collisions_before: collisions,
             current: AttemptSummary::new(1, now),
+            last_plan: None,
             total_cycles: 0,
             max_sweeps: 0,
             finished: None,
@@ -750,7 +752,13 @@ impl<'a, 'w, 'm, const W: usize, const H: usize> Simulation<'a, 'w, 'm, W, H> {
         c.total_sweeps += u64::from(report.sweeps);
         c.overruns += u32::from(report.overrun);
         c.too_close_stops += u32::from(report.event == Event::TooClose);
-        c.plans += u32::from(matches!(report.event, Event::PlanStarted(_)));
+        // From the plan view, not the events: a step reports one event, and a plan set up
+        // in the cycle of a too-close stop would go uncounted.
+        let plan = self.control.last_plan().map(|v| v.index);
+        if plan.is_some() && plan != self.last_plan {
+            c.plans += 1;
+        }
+        self.last_plan = plan;
         self.max_sweeps = self.max_sweeps.max(report.sweeps);
         let record = CycleRecord {
             attempt: c.attempt,
@@ -818,6 +826,7 @@ impl<'a, 'w, 'm, const W: usize, const H: usize> Simulation<'a, 'w, 'm, W, H> {
             return false;
         }
         let attempt = self.current.attempt + 1;
+        self.last_plan = None;
         // The new attempt's first step is one period from now.
         self.current = AttemptSummary::new(attempt, self.next_due_us);
         true
@@ -892,7 +901,8 @@ mod host {
         }
     }
 
-    /// A plan as the recorder keeps it (for pictures and the loop tests).
+    /// A plan as the recorder keeps it (for pictures and the loop tests), as the firmware's
+    /// plan view shows it at the end of a cycle.
     #[derive(Clone, Debug, PartialEq)]
     pub struct PlanRecord {
         /// Cycle of the attempt in which it was set up.
@@ -909,8 +919,10 @@ mod host {
         pub case: PlanCase,
         /// Whether it followed a too-close stop.
         pub after_too_close: bool,
-        /// SOR sweeps it took (known once traced; 0 before).
+        /// SOR sweeps it has taken so far.
         pub sweeps: u32,
+        /// Cycle of the attempt in which its segment was traced (`None` until then).
+        pub traced_cycle: Option<u32>,
     }
 
     /// What the firmware saw and solved at one planning step, for a picture.
@@ -1051,9 +1063,11 @@ mod host {
                 log.improve = Some(*control.improve_report());
             }
             log.cycles.push(*record);
+            // Plans are read from the firmware's plan view at the end of each cycle (a step
+            // can set a plan up and trace it at once, and reports one event of the two).
             let Some(view) = control.last_plan() else { return };
-            match record.report.event {
-                Event::PlanStarted(_) => log.plans.push(PlanRecord {
+            if log.plans.last().is_none_or(|p| p.index != view.index) {
+                log.plans.push(PlanRecord {
                     cycle: record.cycle,
                     index: view.index,
                     start: view.start,
@@ -1062,20 +1076,22 @@ mod host {
                     case: view.case,
                     after_too_close: view.after_too_close,
                     sweeps: 0,
-                }),
-                Event::SegmentStarted => {
-                    let had_wall = log.snapshots.iter().any(|s| s.plan.case == PlanCase::Wall);
-                    let Some(plan) = log.plans.last_mut() else { return };
-                    plan.sweeps = view.sweeps;
-                    let wanted = attempt == 1
-                        && (snapshot_plans.contains(&plan.index)
-                            || (first_wall && plan.case == PlanCase::Wall && !had_wall));
-                    if wanted {
-                        let snap = snapshot(attempt, plan.clone(), record.pose, control);
-                        log.snapshots.push(snap);
-                    }
-                }
-                _ => {}
+                    traced_cycle: None,
+                });
+            }
+            let had_wall = log.snapshots.iter().any(|s| s.plan.case == PlanCase::Wall);
+            let Some(plan) = log.plans.last_mut() else { return };
+            plan.sweeps = view.sweeps;
+            if view.points.is_empty() || plan.traced_cycle.is_some() {
+                return;
+            }
+            plan.traced_cycle = Some(record.cycle);
+            let wanted = attempt == 1
+                && (snapshot_plans.contains(&plan.index)
+                    || (first_wall && plan.case == PlanCase::Wall && !had_wall));
+            if wanted {
+                let snap = snapshot(attempt, plan.clone(), record.pose, control);
+                log.snapshots.push(snap);
             }
         }
 
