@@ -95,26 +95,26 @@ fn u_trap_stops_the_classical_field_but_not_ehpf() {
 
 #[test]
 fn branch_corridor_loop_is_removed_on_a_later_attempt() {
-    // §2.3 case 2 (Fig. 5): the first attempt goes straight on past the east branch (which is
-    // at y = 4.0..5.6) into the dead-end corridor, toward the goal, and comes back down past
-    // the branch: a loop. A later attempt must leave the loop out, so be shorter, and the
-    // improvement must say it cut a loop.
+    // §2.3 case 2 (Fig. 5): the first attempt goes north up the corridor toward the goal (the
+    // wrong turn: it is a dead end at y = 9) and comes back down past its start to the branch
+    // at the corridor's foot: a loop. A later attempt must leave the loop out, so be shorter,
+    // and the improvement must say it cut a loop.
     let r = run_named("branch-corridor");
     assert_status(&r, Outcome::Reached);
     assert_safe(&r);
-    // Inside the corridor (x = 6.2..7.8) above the branch and below the dead end (y = 9.0).
-    let past_the_branch = |path: &[firmware::Vec2]| {
-        path.iter().any(|p| p.x > 6.2 && p.x < 7.8 && p.y > 6.2 && p.y < 9.0)
+    // Up the corridor (x = 6.2..7.8), well beyond the start (y = 2.6), below the dead end.
+    let up_the_dead_end = |path: &[firmware::Vec2]| {
+        path.iter().any(|p| p.x > 6.2 && p.x < 7.8 && p.y > 4.0 && p.y < 9.0)
     };
     let attempts = &r.report.attempts;
-    assert!(past_the_branch(&attempts[0].path), "no wrong turn to remove\n{}", r.describe());
+    assert!(up_the_dead_end(&attempts[0].path), "no wrong turn to remove\n{}", r.describe());
     let logs = &r.output.recorder.attempts;
     let cut = logs.iter().skip(1).filter_map(|l| l.improve).map(|i| i.loops_removed).max();
     assert!(cut.unwrap_or(0) >= 1, "no loop cut (case 2): {cut:?}\n{}", r.describe());
     for (i, a) in attempts.iter().enumerate().skip(1) {
-        assert!(!past_the_branch(&a.path), "attempt {} repeats the loop\n{}", i + 1, r.describe());
+        assert!(!up_the_dead_end(&a.path), "attempt {} repeats the loop\n{}", i + 1, r.describe());
         assert!(
-            a.path_length_m < attempts[0].path_length_m - 2.0,
+            a.path_length_m < attempts[0].path_length_m - 5.0,
             "attempt {} is not shorter\n{}",
             i + 1,
             r.describe()
