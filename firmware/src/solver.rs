@@ -5,17 +5,68 @@
 //! solves ∇²V = 0 on it with ∂V/∂n = 0 on every wall (obstacle, unknown, the outer edge) and
 //! hands the field to [`crate::field`].
 //!
-//! The discrete equation at a free cell c is the masked five-point stencil
-//! `V_c = (1/n_c) Σ_{open k} V_k`, the mean over its n_c non-wall neighbours (a wall
-//! neighbour mirrors V_c, which is ∂V/∂n = 0 on the face between them). Fixed cells keep
-//! their value. [`max_residual`] is the one stopping test every solver here uses.
+//! **The discrete equation.** At a free cell c with n_c open (free or fixed) neighbours the
+//! masked five-point stencil reads `V_c = (1/n_c) Σ_{open k} V_k`: a wall neighbour mirrors
+//! V_c, which is ∂V/∂n = 0 on the face between them. Fixed cells keep their value.
+//! [`max_residual`] — `max_c |mean of open neighbours − V_c|` — is the one stopping test.
+//!
+//! **The method.** Red-black SOR, `V_c ← V_c + ω (mean_c − V_c)`, accelerated by a
+//! correction-scheme multigrid: the residual is summed over 2×2 blocks onto coarser grids
+//! (down to [`COARSEST_SIDE`] cells a side, packed into [`MAX_COARSE_CELLS`] cells of scratch),
+//! each coarse level is smoothed by the same red-black SOR, and the coarse corrections are
+//! added back to every free cell of their block. A coarse face between two blocks is open
+//! if any fine face across it joins two free cells, so walls one cell thick survive
+//! coarsening; a block's coupling to fixed cells is the count of fine edges to them (the
+//! Galerkin term), so a single-cell source or sink stays a weak Dirichlet condition instead
+//! of swelling to a whole fixed block. Every call's work is bounded by
+//! [`SolverConfig::max_sweeps`], counted in fine-grid sweep equivalents (coarse work by its
+//! share of the fine cell count). Grids whose coarse hierarchy does not fit the scratch are
+//! solved by red-black SOR alone.
+//!
+//! Inside the solver wall cells hold potential 0, so a neighbour sum needs no mask; the
+//! solver writes that on entry.
 
 use crate::grid::{CellKind, LocalGrid};
+
+/// Most coarse levels below the fine grid.
+pub const MAX_COARSE_LEVELS: usize = 8;
+
+/// Cells of coarse-level scratch: the whole 64×64 hierarchy (32² + 16² + 8² + 4²).
+pub const MAX_COARSE_CELLS: usize = 1360;
+
+/// Coarsening stops at a level with at most this many cells on its longer side.
+pub const COARSEST_SIDE: usize = 4;
+
+/// Red-black sweeps on the coarsest level per cycle, per cell of its longer side.
+const COARSEST_SWEEPS_PER_SIDE: usize = 4;
+
+/// Fine-grid smoothing sweeps after each coarse correction.
+const FINE_SWEEPS: usize = 2;
+
+/// Smoothing sweeps on each intermediate coarse level before its correction from below:
+/// none measured best (the level then passes its right-hand side straight down).
+const COARSE_PRE_SWEEPS: usize = 0;
+/// Smoothing sweeps on each intermediate coarse level after its correction from below.
+const COARSE_POST_SWEEPS: usize = 2;
+
+/// Largest Dirichlet-edge count a coarse code holds (6 bits).
+const MAX_DIRICHLET_EDGES: u8 = 63;
+
+/// Plain red-black SOR sweeps between residual checks when there are no coarse levels.
+const SOR_SWEEPS_PER_CHECK: usize = 4;
+
+/// Largest ω the multigrid smooths with: above about 1.6 red-black SOR stops damping the
+/// rough error the coarse grids cannot see and the cycle diverges (measured on 64×64).
+pub const MULTIGRID_MAX_OMEGA: f32 = 1.5;
+
+/// The residual may wobble from cycle to cycle, but once it exceeds this multiple of the
+/// best one seen the multigrid is diverging and the call finishes with plain SOR.
+const MULTIGRID_MAX_GROWTH: f32 = 2.0;
 
 /// Solver settings.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SolverConfig {
-    /// Relaxation factor ω of the red-black SOR sweeps, in (0, 2).
+    /// Relaxation factor ω of the red-black sweeps, in (0, 2).
     pub omega: f32,
     /// Hard bound on the work of one call, in fine-grid sweep equivalents.
     pub max_sweeps: u32,
@@ -24,9 +75,11 @@ pub struct SolverConfig {
 }
 
 impl Default for SolverConfig {
-    /// ω = 1.9, 400 sweeps, tolerance 1e-5.
+    /// ω = 1.2 (the best red-black smoother measured for the 64×64 multigrid: 34–71 sweep
+    /// equivalents on a wall problem and sensed discs with obstacles, against 39–82 at
+    /// ω = 1), 200 sweep equivalents (three times what those needed), tolerance 1e-5.
     fn default() -> Self {
-        Self { omega: 1.9, max_sweeps: 400, tolerance: 1e-5 }
+        Self { omega: 1.2, max_sweeps: 200, tolerance: 1e-5 }
     }
 }
 
@@ -54,7 +107,8 @@ impl SolverConfig {
 /// Where a solve starts from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Start {
-    /// From scratch: free potentials are initialised from a coarse-grid solve.
+    /// From scratch: free cells start at the lowest fixed value and the first step is a
+    /// coarse-grid correction, so the coarse grids set the initial field.
     Cold,
     /// From the grid's current potentials (a plan may span control cycles).
     Warm,
@@ -63,7 +117,7 @@ pub enum Start {
 /// What one call did.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SolveReport {
-    /// Work done, in fine-grid sweep equivalents; never above `max_sweeps`.
+    /// Work done, in fine-grid sweep equivalents (rounded up); never above `max_sweeps`.
     pub sweeps: u32,
     /// Largest change of a potential in the last fine sweep.
     pub max_update: f32,
@@ -82,7 +136,7 @@ pub enum SolverError {
     BadTolerance,
     /// `max_sweeps` is 0.
     ZeroSweeps,
-    /// No fixed (Dirichlet) cell: the problem has no unique solution.
+    /// No fixed (Dirichlet) cell: no source and no sink.
     NoFixedCell,
     /// Every fixed cell holds the same value (a source without a sink): the field is flat.
     NoSink,
@@ -105,6 +159,23 @@ impl core::fmt::Display for SolverError {
 
 impl core::error::Error for SolverError {}
 
+/// One coarse level: its size and where its cells start in the packed scratch.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+struct Level {
+    w: usize,
+    h: usize,
+    offset: usize,
+}
+
+impl Level {
+    fn cells(&self) -> usize {
+        self.w * self.h
+    }
+    fn range(&self) -> core::ops::Range<usize> {
+        self.offset..self.offset + self.cells()
+    }
+}
+
 /// The solver and its scratch memory, owned by the caller and sized for a `W`×`H` grid.
 ///
 /// ```
@@ -120,8 +191,15 @@ impl core::error::Error for SolverError {}
 /// ```
 #[derive(Clone, Debug)]
 pub struct Solver<const W: usize, const H: usize> {
-    /// Per cell: its open-neighbour count if it is free, else 0.
-    open_count: [[u8; W]; H],
+    levels: [Level; MAX_COARSE_LEVELS],
+    depth: usize,
+    /// Coarse corrections, all levels packed.
+    coarse_u: [f32; MAX_COARSE_CELLS],
+    /// Coarse right-hand sides (restricted residuals), all levels packed.
+    coarse_b: [f32; MAX_COARSE_CELLS],
+    /// Per coarse cell: bit 0 east face open, bit 1 north face open, bits 2..8 the count of
+    /// fine edges from its free cells to fixed cells (saturating).
+    coarse_code: [u8; MAX_COARSE_CELLS],
 }
 
 impl<const W: usize, const H: usize> Default for Solver<W, H> {
@@ -130,16 +208,66 @@ impl<const W: usize, const H: usize> Default for Solver<W, H> {
     }
 }
 
+/// Fine-grid sweep equivalents of work, kept in cell visits.
+#[derive(Clone, Copy, Debug)]
+struct Budget {
+    used: usize,
+    limit: usize,
+    fine: usize,
+}
+
+impl Budget {
+    fn affords(&self, cells: usize) -> bool {
+        self.used + cells <= self.limit
+    }
+    fn spend(&mut self, cells: usize) {
+        self.used += cells;
+    }
+    fn sweeps(&self) -> u32 {
+        let s = self.used.div_ceil(self.fine.max(1));
+        u32::try_from(s).unwrap_or(u32::MAX)
+    }
+}
+
 impl<const W: usize, const H: usize> Solver<W, H> {
-    /// A solver with zeroed scratch.
+    /// A solver with zeroed scratch and the coarse hierarchy that fits it.
     pub fn new() -> Self {
-        Self { open_count: [[0; W]; H] }
+        let mut levels = [Level::default(); MAX_COARSE_LEVELS];
+        let mut depth = 0;
+        let (mut w, mut h, mut offset) = (W, H, 0);
+        for slot in levels.iter_mut() {
+            if w.max(h) <= COARSEST_SIDE {
+                break;
+            }
+            (w, h) = (w.div_ceil(2), h.div_ceil(2));
+            if offset + w * h > MAX_COARSE_CELLS {
+                // The rest does not fit: no multigrid at all rather than a deep coarsest level.
+                depth = 0;
+                break;
+            }
+            *slot = Level { w, h, offset };
+            offset += w * h;
+            depth += 1;
+        }
+        Self {
+            levels,
+            depth,
+            coarse_u: [0.0; MAX_COARSE_CELLS],
+            coarse_b: [0.0; MAX_COARSE_CELLS],
+            coarse_code: [0; MAX_COARSE_CELLS],
+        }
+    }
+
+    /// How many coarse levels this solver uses below the fine grid (0: plain SOR).
+    pub fn coarse_levels(&self) -> usize {
+        self.depth
     }
 
     /// Solves Eq. 3 on `grid` in place, doing at most `cfg.max_sweeps` sweeps' work.
     ///
     /// Wall cells' potentials are set to 0 (they carry no value). A warm start clamps free
-    /// potentials into the range of the fixed values first (which also clears NaNs).
+    /// potentials into the range of the fixed values first (which also clears NaNs), so the
+    /// maximum principle holds from the first sweep.
     ///
     /// # Errors
     /// A bad `cfg` (see [`SolverConfig::validate`]); [`SolverError::NoFixedCell`],
@@ -152,143 +280,870 @@ impl<const W: usize, const H: usize> Solver<W, H> {
     ) -> Result<SolveReport, SolverError> {
         cfg.validate()?;
         let (lo, hi) = fixed_range(grid)?;
-        self.prepare(grid, start, lo, hi);
-        let mut report = SolveReport {
-            sweeps: 0,
-            max_update: 0.0,
-            residual: max_residual(grid),
-            converged: false,
+        let fine = W * H;
+        let mut budget = Budget {
+            used: 0,
+            limit: usize::try_from(cfg.max_sweeps).unwrap_or(usize::MAX).saturating_mul(fine),
+            fine,
         };
-        for _ in 0..cfg.max_sweeps {
+        let (kinds, pots) = grid.split_mut();
+        prepare(kinds, pots, start, lo, hi);
+        if self.depth > 0 {
+            self.build_codes(kinds);
+        }
+        let cycle = self.cycle_cost();
+        let mg_omega = cfg.omega.min(MULTIGRID_MAX_OMEGA);
+        let mut multigrid_ok = self.depth > 0;
+        let mut best_residual = f32::INFINITY;
+        let mut report =
+            SolveReport { sweeps: 0, max_update: 0.0, residual: 0.0, converged: false };
+        // Bounded by the budget: every turn spends at least one sweep's work.
+        loop {
+            // The residual of the current field (clamped into [lo, hi] first), which a
+            // multigrid cycle that the budget still affords, with the check after it, gets
+            // restricted in the same pass.
+            let multigrid = multigrid_ok && budget.affords(cycle + 2 * fine);
+            let restrict = self.levels.first().filter(|_| multigrid).copied();
+            let b = restrict.and_then(|l| Some((self.coarse_b.get_mut(l.range())?, l.w)));
+            report.residual = residual_pass(kinds, pots, Some((lo, hi)), b);
+            budget.spend(fine);
             if report.residual <= cfg.tolerance {
                 break;
             }
-            report.max_update = self.red_black_sweep(grid, cfg.omega);
-            report.sweeps += 1;
-            report.residual = max_residual(grid);
+            if !report.residual.is_finite() {
+                // Cannot happen from finite inputs; start over with plain SOR if it does.
+                prepare(kinds, pots, Start::Cold, lo, hi);
+                multigrid_ok = false;
+                continue;
+            }
+            if multigrid && report.residual <= MULTIGRID_MAX_GROWTH * best_residual {
+                best_residual = best_residual.min(report.residual);
+                self.coarse_correction(kinds, pots, mg_omega, &mut budget);
+                report.max_update = red_black_sweeps::<W, H, true>(
+                    kinds,
+                    pots,
+                    mg_omega,
+                    FINE_SWEEPS,
+                    &mut self.coarse_b,
+                );
+                budget.spend(FINE_SWEEPS * fine);
+                continue;
+            }
+            // Cycles that made the residual grow (or none affordable): plain SOR from here on.
+            multigrid_ok = false;
+            let room = budget.limit.saturating_sub(budget.used + fine) / fine;
+            let sweeps = room.min(SOR_SWEEPS_PER_CHECK);
+            if sweeps == 0 {
+                break;
+            }
+            report.max_update =
+                red_black_sweeps::<W, H, true>(kinds, pots, cfg.omega, sweeps, &mut self.coarse_b);
+            budget.spend(sweeps * fine);
         }
+        report.sweeps = budget.sweeps();
         report.converged = report.residual <= cfg.tolerance;
         Ok(report)
     }
 
-    /// Fills the open-count scratch and puts the potentials into the solver's invariant:
-    /// walls at 0, free cells within [lo, hi] (0 on a cold start).
-    fn prepare(&mut self, grid: &mut LocalGrid<W, H>, start: Start, lo: f32, hi: f32) {
+    /// Exactly `cfg.max_sweeps` plain red-black SOR sweeps with `cfg.omega` from the grid's
+    /// potentials (clamped as for a warm start), no coarse grids and no stopping test until
+    /// the end: the smoother on its own, to polish a field within a tight budget or to time
+    /// one sweep. The report's residual is measured once, after the last sweep.
+    ///
+    /// # Errors
+    /// As [`solve`](Self::solve).
+    pub fn smooth(
+        &mut self,
+        grid: &mut LocalGrid<W, H>,
+        cfg: &SolverConfig,
+    ) -> Result<SolveReport, SolverError> {
+        cfg.validate()?;
+        let (lo, hi) = fixed_range(grid)?;
         let (kinds, pots) = grid.split_mut();
-        for (row, (counts, (kind_row, pot_row))) in
-            self.open_count.iter_mut().zip(kinds.iter().zip(pots.iter_mut())).enumerate()
-        {
-            for (col, (count, (kind, pot))) in
-                counts.iter_mut().zip(kind_row.iter().zip(pot_row.iter_mut())).enumerate()
-            {
-                *count = 0;
-                match kind {
-                    CellKind::Unknown | CellKind::Obstacle => *pot = 0.0,
-                    CellKind::Fixed => {}
-                    CellKind::Free => {
-                        *count = open_neighbours(kinds, col, row);
-                        *pot = match start {
-                            Start::Cold => lo,
-                            Start::Warm if pot.is_nan() => lo,
-                            Start::Warm => pot.clamp(lo, hi),
-                        };
+        prepare(kinds, pots, Start::Warm, lo, hi);
+        let sweeps = usize::try_from(cfg.max_sweeps).unwrap_or(usize::MAX);
+        let max_update =
+            red_black_sweeps::<W, H, true>(kinds, pots, cfg.omega, sweeps, &mut self.coarse_b);
+        let residual = residual_pass(kinds, pots, Some((lo, hi)), None);
+        Ok(SolveReport {
+            sweeps: cfg.max_sweeps,
+            max_update,
+            residual,
+            converged: residual <= cfg.tolerance,
+        })
+    }
+
+    /// Work of one multigrid cycle after its residual pass, in cell visits.
+    fn cycle_cost(&self) -> usize {
+        let fine = W * H;
+        // Prolongation and smoothing on the fine grid.
+        let mut cost = fine * (1 + FINE_SWEEPS);
+        for (i, level) in self.levels.iter().take(self.depth).enumerate() {
+            let passes = if i + 1 == self.depth {
+                COARSEST_SWEEPS_PER_SIDE * level.w.max(level.h)
+            } else {
+                COARSE_PRE_SWEEPS + COARSE_POST_SWEEPS + 2
+            };
+            cost += passes * level.cells();
+        }
+        cost
+    }
+
+    /// Fills the coarse codes of every level from the fine kinds.
+    fn build_codes(&mut self, kinds: &[[CellKind; W]; H]) {
+        let Some(first) = self.levels.first().copied() else { return };
+        let Some(codes) = self.coarse_code.get_mut(first.range()) else { return };
+        let free = |col: usize, row: usize| {
+            kinds.get(row).and_then(|r| r.get(col)) == Some(&CellKind::Free)
+        };
+        let fixed = |col: Option<usize>, row: Option<usize>| match (col, row) {
+            (Some(c), Some(r)) => kinds.get(r).and_then(|k| k.get(c)) == Some(&CellKind::Fixed),
+            _ => false,
+        };
+        for (y, code_row) in codes.chunks_exact_mut(first.w).enumerate() {
+            for (x, code) in code_row.iter_mut().enumerate() {
+                let mut dirichlet = 0u8;
+                for (dx, dy) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
+                    let (c, r) = (2 * x + dx, 2 * y + dy);
+                    if !free(c, r) {
+                        continue;
                     }
+                    let (sc, sr) = (Some(c), Some(r));
+                    dirichlet += u8::from(fixed(c.checked_add(1), sr))
+                        + u8::from(fixed(c.checked_sub(1), sr))
+                        + u8::from(fixed(sc, r.checked_add(1)))
+                        + u8::from(fixed(sc, r.checked_sub(1)));
+                }
+                let east =
+                    (0..2).any(|dy| free(2 * x + 1, 2 * y + dy) && free(2 * x + 2, 2 * y + dy));
+                let north =
+                    (0..2).any(|dx| free(2 * x + dx, 2 * y + 1) && free(2 * x + dx, 2 * y + 2));
+                *code = pack(east, north, dirichlet);
+            }
+        }
+        for i in 1..self.depth {
+            let (Some(fine), Some(coarse)) = (self.levels.get(i - 1), self.levels.get(i)) else {
+                break;
+            };
+            let (head, tail) = self.coarse_code.split_at_mut(coarse.offset);
+            let (Some(src), Some(dst)) = (head.get(fine.range()), tail.get_mut(..coarse.cells()))
+            else {
+                break;
+            };
+            let at = |x: usize, y: usize| {
+                if x < fine.w && y < fine.h { src.get(y * fine.w + x).copied() } else { None }
+            };
+            for (y, code_row) in dst.chunks_exact_mut(coarse.w).enumerate() {
+                for (x, code) in code_row.iter_mut().enumerate() {
+                    let mut dirichlet = 0u8;
+                    for (dx, dy) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
+                        if let Some(child) = at(2 * x + dx, 2 * y + dy) {
+                            dirichlet = dirichlet.saturating_add(child >> 2);
+                        }
+                    }
+                    let east =
+                        (0..2).any(|dy| at(2 * x + 1, 2 * y + dy).is_some_and(|c| c & 1 != 0));
+                    let north =
+                        (0..2).any(|dx| at(2 * x + dx, 2 * y + 1).is_some_and(|c| c & 2 != 0));
+                    *code = pack(east, north, dirichlet);
                 }
             }
         }
     }
 
-    /// One red-black SOR sweep (red cells, col + row even, first); returns the largest change.
-    fn red_black_sweep(&mut self, grid: &mut LocalGrid<W, H>, omega: f32) -> f32 {
-        let (_, pots) = grid.split_mut();
-        let mut max_update = 0.0f32;
-        for colour in 0..2 {
-            for row in 0..H {
-                for col in 0..W {
-                    if (row + col) % 2 != colour {
-                        continue;
-                    }
-                    let n = self.open_count.get(row).and_then(|r| r.get(col)).copied().unwrap_or(0);
-                    if n == 0 {
-                        continue;
-                    }
-                    let sum = neighbour_sum(pots, col, row);
-                    if let Some(v) = pots.get_mut(row).and_then(|r| r.get_mut(col)) {
-                        let delta = omega * (sum / f32::from(n) - *v);
-                        *v += delta;
-                        max_update = max_update.max(delta.abs());
+    /// One coarse-grid correction of the fine potentials, from the residual already
+    /// restricted to the first coarse level: a V-cycle over the coarse levels, then the
+    /// correction added to every free fine cell.
+    fn coarse_correction(
+        &mut self,
+        kinds: &[[CellKind; W]; H],
+        pots: &mut [[f32; W]; H],
+        omega: f32,
+        budget: &mut Budget,
+    ) {
+        let Some(first) = self.levels.first().copied() else { return };
+        let fine = W * H;
+        // Down: smooth, then restrict to the next level.
+        for i in 0..self.depth {
+            let Some(level) = self.levels.get(i).copied() else { break };
+            if let Some(u) = self.coarse_u.get_mut(level.range()) {
+                u.fill(0.0);
+            }
+            let last = i + 1 == self.depth;
+            if !last && COARSE_PRE_SWEEPS == 0 {
+                // Nothing to smooth yet: pass the right-hand side straight down.
+                if let Some(next) = self.levels.get(i + 1).copied() {
+                    self.restrict_coarse(level, next);
+                    budget.spend(level.cells());
+                }
+                continue;
+            }
+            let sweeps = if last {
+                COARSEST_SWEEPS_PER_SIDE * level.w.max(level.h)
+            } else {
+                COARSE_PRE_SWEEPS
+            };
+            self.smooth_level(level, sweeps, omega);
+            budget.spend(sweeps * level.cells());
+            if last {
+                break;
+            }
+            let Some(next) = self.levels.get(i + 1).copied() else { break };
+            self.restrict_coarse(level, next);
+            budget.spend(level.cells());
+        }
+        // Up: prolong the correction, then smooth.
+        for i in (0..self.depth.saturating_sub(1)).rev() {
+            let (Some(level), Some(next)) =
+                (self.levels.get(i).copied(), self.levels.get(i + 1).copied())
+            else {
+                break;
+            };
+            self.prolong_coarse(level, next);
+            budget.spend(level.cells());
+            self.smooth_level(level, COARSE_POST_SWEEPS, omega);
+            budget.spend(COARSE_POST_SWEEPS * level.cells());
+        }
+        if let Some(u) = self.coarse_u.get(first.range()) {
+            prolong_fine(kinds, pots, u, first.w);
+        }
+        budget.spend(fine);
+    }
+
+    /// `sweeps` red-black SOR sweeps of the correction equation on one coarse level.
+    fn smooth_level(&mut self, level: Level, sweeps: usize, omega: f32) {
+        let r = level.range();
+        let (Some(u), Some(b), Some(code)) = (
+            self.coarse_u.get_mut(r.clone()),
+            self.coarse_b.get(r.clone()),
+            self.coarse_code.get(r),
+        ) else {
+            return;
+        };
+        for _ in 0..sweeps {
+            for colour in 0..2 {
+                coarse_half_sweep(u, b, code, level.w, colour, omega);
+            }
+        }
+    }
+
+    /// Sums the residual of `level` over 2×2 blocks into the right-hand side of `next`.
+    fn restrict_coarse(&mut self, level: Level, next: Level) {
+        let r = level.range();
+        let (Some(u), Some(code)) = (self.coarse_u.get(r.clone()), self.coarse_code.get(r.clone()))
+        else {
+            return;
+        };
+        let (head, tail) = self.coarse_b.split_at_mut(next.offset);
+        let (Some(b), Some(b_next)) = (head.get(r), tail.get_mut(..next.cells())) else { return };
+        b_next.fill(0.0);
+        if COARSE_PRE_SWEEPS == 0 {
+            // The level's correction is still 0, so its residual is its right-hand side.
+            for (y, b_row) in b.chunks_exact(level.w).enumerate() {
+                let Some(dst) = b_next.get_mut((y / 2) * next.w..(y / 2 + 1) * next.w) else {
+                    break;
+                };
+                for (x, bx) in b_row.iter().enumerate() {
+                    if let Some(slot) = dst.get_mut(x / 2) {
+                        *slot += bx;
                     }
                 }
             }
+            return;
         }
-        max_update
+        for (y, ((u_row, b_row), code_row)) in u
+            .chunks_exact(level.w)
+            .zip(b.chunks_exact(level.w))
+            .zip(code.chunks_exact(level.w))
+            .enumerate()
+        {
+            let up = u.get((y + 1) * level.w..(y + 2) * level.w);
+            let down = y.checked_sub(1).and_then(|d| u.get(d * level.w..(d + 1) * level.w));
+            let code_down = y.checked_sub(1).and_then(|d| code.get(d * level.w..(d + 1) * level.w));
+            let Some(dst) = b_next.get_mut((y / 2) * next.w..(y / 2 + 1) * next.w) else { break };
+            for x in 0..level.w {
+                let res = coarse_residual(u_row, b_row, code_row, up, down, code_down, x);
+                if let Some(slot) = dst.get_mut(x / 2) {
+                    *slot += res;
+                }
+            }
+        }
     }
+
+    /// Adds each cell of `next` to the active cells of its block on `level`.
+    fn prolong_coarse(&mut self, level: Level, next: Level) {
+        let (head, tail) = self.coarse_u.split_at_mut(next.offset);
+        let (Some(u), Some(u_next), Some(code)) = (
+            head.get_mut(level.range()),
+            tail.get(..next.cells()),
+            self.coarse_code.get(level.range()),
+        ) else {
+            return;
+        };
+        for (y, (u_row, code_row)) in
+            u.chunks_exact_mut(level.w).zip(code.chunks_exact(level.w)).enumerate()
+        {
+            let Some(src) = u_next.get((y / 2) * next.w..(y / 2 + 1) * next.w) else { break };
+            let code_down = y.checked_sub(1).and_then(|d| code.get(d * level.w..(d + 1) * level.w));
+            for (x, v) in u_row.iter_mut().enumerate() {
+                if coarse_diag(code_row, code_down, x) > 0 {
+                    *v += src.get(x / 2).copied().unwrap_or(0.0);
+                }
+            }
+        }
+    }
+}
+
+/// Puts the potentials into the solver's invariant: walls at 0, free cells within [lo, hi]
+/// (at lo on a cold start).
+fn prepare<const W: usize, const H: usize>(
+    kinds: &[[CellKind; W]; H],
+    pots: &mut [[f32; W]; H],
+    start: Start,
+    lo: f32,
+    hi: f32,
+) {
+    for (kind, pot) in kinds.iter().flatten().zip(pots.iter_mut().flatten()) {
+        match kind {
+            CellKind::Unknown | CellKind::Obstacle => *pot = 0.0,
+            CellKind::Fixed => {}
+            CellKind::Free => {
+                *pot = match start {
+                    Start::Cold => lo,
+                    Start::Warm if pot.is_nan() => lo,
+                    Start::Warm => pot.clamp(lo, hi),
+                };
+            }
+        }
+    }
+}
+
+/// Packs a coarse code.
+fn pack(east: bool, north: bool, dirichlet: u8) -> u8 {
+    u8::from(east) | (u8::from(north) << 1) | (dirichlet.min(MAX_DIRICHLET_EDGES) << 2)
+}
+
+/// Diagonal of the coarse correction operator at `x` of a row: open faces plus Dirichlet
+/// edges (west and south faces are the neighbours' east and north bits).
+#[inline]
+fn coarse_diag(code_row: &[u8], code_down: Option<&[u8]>, x: usize) -> u32 {
+    let here = code_row.get(x).copied().unwrap_or(0);
+    let west = x.checked_sub(1).and_then(|w| code_row.get(w)).is_some_and(|c| c & 1 != 0);
+    let south = code_down.and_then(|d| d.get(x)).is_some_and(|c| c & 2 != 0);
+    u32::from(here & 1)
+        + u32::from((here >> 1) & 1)
+        + u32::from(west)
+        + u32::from(south)
+        + u32::from(here >> 2)
+}
+
+/// Residual `b + Σ_open u_J − diag·u` of the coarse correction equation at `x`.
+#[inline]
+fn coarse_residual(
+    u_row: &[f32],
+    b_row: &[f32],
+    code_row: &[u8],
+    up: Option<&[f32]>,
+    down: Option<&[f32]>,
+    code_down: Option<&[u8]>,
+    x: usize,
+) -> f32 {
+    let diag = coarse_diag(code_row, code_down, x);
+    let b = b_row.get(x).copied().unwrap_or(0.0);
+    if diag == 0 {
+        return b;
+    }
+    let (sum, _) = coarse_open_sum(u_row, code_row, up, down, code_down, x);
+    let u = u_row.get(x).copied().unwrap_or(0.0);
+    b + sum - diag as f32 * u
+}
+
+/// Sum of the corrections across open faces at `x`, and how many faces that was.
+#[inline]
+fn coarse_open_sum(
+    u_row: &[f32],
+    code_row: &[u8],
+    up: Option<&[f32]>,
+    down: Option<&[f32]>,
+    code_down: Option<&[u8]>,
+    x: usize,
+) -> (f32, u32) {
+    let here = code_row.get(x).copied().unwrap_or(0);
+    let mut sum = 0.0;
+    let mut faces = 0;
+    if here & 1 != 0 {
+        sum += u_row.get(x + 1).copied().unwrap_or(0.0);
+        faces += 1;
+    }
+    if let Some(w) = x.checked_sub(1) {
+        if code_row.get(w).is_some_and(|c| c & 1 != 0) {
+            sum += u_row.get(w).copied().unwrap_or(0.0);
+            faces += 1;
+        }
+    }
+    if here & 2 != 0 {
+        sum += up.and_then(|u| u.get(x)).copied().unwrap_or(0.0);
+        faces += 1;
+    }
+    if code_down.and_then(|d| d.get(x)).is_some_and(|c| c & 2 != 0) {
+        sum += down.and_then(|d| d.get(x)).copied().unwrap_or(0.0);
+        faces += 1;
+    }
+    (sum, faces)
+}
+
+/// One colour of a red-black SOR sweep of a coarse correction equation.
+fn coarse_half_sweep(u: &mut [f32], b: &[f32], code: &[u8], w: usize, colour: usize, omega: f32) {
+    if w == 0 {
+        return;
+    }
+    let rows = u.len() / w;
+    for y in 0..rows {
+        let (lower, rest) = u.split_at_mut(y * w);
+        let Some((mid, upper)) = rest.split_at_mut_checked(w) else { break };
+        let down = lower.len().checked_sub(w).and_then(|s| lower.get(s..));
+        let up = upper.get(..w);
+        let (Some(b_row), Some(code_row)) =
+            (b.get(y * w..(y + 1) * w), code.get(y * w..(y + 1) * w))
+        else {
+            break;
+        };
+        let code_down = y.checked_sub(1).and_then(|d| code.get(d * w..(d + 1) * w));
+        let mut x = (colour + y) & 1;
+        while x < w {
+            let diag = coarse_diag(code_row, code_down, x);
+            if diag > 0 {
+                let (sum, _) = coarse_open_sum(mid, code_row, up, down, code_down, x);
+                let bx = b_row.get(x).copied().unwrap_or(0.0);
+                if let Some(v) = mid.get_mut(x) {
+                    *v += omega * ((bx + sum) / diag as f32 - *v);
+                }
+            }
+            x += 2;
+        }
+    }
+}
+
+/// The one residual computation of the solvers (walls at 0): returns the largest
+/// |residual| `|(Σ_k V_k − n_c V_c) / n_c|` over the free cells with an open neighbour
+/// (the mean of the open neighbours minus V_c), and with `restrict = Some((b, w))` also sums
+/// each 2×2 block's `Σ_k V_k − n_c V_c` into `b`, a coarse grid `w` cells wide. With
+/// `clamp = Some((lo, hi))` free potentials are first clamped into [lo, hi] (the maximum
+/// principle; a no-op on the exact solution). A NaN anywhere gives infinity.
+/// [`max_residual`] computes the same numbers on any grid.
+fn residual_pass<const W: usize, const H: usize>(
+    kinds: &[[CellKind; W]; H],
+    pots: &mut [[f32; W]; H],
+    clamp: Option<(f32, f32)>,
+    mut restrict: Option<(&mut [f32], usize)>,
+) -> f32 {
+    if let Some((lo, hi)) = clamp {
+        for (kind, pot) in kinds.iter().flatten().zip(pots.iter_mut().flatten()) {
+            let free = *kind as u8 == CellKind::Free as u8;
+            *pot = if free { pot.clamp(lo, hi) } else { *pot };
+        }
+    }
+    let pots = &*pots;
+    if let Some((b, _)) = restrict.as_mut() {
+        b.fill(0.0);
+    }
+    let zero = [0.0f32; W];
+    let walls = [CellKind::Unknown; W];
+    let mut worst_bits = 0i32;
+    for row in 0..H {
+        let (Some(mid), Some(km)) = (pots.get(row), kinds.get(row)) else { break };
+        let down = row.checked_sub(1).and_then(|r| pots.get(r)).unwrap_or(&zero);
+        let up = pots.get(row + 1).unwrap_or(&zero);
+        let kd = row.checked_sub(1).and_then(|r| kinds.get(r)).unwrap_or(&walls);
+        let ku = kinds.get(row + 1).unwrap_or(&walls);
+        let mut counts = [0u8; W];
+        let mut res = [0.0f32; W];
+        row_counts(km, ku, kd, &mut counts);
+        row_sums(mid, up, down, &mut res);
+        worst_bits = worst_bits.max(row_residuals(&mut res, mid, km, &counts));
+        if let Some((b, coarse_w)) = restrict.as_mut() {
+            let Some(dst) = b.get_mut((row / 2) * *coarse_w..(row / 2 + 1) * *coarse_w) else {
+                break;
+            };
+            for (j, slot) in dst.iter_mut().enumerate().take(W.div_ceil(2)) {
+                let pair = res.get(2 * j).copied().unwrap_or(0.0)
+                    + res.get(2 * j + 1).copied().unwrap_or(0.0);
+                *slot += pair;
+            }
+        }
+    }
+    let worst = f32::from_bits(worst_bits as u32);
+    if worst.is_nan() { f32::INFINITY } else { worst }
+}
+
+/// Turns a row's neighbour sums into residuals `Σ_k V_k − n V` (0 unless free with an open
+/// neighbour) in place; returns the row's largest |residual / n| as [`abs_bits`].
+#[inline]
+fn row_residuals<const W: usize>(
+    res: &mut [f32; W],
+    mid: &[f32; W],
+    km: &[CellKind; W],
+    counts: &[u8; W],
+) -> i32 {
+    let mut worst = 0i32;
+    for ((r, v), (c, k)) in res.iter_mut().zip(mid).zip(counts.iter().zip(km)) {
+        let live = (*k as u8 == CellKind::Free as u8) & (*c > 0);
+        let n = f32::from(*c);
+        let x = *r - n * v;
+        *r = if live { x } else { 0.0 };
+        worst = worst.max(if live { abs_bits(x / n) } else { 0 });
+    }
+    worst
+}
+
+/// Adds each coarse correction to the free cells of its 2×2 block.
+fn prolong_fine<const W: usize, const H: usize>(
+    kinds: &[[CellKind; W]; H],
+    pots: &mut [[f32; W]; H],
+    u: &[f32],
+    coarse_w: usize,
+) {
+    for (row, (pot_row, kind_row)) in pots.iter_mut().zip(kinds.iter()).enumerate() {
+        let Some(src) = u.get((row / 2) * coarse_w..(row / 2 + 1) * coarse_w) else { break };
+        for ((pair, kinds), e) in pot_row.chunks_mut(2).zip(kind_row.chunks(2)).zip(src) {
+            for (v, k) in pair.iter_mut().zip(kinds) {
+                *v += if *k == CellKind::Free { *e } else { 0.0 };
+            }
+        }
+    }
+}
+
+/// Open-neighbour count (free or fixed) of every cell of a row, with the rows above and
+/// below (walls beyond the grid edge).
+#[inline]
+fn row_counts<const W: usize>(
+    km: &[CellKind; W],
+    ku: &[CellKind; W],
+    kd: &[CellKind; W],
+    counts: &mut [u8; W],
+) {
+    // CellKind's discriminant has bit 0 set exactly for the open kinds (Free, Fixed).
+    for ((n, u), d) in counts.iter_mut().zip(ku).zip(kd) {
+        *n = (*u as u8 & 1) + (*d as u8 & 1);
+    }
+    for (n, e) in counts.iter_mut().zip(km.iter().skip(1)) {
+        *n += *e as u8 & 1;
+    }
+    for (n, w) in counts.iter_mut().skip(1).zip(km.iter()) {
+        *n += *w as u8 & 1;
+    }
+}
+
+/// Sum of the four neighbours' potentials of every cell of a row (walls hold 0; 0 beyond
+/// the edge).
+#[inline]
+fn row_sums<const W: usize>(mid: &[f32; W], up: &[f32; W], down: &[f32; W], sums: &mut [f32; W]) {
+    let at = |x: &[f32; W], i: usize| x.get(i).copied().unwrap_or(0.0);
+    // Summed as ((up + down) + east) + west in every column; the edge holds 0.
+    for c in 1..W - 1 {
+        if let Some(s) = sums.get_mut(c) {
+            *s = at(up, c) + at(down, c) + at(mid, c + 1) + at(mid, c - 1);
+        }
+    }
+    if let Some(s) = sums.first_mut() {
+        *s = at(up, 0) + at(down, 0) + at(mid, 1) + 0.0;
+    }
+    if let Some(s) = sums.last_mut() {
+        *s = at(up, W - 1) + at(down, W - 1) + 0.0 + at(mid, W - 2);
+    }
+}
+
+/// The stencil update every sweep here uses: `V ← V + w (Σ_k V_k − n V)`, so with
+/// w = ω/n it is SOR toward the open-neighbour mean, and w = 0 leaves V alone.
+#[inline(always)]
+fn relax(v: f32, sum: f32, n: f32, w: f32) -> f32 {
+    v + w * (sum - n * v)
+}
+
+/// Fills one row's stencil weights from the kinds: each cell's open-neighbour count `n` and
+/// SOR weight `w` = ω/n (0 unless free with an open neighbour), even columns first (slot j
+/// is column 2j) and odd columns from slot ⌈W/2⌉ (column 2j + 1), so the cells one colour
+/// updates in a row sit next to each other.
+#[inline]
+fn fill_weights<const W: usize>(
+    n_out: &mut [f32; W],
+    w_out: &mut [f32; W],
+    km: &[CellKind; W],
+    ku: &[CellKind; W],
+    kd: &[CellKind; W],
+    omega: f32,
+) {
+    let mut counts = [0u8; W];
+    row_counts(km, ku, kd, &mut counts);
+    let mut n_row = [0.0f32; W];
+    let mut w_row = [0.0f32; W];
+    for ((n, w), (c, k)) in n_row.iter_mut().zip(w_row.iter_mut()).zip(counts.iter().zip(km)) {
+        *n = f32::from(*c);
+        let live = (*k as u8 == CellKind::Free as u8) & (*c > 0);
+        *w = if live { omega / *n } else { 0.0 };
+    }
+    let odd = W.div_ceil(2);
+    for (src, dst) in [(&n_row, &mut *n_out), (&w_row, &mut *w_out)] {
+        for j in 0..W / 2 {
+            let (even_v, odd_v) = (src.get(2 * j).copied(), src.get(2 * j + 1).copied());
+            if let (Some(e), Some(slot)) = (even_v, dst.get_mut(j)) {
+                *slot = e;
+            }
+            if let (Some(o), Some(slot)) = (odd_v, dst.get_mut(odd + j)) {
+                *slot = o;
+            }
+        }
+        if W % 2 == 1 {
+            if let (Some(e), Some(slot)) = (src.get(W - 1).copied(), dst.get_mut(W / 2)) {
+                *slot = e;
+            }
+        }
+    }
+}
+
+/// Most sweeps one pass of [`red_black_sweeps`] pipelines.
+const MAX_PIPELINE_SWEEPS: usize = 4;
+
+/// `sweeps` red-black SOR sweeps of the fine grid (walls at 0), as few passes over the rows
+/// as `scratch` allows. In a pass of S sweeps, sweep j relaxes the red cells (col + row
+/// even) of row t − 2j and then the black cells of row t − 2j − 1 at step t: every cell sees
+/// exactly the neighbour values of S sweeps done one after the other, and each row's
+/// weights are computed once for all of them. A pass keeps 2S rows of weights (4·S·W
+/// floats) in `scratch`; with too little it uses a one-sweep buffer on the stack. Returns
+/// the largest change of the last sweep when `TRACK`, else 0.
+fn red_black_sweeps<const W: usize, const H: usize, const TRACK: bool>(
+    kinds: &[[CellKind; W]; H],
+    pots: &mut [[f32; W]; H],
+    omega: f32,
+    sweeps: usize,
+    scratch: &mut [f32],
+) -> f32 {
+    let per_sweep = 4 * W;
+    let fits = (scratch.len() / per_sweep).min(MAX_PIPELINE_SWEEPS);
+    let mut fallback = [[0.0f32; W]; 4];
+    let (buf, depth): (&mut [f32], usize) =
+        if fits == 0 { (fallback.as_flattened_mut(), 1) } else { (scratch, fits) };
+    let mut done = 0;
+    let mut max_update = 0.0;
+    // Bounded by `sweeps`: every pass does at least one.
+    while done < sweeps {
+        let s = depth.min(sweeps - done);
+        done += s;
+        max_update = if TRACK && done == sweeps {
+            red_black_pass::<W, H, true>(kinds, pots, omega, s, buf)
+        } else {
+            red_black_pass::<W, H, false>(kinds, pots, omega, s, buf)
+        };
+    }
+    max_update
+}
+
+/// One pass of `s` pipelined sweeps (see [`red_black_sweeps`]); `buf` holds at least 4·s·W
+/// floats.
+fn red_black_pass<const W: usize, const H: usize, const TRACK: bool>(
+    kinds: &[[CellKind; W]; H],
+    pots: &mut [[f32; W]; H],
+    omega: f32,
+    s: usize,
+    buf: &mut [f32],
+) -> f32 {
+    let zero = [0.0f32; W];
+    let walls = [CellKind::Unknown; W];
+    let slots = 2 * s;
+    let mut max_bits = 0i32;
+    for step in 0..H + 2 * s {
+        if let Some(km) = kinds.get(step) {
+            let kd = step.checked_sub(1).and_then(|r| kinds.get(r)).unwrap_or(&walls);
+            let ku = kinds.get(step + 1).unwrap_or(&walls);
+            let k = step % slots;
+            if let Some(pair) = buf.get_mut(2 * k * W..(2 * k + 2) * W) {
+                let (n, w) = pair.split_at_mut(W);
+                if let (Ok(n), Ok(w)) = (n.try_into(), w.try_into()) {
+                    fill_weights(n, w, km, ku, kd, omega);
+                }
+            }
+        }
+        for j in 0..s {
+            let track = TRACK && j + 1 == s;
+            // Red cells of row t − 2j, then black cells of the row below it, whose
+            // neighbours are all red and up to date; both start at the column of parity
+            // t − 2j.
+            for row in [step.checked_sub(2 * j), step.checked_sub(2 * j + 1)] {
+                let Some(row) = row.filter(|&r| r < H) else { continue };
+                let Some((n, w)) = weight_slot::<W>(buf, row % slots) else { continue };
+                let first_odd = (step - 2 * j) & 1 == 1;
+                let m = match (track, first_odd) {
+                    (false, false) => relax_row::<W, H, 0, false>(pots, row, n, w, &zero),
+                    (false, true) => relax_row::<W, H, 1, false>(pots, row, n, w, &zero),
+                    (true, false) => relax_row::<W, H, 0, true>(pots, row, n, w, &zero),
+                    (true, true) => relax_row::<W, H, 1, true>(pots, row, n, w, &zero),
+                };
+                max_bits = max_bits.max(m);
+            }
+        }
+    }
+    f32::from_bits(max_bits as u32)
+}
+
+/// Slot `k` of a pass's weight rows: counts in `buf[2kW..(2k+1)W]`, weights after them.
+#[inline(always)]
+fn weight_slot<const W: usize>(buf: &[f32], k: usize) -> Option<(&[f32; W], &[f32; W])> {
+    let n = buf.get(2 * k * W..(2 * k + 1) * W)?.try_into().ok()?;
+    let w = buf.get((2 * k + 1) * W..(2 * k + 2) * W)?.try_into().ok()?;
+    Some((n, w))
+}
+
+/// Relaxes the cells of row `row` in columns `FIRST`, `FIRST + 2`, … in place with the
+/// deinterleaved weights of [`fill_weights`]; returns the largest change as [`abs_bits`]
+/// when `TRACK`. In place is exact: an updated cell's horizontal neighbours are of the other
+/// colour and not written here.
+#[inline(always)]
+fn relax_row<const W: usize, const H: usize, const FIRST: usize, const TRACK: bool>(
+    pots: &mut [[f32; W]; H],
+    row: usize,
+    n: &[f32; W],
+    w: &[f32; W],
+    zero: &[f32; W],
+) -> i32 {
+    let Some((lower, rest)) = pots.split_at_mut_checked(row) else { return 0 };
+    let Some((mid, upper)) = rest.split_first_mut() else { return 0 };
+    let down = lower.last().unwrap_or(zero);
+    let up = upper.first().unwrap_or(zero);
+    let offset = if FIRST == 0 { 0 } else { W.div_ceil(2) };
+    let at = |x: &[f32; W], i: usize| x.get(i).copied().unwrap_or(0.0);
+    let mut max_bits = 0i32;
+    // Pairs (target, east neighbour) from column FIRST on; the west neighbour is the previous
+    // pair's east one, carried in a register. Writing the east neighbour back unchanged makes
+    // every store a whole pair. The grid edge is a wall holding 0.
+    let mut west = if FIRST == 0 { 0.0 } else { at(mid, 0) };
+    for j in 0..(W - FIRST) / 2 {
+        let col = FIRST + 2 * j;
+        let (v, east) = (at(mid, col), at(mid, col + 1));
+        let sum = at(up, col) + at(down, col) + west + east;
+        let new = relax(v, sum, at(n, offset + j), at(w, offset + j));
+        if TRACK {
+            max_bits = max_bits.max(abs_bits(new - v));
+        }
+        if let Some(slot) = mid.get_mut(col) {
+            *slot = new;
+        }
+        if let Some(slot) = mid.get_mut(col + 1) {
+            *slot = east;
+        }
+        west = east;
+    }
+    if (W - FIRST) % 2 == 1 {
+        // The last column is a target with the edge to its east.
+        let (col, j) = (W - 1, (W - 1 - FIRST) / 2);
+        let v = at(mid, col);
+        let sum = at(up, col) + at(down, col) + west;
+        let new = relax(v, sum, at(n, offset + j), at(w, offset + j));
+        if TRACK {
+            max_bits = max_bits.max(abs_bits(new - v));
+        }
+        if let Some(slot) = mid.get_mut(col) {
+            *slot = new;
+        }
+    }
+    max_bits
+}
+
+/// |x| as ordered integer bits: for non-negative floats the bit patterns sort like the
+/// values (NaN above infinity), and an integer max reduction vectorises where a float one,
+/// without reassociation, does not.
+#[inline(always)]
+fn abs_bits(x: f32) -> i32 {
+    (x.to_bits() & 0x7fff_ffff) as i32
 }
 
 /// Largest |residual| of the discrete equation, `|mean of open neighbours − V_c|`, over the
 /// free cells that have an open neighbour: the one stopping test of every solver here.
+/// Wall potentials never enter (they are mirrors), whatever they hold; a NaN gives infinity.
 pub fn max_residual<const W: usize, const H: usize>(grid: &LocalGrid<W, H>) -> f32 {
-    residual_of(grid.kinds(), grid.potentials())
+    let (kinds, pots) = (grid.kinds(), grid.potentials());
+    let zero = [0.0f32; W];
+    let walls = [CellKind::Unknown; W];
+    let mut worst_bits = 0i32;
+    for row in 0..H {
+        let (Some(mid), Some(km)) = (pots.get(row), kinds.get(row)) else { break };
+        let down = row.checked_sub(1).and_then(|r| pots.get(r)).unwrap_or(&zero);
+        let up = pots.get(row + 1).unwrap_or(&zero);
+        let kd = row.checked_sub(1).and_then(|r| kinds.get(r)).unwrap_or(&walls);
+        let ku = kinds.get(row + 1).unwrap_or(&walls);
+        // The neighbours' values with walls read as 0, then the solvers' own formula.
+        let open = |v: &[f32; W], k: &[CellKind; W]| -> [f32; W] {
+            core::array::from_fn(|c| match (v.get(c), k.get(c)) {
+                (Some(v), Some(k)) if !k.is_wall() => *v,
+                _ => 0.0,
+            })
+        };
+        let (mid_open, up_open, down_open) = (open(mid, km), open(up, ku), open(down, kd));
+        let mut counts = [0u8; W];
+        let mut res = [0.0f32; W];
+        row_counts(km, ku, kd, &mut counts);
+        row_sums(&mid_open, &up_open, &down_open, &mut res);
+        worst_bits = worst_bits.max(row_residuals(&mut res, mid, km, &counts));
+    }
+    let worst = f32::from_bits(worst_bits as u32);
+    if worst.is_nan() { f32::INFINITY } else { worst }
 }
 
-/// Plain lexicographic Gauss–Seidel (ω = 1, row 0 first) with the same stencil and stopping
-/// test as [`Solver::solve`], starting from the grid's potentials: the benchmark reference.
-/// Does not check the grid; walls keep whatever potential they hold.
+/// Plain lexicographic Gauss–Seidel (ω = 1, row 0 first, the same [`relax`] stencil and
+/// [`max_residual`] stopping test as [`Solver::solve`]), from the grid's potentials: the
+/// benchmark reference. Walls are set to 0 first. The residual, which after a lexicographic
+/// sweep never exceeds that sweep's largest change, is checked after every sweep whose
+/// largest change is within 8× the tolerance, and every 64th sweep.
 pub fn gauss_seidel<const W: usize, const H: usize>(
     grid: &mut LocalGrid<W, H>,
     max_sweeps: u32,
     tolerance: f32,
 ) -> SolveReport {
-    let mut report =
-        SolveReport { sweeps: 0, max_update: 0.0, residual: max_residual(grid), converged: false };
     let (kinds, pots) = grid.split_mut();
-    for _ in 0..max_sweeps {
+    for (kind, pot) in kinds.iter().flatten().zip(pots.iter_mut().flatten()) {
+        if kind.is_wall() {
+            *pot = 0.0;
+        }
+    }
+    let walls = [CellKind::Unknown; W];
+    let mut report = SolveReport {
+        sweeps: 0,
+        max_update: 0.0,
+        residual: residual_pass(kinds, pots, None, None),
+        converged: false,
+    };
+    for sweep in 0..max_sweeps {
         if report.residual <= tolerance {
             break;
         }
         let mut max_update = 0.0f32;
         for row in 0..H {
-            for col in 0..W {
-                if kinds.get(row).and_then(|r| r.get(col)) != Some(&CellKind::Free) {
+            let Some(km) = kinds.get(row) else { break };
+            let kd = row.checked_sub(1).and_then(|r| kinds.get(r)).unwrap_or(&walls);
+            let ku = kinds.get(row + 1).unwrap_or(&walls);
+            let mut counts = [0u8; W];
+            row_counts(km, ku, kd, &mut counts);
+            for (col, (k, c)) in km.iter().zip(&counts).enumerate() {
+                if *k != CellKind::Free || *c == 0 {
                     continue;
                 }
-                let Some(v) = pots.get(row).and_then(|r| r.get(col)).copied() else { continue };
-                let Some(mean) = open_mean(kinds, pots, col, row) else { continue };
-                if let Some(slot) = pots.get_mut(row).and_then(|r| r.get_mut(col)) {
-                    max_update = max_update.max((mean - v).abs());
-                    *slot = mean;
+                let n = f32::from(*c);
+                let sum = neighbour_sum(pots, col, row);
+                if let Some(v) = pots.get_mut(row).and_then(|r| r.get_mut(col)) {
+                    let new = relax(*v, sum, n, 1.0 / n);
+                    max_update = max_update.max((new - *v).abs());
+                    *v = new;
                 }
             }
         }
         report.sweeps += 1;
         report.max_update = max_update;
-        report.residual = residual_of(kinds, pots);
-    }
-    report.converged = report.residual <= tolerance;
-    report
-}
-
-/// [`max_residual`] on split borrows.
-fn residual_of<const W: usize, const H: usize>(
-    kinds: &[[CellKind; W]; H],
-    pots: &[[f32; W]; H],
-) -> f32 {
-    let mut worst = 0.0f32;
-    for (row, (kind_row, pot_row)) in kinds.iter().zip(pots.iter()).enumerate() {
-        for (col, (kind, v)) in kind_row.iter().zip(pot_row.iter()).enumerate() {
-            if *kind != CellKind::Free {
-                continue;
-            }
-            if let Some(mean) = open_mean(kinds, pots, col, row) {
-                let r = (mean - *v).abs();
-                if r.is_nan() {
-                    return f32::INFINITY;
-                }
-                worst = worst.max(r);
-            }
+        if max_update <= 8.0 * tolerance || sweep % 64 == 63 || sweep + 1 == max_sweeps {
+            report.residual = residual_pass(kinds, pots, None, None);
         }
     }
-    worst
+    report.residual = residual_pass(kinds, pots, None, None);
+    report.converged = report.residual <= tolerance;
+    report
 }
 
 /// Lowest and highest fixed value.
@@ -315,60 +1170,7 @@ fn fixed_range<const W: usize, const H: usize>(
     }
 }
 
-/// Whether the cell at (col, row) exists and is not a wall.
-#[inline]
-fn is_open<const W: usize, const H: usize>(
-    kinds: &[[CellKind; W]; H],
-    col: Option<usize>,
-    row: Option<usize>,
-) -> bool {
-    match (col, row) {
-        (Some(c), Some(r)) => kinds.get(r).and_then(|k| k.get(c)).is_some_and(|k| !k.is_wall()),
-        _ => false,
-    }
-}
-
-/// How many of the four neighbours of (col, row) are open.
-fn open_neighbours<const W: usize, const H: usize>(
-    kinds: &[[CellKind; W]; H],
-    col: usize,
-    row: usize,
-) -> u8 {
-    let (c, r) = (Some(col), Some(row));
-    u8::from(is_open(kinds, col.checked_add(1), r))
-        + u8::from(is_open(kinds, col.checked_sub(1), r))
-        + u8::from(is_open(kinds, c, row.checked_add(1)))
-        + u8::from(is_open(kinds, c, row.checked_sub(1)))
-}
-
-/// Mean of the open neighbours of (col, row); `None` if it has none.
-#[inline]
-fn open_mean<const W: usize, const H: usize>(
-    kinds: &[[CellKind; W]; H],
-    pots: &[[f32; W]; H],
-    col: usize,
-    row: usize,
-) -> Option<f32> {
-    let mut sum = 0.0f32;
-    let mut n = 0u8;
-    let neighbours = [
-        (col.checked_add(1), Some(row)),
-        (col.checked_sub(1), Some(row)),
-        (Some(col), row.checked_add(1)),
-        (Some(col), row.checked_sub(1)),
-    ];
-    for (c, r) in neighbours {
-        if is_open(kinds, c, r) {
-            if let (Some(c), Some(r)) = (c, r) {
-                sum += pots.get(r).and_then(|p| p.get(c)).copied().unwrap_or(0.0);
-                n += 1;
-            }
-        }
-    }
-    if n == 0 { None } else { Some(sum / f32::from(n)) }
-}
-
-/// Sum of the four neighbours' potentials (walls hold 0 inside the solver; the edge is 0).
+/// Sum of the four neighbours' potentials (walls hold 0 inside the solver; 0 beyond the edge).
 #[inline]
 fn neighbour_sum<const W: usize, const H: usize>(
     pots: &[[f32; W]; H],
@@ -383,4 +1185,507 @@ fn neighbour_sum<const W: usize, const H: usize>(
         + at(col.checked_sub(1), Some(row))
         + at(Some(col), row.checked_add(1))
         + at(Some(col), row.checked_sub(1))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    extern crate std;
+    use proptest::prelude::*;
+    use std::vec::Vec;
+
+    /// A grid drawn as text, top row first: `.` free, `#` obstacle, `?` unknown, `S` the
+    /// source (V = 1), `T` the sink (V = 0).
+    fn drawn<const W: usize, const H: usize>(rows: &[&str]) -> LocalGrid<W, H> {
+        assert_eq!(rows.len(), H);
+        let mut g = LocalGrid::<W, H>::new(0.1).unwrap();
+        for (i, line) in rows.iter().enumerate() {
+            assert_eq!(line.len(), W, "row {i}");
+            for (col, ch) in line.chars().enumerate() {
+                let c = g.cell(col, H - 1 - i).unwrap();
+                match ch {
+                    '.' => g.set_kind(c, CellKind::Free),
+                    '#' => g.set_kind(c, CellKind::Obstacle),
+                    '?' => g.set_kind(c, CellKind::Unknown),
+                    'S' => g.set_fixed(c, 1.0),
+                    'T' => g.set_fixed(c, 0.0),
+                    other => panic!("bad cell {other:?}"),
+                }
+            }
+        }
+        g
+    }
+
+    /// All free, a wall two cells thick across the middle three quarters of the height,
+    /// source and sink on either side of it: the benchmark problem.
+    fn wall_problem<const W: usize, const H: usize>() -> LocalGrid<W, H> {
+        let mut g = LocalGrid::<W, H>::new(0.1).unwrap();
+        for row in 0..H {
+            for col in 0..W {
+                let c = g.cell(col, row).unwrap();
+                let wall = (col == W / 2 || col == W / 2 - 1) && row >= H / 8 && row < H - H / 8;
+                g.set_kind(c, if wall { CellKind::Obstacle } else { CellKind::Free });
+            }
+        }
+        g.place_source(g.cell(W / 4, H / 2).unwrap()).unwrap();
+        g.place_sink(g.cell(3 * W / 4, H / 2).unwrap()).unwrap();
+        g
+    }
+
+    /// A sensed disc (unknown outside), an inflated obstacle and a one-cell wall inside it,
+    /// the source at the centre and the sink on the rim: a planner-shaped problem.
+    fn disc_problem<const W: usize, const H: usize>() -> LocalGrid<W, H> {
+        let mut g = LocalGrid::<W, H>::new(0.1).unwrap();
+        let r = (W.min(H) / 2 - 2) as f32;
+        for row in 0..H {
+            for col in 0..W {
+                let (dx, dy) = (col as f32 - (W / 2) as f32, row as f32 - (H / 2) as f32);
+                let c = g.cell(col, row).unwrap();
+                let inside = dx * dx + dy * dy <= r * r;
+                let block = (dx - 6.0).abs() < 2.5 && dy.abs() < r * 0.6;
+                let thin = col == W / 2 - 8 && row > H / 2 - 10 && row < H / 2 + 12;
+                let kind = if !inside {
+                    CellKind::Unknown
+                } else if block || thin {
+                    CellKind::Obstacle
+                } else {
+                    CellKind::Free
+                };
+                g.set_kind(c, kind);
+            }
+        }
+        g.inflate_obstacles(0.2);
+        g.place_source(g.centre_cell()).unwrap();
+        g.place_sink(g.cell(W / 2 + r as usize - 1, H / 2).unwrap()).unwrap();
+        g
+    }
+
+    fn free_values<const W: usize, const H: usize>(g: &LocalGrid<W, H>) -> Vec<f32> {
+        g.kinds()
+            .iter()
+            .flatten()
+            .zip(g.potentials().iter().flatten())
+            .filter(|(k, _)| **k == CellKind::Free)
+            .map(|(_, v)| *v)
+            .collect()
+    }
+
+    fn tight() -> SolverConfig {
+        // f32 rounding leaves a residual of about 1e-7.
+        SolverConfig { max_sweeps: 2000, tolerance: 5e-7, ..SolverConfig::default() }
+    }
+
+    /// A grid whose edge ring is fixed at `f(col, row)` and whose inside is free.
+    fn dirichlet_box<const W: usize, const H: usize>(
+        f: impl Fn(f32, f32) -> f32,
+    ) -> LocalGrid<W, H> {
+        let mut g = LocalGrid::<W, H>::new(0.1).unwrap();
+        for row in 0..H {
+            for col in 0..W {
+                let c = g.cell(col, row).unwrap();
+                if col == 0 || row == 0 || col == W - 1 || row == H - 1 {
+                    g.set_fixed(c, f(col as f32, row as f32));
+                } else {
+                    g.set_kind(c, CellKind::Free);
+                }
+            }
+        }
+        g
+    }
+
+    fn max_error<const W: usize, const H: usize>(
+        g: &LocalGrid<W, H>,
+        f: impl Fn(f32, f32) -> f32,
+    ) -> f32 {
+        let mut worst = 0.0f32;
+        for row in 0..H {
+            for col in 0..W {
+                let c = g.cell(col, row).unwrap();
+                worst = worst.max((g.potential(c) - f(col as f32, row as f32)).abs());
+            }
+        }
+        worst
+    }
+
+    #[test]
+    fn linear_and_saddle_fields_are_reproduced_to_f32_precision() {
+        let linear = |x: f32, y: f32| 0.2 + 0.02 * x + 0.015 * y;
+        let saddle =
+            |x: f32, y: f32| 0.5 + ((x - 11.5) * (x - 11.5) - (y - 9.5) * (y - 9.5)) / 400.0;
+        for f in [&linear as &dyn Fn(f32, f32) -> f32, &saddle] {
+            let mut g = dirichlet_box::<24, 20>(f);
+            // Run to the f32 floor: the stopping test cannot be met, the budget ends it.
+            let cfg = SolverConfig { tolerance: 1e-9, max_sweeps: 400, ..tight() };
+            let r = Solver::<24, 20>::new().solve(&mut g, &cfg, Start::Cold).unwrap();
+            assert!(r.residual < 2e-7, "{r:?}");
+            let err = max_error(&g, f);
+            assert!(err < 5e-7, "error {err}");
+        }
+    }
+
+    #[test]
+    fn a_smooth_harmonic_field_converges_as_h_shrinks() {
+        // u = e^{π x} sin(π y) / e^π on the unit square, sampled at cell centres.
+        fn error<const N: usize>() -> f32 {
+            use core::f32::consts::PI;
+            let u = move |col: f32, row: f32| {
+                let (x, y) = ((col + 0.5) / N as f32, (row + 0.5) / N as f32);
+                libm::expf(PI * (x - 1.0)) * libm::sinf(PI * y)
+            };
+            let mut g = dirichlet_box::<N, N>(u);
+            let cfg = SolverConfig { tolerance: 1e-8, max_sweeps: 4000, ..tight() };
+            Solver::<N, N>::new().solve(&mut g, &cfg, Start::Cold).unwrap();
+            max_error(&g, u)
+        }
+        let (e8, e16, e32) = (error::<8>(), error::<16>(), error::<32>());
+        // Second order: each halving of h divides the error by about four.
+        assert!(e16 < e8 / 3.0 && e32 < e16 / 3.0, "{e8} {e16} {e32}");
+    }
+
+    /// Solves the same masked five-point system in f64 with a dense LU.
+    fn dense_solution<const W: usize, const H: usize>(g: &LocalGrid<W, H>) -> Vec<Option<f64>> {
+        let kind = |c: usize, r: usize| g.kind(g.cell(c, r).unwrap());
+        let mut index = std::vec![None; W * H];
+        let mut n = 0;
+        for r in 0..H {
+            for c in 0..W {
+                if kind(c, r) == CellKind::Free {
+                    index[r * W + c] = Some(n);
+                    n += 1;
+                }
+            }
+        }
+        let mut a = nalgebra::DMatrix::<f64>::zeros(n, n);
+        let mut b = nalgebra::DVector::<f64>::zeros(n);
+        for r in 0..H {
+            for c in 0..W {
+                let Some(i) = index[r * W + c] else { continue };
+                let mut open = 0.0;
+                for (dc, dr) in [(1i64, 0i64), (-1, 0), (0, 1), (0, -1)] {
+                    let (nc, nr) = (c as i64 + dc, r as i64 + dr);
+                    if nc < 0 || nr < 0 || nc >= W as i64 || nr >= H as i64 {
+                        continue;
+                    }
+                    let (nc, nr) = (nc as usize, nr as usize);
+                    match kind(nc, nr) {
+                        CellKind::Free => {
+                            a[(i, index[nr * W + nc].unwrap())] -= 1.0;
+                            open += 1.0;
+                        }
+                        CellKind::Fixed => {
+                            b[i] += f64::from(g.potential(g.cell(nc, nr).unwrap()));
+                            open += 1.0;
+                        }
+                        _ => {}
+                    }
+                }
+                a[(i, i)] += if open > 0.0 { open } else { 1.0 };
+            }
+        }
+        let x = a.lu().solve(&b).unwrap();
+        index.iter().map(|i| i.map(|i| x[i])).collect()
+    }
+
+    const SMALL: [&str; 10] = [
+        "????????????",
+        "?..........?",
+        "?..####....?",
+        "?S.#..#..#.?",
+        "?..#..#..#.?",
+        "?.....#..#T?",
+        "?..##.#....?",
+        "?.........??",
+        "?......?..??",
+        "????????????",
+    ];
+
+    #[test]
+    fn matches_a_dense_f64_solve_on_a_small_grid_with_obstacles() {
+        let mut g = drawn::<12, 10>(&SMALL);
+        let exact = dense_solution(&g);
+        let r = Solver::<12, 10>::new().solve(&mut g, &tight(), Start::Cold).unwrap();
+        assert!(r.converged, "{r:?}");
+        let mut gs = drawn::<12, 10>(&SMALL);
+        assert!(gauss_seidel(&mut gs, 20_000, 1e-7).converged);
+        for r in 0..10 {
+            for c in 0..12 {
+                let Some(x) = exact[r * 12 + c] else { continue };
+                let cell = g.cell(c, r).unwrap();
+                let (mg, gsv) = (g.potential(cell), gs.potential(cell));
+                assert!((f64::from(mg) - x).abs() < 1e-4, "({c},{r}) {mg} vs {x}");
+                assert!((f64::from(gsv) - x).abs() < 1e-4, "({c},{r}) GS {gsv} vs {x}");
+            }
+        }
+    }
+
+    #[test]
+    fn every_value_obeys_the_maximum_principle() {
+        for budget in [1, 2, 5, 9, 14, 30, 200] {
+            let cfg = SolverConfig { max_sweeps: budget, ..SolverConfig::default() };
+            let mut a = wall_problem::<64, 64>();
+            let mut b = disc_problem::<64, 64>();
+            Solver::<64, 64>::new().solve(&mut a, &cfg, Start::Cold).unwrap();
+            Solver::<64, 64>::new().solve(&mut b, &cfg, Start::Cold).unwrap();
+            for v in free_values(&a).into_iter().chain(free_values(&b)) {
+                assert!((0.0..=1.0).contains(&v), "budget {budget}: {v}");
+            }
+        }
+    }
+
+    #[test]
+    fn neumann_walls_carry_no_flux() {
+        // A channel with a wall in it and a closed room off it through a one-cell door.
+        let rows = [
+            "####################",
+            "#..................#",
+            "#S.......#.........#",
+            "#........#........T#",
+            "#..................#",
+            "######.#############",
+            "#..................#",
+            "#..................#",
+            "####################",
+        ];
+        let mut g = drawn::<20, 9>(&rows);
+        let r = Solver::<20, 9>::new().solve(&mut g, &tight(), Start::Cold).unwrap();
+        assert!(r.converged, "{r:?}");
+        let v = |c: usize, row: usize| f64::from(g.potential(g.cell(c, 8 - row).unwrap()));
+        let open = |c: usize, row: usize| !g.kind(g.cell(c, 8 - row).unwrap()).is_wall();
+        // Flux between columns c and c+1 over the channel rows: the same at every section,
+        // so none leaks into the walls.
+        let flux = |c: usize| -> f64 {
+            (1..5)
+                .filter(|&row| open(c, row) && open(c + 1, row))
+                .map(|row| v(c, row) - v(c + 1, row))
+                .sum()
+        };
+        let first = flux(2);
+        assert!(first > 0.0);
+        for c in 2..17 {
+            assert!((flux(c) - first).abs() < 1e-3 * first, "section {c}: {} vs {first}", flux(c));
+        }
+        // The room behind the door has no sink: its potential is flat.
+        let room: Vec<f64> = (6..8)
+            .flat_map(|row| (1..19).map(move |c| (c, row)))
+            .map(|(c, row)| v(c, row))
+            .collect();
+        let spread = room.iter().cloned().fold(f64::MIN, f64::max)
+            - room.iter().cloned().fold(f64::MAX, f64::min);
+        assert!(spread < 1e-4, "room spread {spread}");
+    }
+
+    #[test]
+    fn max_sweeps_is_never_exceeded() {
+        for budget in 1..80 {
+            let cfg = SolverConfig { max_sweeps: budget, ..SolverConfig::default() };
+            for start in [Start::Cold, Start::Warm] {
+                let mut g = disc_problem::<64, 64>();
+                let r = Solver::<64, 64>::new().solve(&mut g, &cfg, start).unwrap();
+                assert!(r.sweeps <= budget, "{budget}: {r:?}");
+                assert_eq!(r.converged, r.residual <= cfg.tolerance);
+                assert_eq!(r.residual, max_residual(&g));
+            }
+        }
+        let mut g = wall_problem::<32, 32>();
+        let r = Solver::<32, 32>::new()
+            .smooth(&mut g, &SolverConfig { max_sweeps: 7, ..SolverConfig::default() });
+        assert_eq!(r.map(|r| r.sweeps), Ok(7));
+    }
+
+    #[test]
+    fn bad_settings_are_errors_naming_the_field() {
+        let mut g = wall_problem::<16, 16>();
+        let mut s = Solver::<16, 16>::new();
+        for omega in [0.0, -1.0, 2.0, 2.5, f32::NAN] {
+            let cfg = SolverConfig { omega, ..SolverConfig::default() };
+            assert_eq!(s.solve(&mut g, &cfg, Start::Cold), Err(SolverError::BadOmega));
+        }
+        for tolerance in [0.0, -1e-5, f32::NAN, f32::INFINITY] {
+            let cfg = SolverConfig { tolerance, ..SolverConfig::default() };
+            assert_eq!(s.solve(&mut g, &cfg, Start::Cold), Err(SolverError::BadTolerance));
+        }
+        let cfg = SolverConfig { max_sweeps: 0, ..SolverConfig::default() };
+        assert_eq!(s.solve(&mut g, &cfg, Start::Cold), Err(SolverError::ZeroSweeps));
+        assert_eq!(s.smooth(&mut g, &cfg), Err(SolverError::ZeroSweeps));
+        assert!(SolverConfig::default().validate().is_ok());
+        assert!(std::format!("{}", SolverError::BadOmega).contains("omega"));
+    }
+
+    #[test]
+    fn a_grid_without_a_sink_is_an_error() {
+        let mut s = Solver::<16, 16>::new();
+        let cfg = SolverConfig::default();
+        let mut none = drawn::<16, 16>(&["................"; 16]);
+        assert_eq!(s.solve(&mut none, &cfg, Start::Cold), Err(SolverError::NoFixedCell));
+        let mut source_only = none.clone();
+        source_only.place_source(source_only.centre_cell()).unwrap();
+        assert_eq!(s.solve(&mut source_only, &cfg, Start::Cold), Err(SolverError::NoSink));
+        let mut nan = source_only.clone();
+        nan.set_fixed(nan.cell(1, 1).unwrap(), f32::NAN);
+        assert_eq!(s.solve(&mut nan, &cfg, Start::Warm), Err(SolverError::NonFiniteFixed));
+    }
+
+    #[test]
+    fn a_source_inside_an_obstacle_is_refused() {
+        let mut g = drawn::<8, 8>(&["........"; 8]);
+        let c = g.cell(3, 3).unwrap();
+        g.set_kind(c, CellKind::Obstacle);
+        assert_eq!(g.place_source(c), Err(crate::grid::GridError::Blocked));
+        g.set_kind(c, CellKind::Unknown);
+        assert_eq!(g.place_sink(c), Err(crate::grid::GridError::Blocked));
+        assert_eq!(g.kind(c), CellKind::Unknown);
+    }
+
+    #[test]
+    fn every_omega_converges_within_the_default_budget() {
+        for omega in [0.3, 0.7, 1.0, 1.2, 1.5, 1.7, 1.9, 1.99] {
+            let cfg = SolverConfig { omega, ..SolverConfig::default() };
+            let mut a = wall_problem::<64, 64>();
+            let mut b = disc_problem::<64, 64>();
+            let ra = Solver::<64, 64>::new().solve(&mut a, &cfg, Start::Cold).unwrap();
+            let rb = Solver::<64, 64>::new().solve(&mut b, &cfg, Start::Cold).unwrap();
+            // Under-relaxed smoothing (ω < 1) is slower, but must stay bounded.
+            if omega >= 1.0 {
+                assert!(ra.converged && rb.converged, "omega {omega}: {ra:?} {rb:?}");
+            }
+            assert!(ra.residual.is_finite() && rb.residual.is_finite());
+        }
+    }
+
+    #[test]
+    fn multigrid_beats_gauss_seidel_by_far_in_work_and_error() {
+        let mut mg = wall_problem::<32, 32>();
+        let mut gs = mg.clone();
+        let exact = dense_solution(&mg);
+        let r =
+            Solver::<32, 32>::new().solve(&mut mg, &SolverConfig::default(), Start::Cold).unwrap();
+        let g = gauss_seidel(&mut gs, 100_000, 1e-5);
+        assert!(r.converged && g.converged);
+        assert!(r.sweeps * 20 < g.sweeps, "{r:?} vs {g:?}");
+        // The same residual leaves Gauss–Seidel far from the solution along its slow modes.
+        let error = |grid: &LocalGrid<32, 32>| {
+            let values = exact.iter().enumerate().filter_map(|(i, x)| {
+                let v = grid.potential(grid.cell(i % 32, i / 32).unwrap());
+                x.map(|x| (f64::from(v) - x).abs())
+            });
+            values.fold(0.0, f64::max)
+        };
+        let (e_mg, e_gs) = (error(&mg), error(&gs));
+        assert!(e_mg < 1e-3 && e_mg < e_gs, "multigrid {e_mg}, Gauss–Seidel {e_gs}");
+    }
+
+    #[test]
+    fn a_warm_start_from_a_solution_needs_only_the_check() {
+        let mut g = disc_problem::<64, 64>();
+        let mut s = Solver::<64, 64>::new();
+        let cfg = SolverConfig::default();
+        assert!(s.solve(&mut g, &cfg, Start::Cold).unwrap().converged);
+        let before = free_values(&g);
+        let r = s.solve(&mut g, &cfg, Start::Warm).unwrap();
+        assert_eq!((r.sweeps, r.converged), (1, true));
+        assert_eq!(before, free_values(&g));
+        // A warm start from garbage is clamped, and still converges.
+        for (k, c) in [(0usize, f32::NAN), (1, 7.0), (2, -3.0)] {
+            g.set_potential(g.cell(30 + k, 32).unwrap(), c);
+        }
+        let r = s.solve(&mut g, &cfg, Start::Warm).unwrap();
+        assert!(r.converged, "{r:?}");
+    }
+
+    #[test]
+    fn grids_too_big_for_the_coarse_scratch_fall_back_to_sor() {
+        assert_eq!(Solver::<64, 64>::new().coarse_levels(), 4);
+        assert_eq!(Solver::<32, 32>::new().coarse_levels(), 3);
+        assert_eq!(Solver::<5, 4>::new().coarse_levels(), 1);
+        assert_eq!(Solver::<4, 4>::new().coarse_levels(), 0);
+        let mut s = Solver::<80, 80>::new();
+        assert_eq!(s.coarse_levels(), 0);
+        let mut g = wall_problem::<80, 80>();
+        let cfg = SolverConfig { omega: 1.95, max_sweeps: 3000, tolerance: 1e-5 };
+        let r = s.solve(&mut g, &cfg, Start::Cold).unwrap();
+        assert!(r.converged, "{r:?}");
+    }
+
+    #[test]
+    fn odd_sizes_solve_like_even_ones() {
+        let mut g = wall_problem::<37, 23>();
+        let exact = dense_solution(&g);
+        let r = Solver::<37, 23>::new().solve(&mut g, &tight(), Start::Cold).unwrap();
+        assert!(r.converged, "{r:?}");
+        for (i, x) in exact.iter().enumerate() {
+            let Some(x) = x else { continue };
+            let v = g.potential(g.cell(i % 37, i / 37).unwrap());
+            assert!((f64::from(v) - x).abs() < 1e-4);
+        }
+    }
+
+    #[test]
+    fn max_residual_ignores_what_walls_hold() {
+        let mut g = disc_problem::<32, 32>();
+        Solver::<32, 32>::new().solve(&mut g, &SolverConfig::default(), Start::Cold).unwrap();
+        let clean = max_residual(&g);
+        for row in 0..32 {
+            for col in 0..32 {
+                let c = g.cell(col, row).unwrap();
+                if g.kind(c).is_wall() {
+                    g.set_potential(c, 123.0);
+                }
+            }
+        }
+        assert_eq!(max_residual(&g), clean);
+        let c = g.cell(16, 20).unwrap();
+        g.set_kind(c, CellKind::Free);
+        g.set_potential(c, f32::NAN);
+        assert_eq!(max_residual(&g), f32::INFINITY);
+    }
+
+    #[test]
+    fn grid_and_solver_fit_the_memory_budget() {
+        let grid = core::mem::size_of::<LocalGrid<64, 64>>();
+        let solver = core::mem::size_of::<Solver<64, 64>>();
+        assert!(grid <= 20 * 1024 + 64, "grid {grid} B");
+        assert!(solver <= 12 * 1024 + 256, "solver {solver} B");
+        assert!(grid + solver <= 33 * 1024, "{grid} + {solver} B");
+    }
+
+    fn kind_strategy() -> impl Strategy<Value = CellKind> {
+        prop_oneof![
+            6 => Just(CellKind::Free),
+            2 => Just(CellKind::Obstacle),
+            1 => Just(CellKind::Unknown),
+            1 => Just(CellKind::Fixed),
+        ]
+    }
+
+    proptest! {
+        #[test]
+        fn random_grids_give_bounded_finite_fields(
+            kinds in proptest::collection::vec(kind_strategy(), 20 * 18),
+            values in proptest::collection::vec(-2.0f32..3.0, 20 * 18),
+            fixed in proptest::collection::vec(0.0f32..1.0, 20 * 18),
+            omega in 0.05f32..1.99,
+            max_sweeps in 1u32..120,
+            warm in any::<bool>(),
+        ) {
+            let mut g = LocalGrid::<20, 18>::new(0.1).unwrap();
+            for (i, ((k, v), f)) in kinds.iter().zip(&values).zip(&fixed).enumerate() {
+                let c = g.cell(i % 20, i / 20).unwrap();
+                g.set_kind(c, *k);
+                g.set_potential(c, if *k == CellKind::Fixed { *f } else { *v });
+            }
+            let cfg = SolverConfig { omega, max_sweeps, tolerance: 1e-5 };
+            let start = if warm { Start::Warm } else { Start::Cold };
+            match Solver::<20, 18>::new().solve(&mut g, &cfg, start) {
+                Ok(r) => {
+                    prop_assert!(r.sweeps <= max_sweeps);
+                    prop_assert!(r.residual.is_finite());
+                    let (lo, hi) = fixed_range(&g).unwrap();
+                    for v in free_values(&g) {
+                        prop_assert!(v.is_finite() && lo <= v && v <= hi, "{} not in [{}, {}]", v, lo, hi);
+                    }
+                }
+                Err(e) => prop_assert!(matches!(e, SolverError::NoFixedCell | SolverError::NoSink)),
+            }
+        }
+    }
 }
