@@ -592,3 +592,337 @@ fn stamp_disc<const W: usize, const H: usize, const RING: usize>(
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    extern crate std;
+    use proptest::prelude::*;
+    use std::vec::Vec;
+
+    fn free<const W: usize, const H: usize>() -> LocalGrid<W, H> {
+        let mut g = LocalGrid::<W, H>::new(0.1).unwrap();
+        for row in 0..H {
+            for col in 0..W {
+                g.set_kind(g.cell(col, row).unwrap(), CellKind::Free);
+            }
+        }
+        g
+    }
+
+    fn marked<const W: usize, const H: usize>(
+        g: &LocalGrid<W, H>,
+        k: CellKind,
+    ) -> Vec<(usize, usize)> {
+        let mut out = Vec::new();
+        for row in 0..H {
+            for col in 0..W {
+                if g.kind(g.cell(col, row).unwrap()) == k {
+                    out.push((col, row));
+                }
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn a_bad_cell_size_is_refused() {
+        for cell_m in [0.0, -0.1, f32::NAN, f32::INFINITY] {
+            assert_eq!(LocalGrid::<8, 8>::new(cell_m).err(), Some(GridError::BadCellSize));
+        }
+        assert!(std::format!("{}", GridError::BadCellSize).contains("cell size"));
+    }
+
+    #[test]
+    fn recentring_puts_the_point_at_the_centre_cell_and_clears_everything() {
+        let mut g = free::<64, 64>();
+        g.set_fixed(g.cell(3, 3).unwrap(), 1.0);
+        let p = Vec2::new(12.34, -5.6);
+        g.recentre(p);
+        let c = g.centre_cell();
+        assert_eq!((c.col(), c.row()), (32, 32));
+        assert!((g.centre(c) - p).norm() < 1e-5);
+        assert_eq!(g.cell_at(p), Some(c));
+        assert_eq!(g.count(CellKind::Unknown), 64 * 64);
+        assert!(g.potentials().iter().flatten().all(|v| *v == 0.0));
+        assert!((g.origin() - (p - Vec2::new(3.25, 3.25))).norm() < 1e-5);
+        // The grid covers 3 m from the centre in every direction at the default cell size.
+        assert!(g.cell_at(p + Vec2::new(3.0, -3.0)).is_some());
+        assert!(g.cell_at(p + Vec2::new(-3.0, 3.0)).is_some());
+    }
+
+    #[test]
+    fn cell_centres_and_points_round_trip_and_outside_is_none() {
+        let g = LocalGrid::<10, 7>::new(0.25).unwrap();
+        for row in 0..7 {
+            for col in 0..10 {
+                let c = g.cell(col, row).unwrap();
+                assert_eq!(g.cell_at(g.centre(c)), Some(c));
+            }
+        }
+        assert_eq!(g.cell(10, 0), None);
+        assert_eq!(g.cell(0, 7), None);
+        let o = g.origin();
+        assert_eq!(g.cell_at(o - Vec2::new(0.01, 0.0)), None);
+        assert_eq!(g.cell_at(o + Vec2::new(2.5, 0.1)), None);
+        assert_eq!(g.cell_at(Vec2::new(f32::NAN, 0.0)), None);
+        assert_eq!(g.cell_at(o), g.cell(0, 0));
+    }
+
+    #[test]
+    fn neighbours_stay_inside_the_grid() {
+        let g = LocalGrid::<5, 4>::new(0.1).unwrap();
+        let n = |c: usize, r: usize| g.neighbours4(g.cell(c, r).unwrap()).count();
+        assert_eq!((n(0, 0), n(4, 3), n(2, 0), n(0, 2), n(2, 2)), (2, 2, 3, 3, 4));
+        let around: Vec<_> =
+            g.neighbours4(g.cell(2, 2).unwrap()).map(|c| (c.col(), c.row())).collect();
+        assert_eq!(around, [(3, 2), (1, 2), (2, 3), (2, 1)]);
+    }
+
+    #[test]
+    fn sources_and_sinks_go_only_on_open_cells() {
+        let mut g = free::<8, 8>();
+        let c = g.cell(2, 5).unwrap();
+        g.place_sink(c).unwrap();
+        assert_eq!((g.kind(c), g.potential(c)), (CellKind::Fixed, 0.0));
+        g.place_source(c).unwrap();
+        assert_eq!(g.potential(c), 1.0);
+        let wall = g.cell(4, 4).unwrap();
+        g.set_kind(wall, CellKind::Obstacle);
+        assert_eq!(g.place_source(wall), Err(GridError::Blocked));
+        // The classical field fixes obstacles at 1 through set_fixed.
+        g.set_fixed(wall, 1.0);
+        assert_eq!(g.kind(wall), CellKind::Fixed);
+    }
+
+    #[test]
+    fn a_cell_of_a_bigger_grid_reads_as_a_wall_and_writes_nowhere() {
+        let big = LocalGrid::<64, 64>::new(0.1).unwrap();
+        let far = big.cell(60, 60).unwrap();
+        let mut small = free::<8, 8>();
+        assert_eq!(small.kind(far), CellKind::Unknown);
+        small.set_kind(far, CellKind::Obstacle);
+        small.set_potential(far, 3.0);
+        assert_eq!(small.place_source(far), Err(GridError::Blocked));
+        assert_eq!(small.count(CellKind::Free), 64);
+    }
+
+    #[test]
+    fn a_segment_marks_a_connected_run_of_cells_between_its_ends() {
+        let mut g = free::<32, 32>();
+        let o = g.origin();
+        let (a, b) = (o + Vec2::new(0.35, 0.42), o + Vec2::new(2.71, 1.93));
+        let n = g.mark_segment(a, b, CellKind::Obstacle);
+        let cells = marked(&g, CellKind::Obstacle);
+        assert_eq!(n, cells.len());
+        // |Δcol| + |Δrow| + 1 cells, every one 4-adjacent to another.
+        assert_eq!(n, (27 - 3) + (19 - 4) + 1);
+        assert!(cells.contains(&(3, 4)) && cells.contains(&(27, 19)));
+        for &(c, r) in &cells {
+            let touching =
+                cells.iter().filter(|&&(c2, r2)| c.abs_diff(c2) + r.abs_diff(r2) == 1).count();
+            assert!(touching >= 1);
+        }
+        // Horizontal, vertical and degenerate segments.
+        let mut h = free::<16, 16>();
+        let o = h.origin();
+        assert_eq!(
+            h.mark_segment(
+                o + Vec2::new(0.05, 0.55),
+                o + Vec2::new(1.55, 0.55),
+                CellKind::Obstacle
+            ),
+            16
+        );
+        assert_eq!(
+            h.mark_segment(o + Vec2::new(0.75, 0.05), o + Vec2::new(0.75, 1.55), CellKind::Unknown),
+            16
+        );
+        assert_eq!(
+            h.mark_segment(o + Vec2::new(0.75, 0.75), o + Vec2::new(0.75, 0.75), CellKind::Fixed),
+            1
+        );
+    }
+
+    #[test]
+    fn a_segment_is_clipped_to_the_grid() {
+        let mut g = free::<16, 16>();
+        let o = g.origin();
+        let n =
+            g.mark_segment(o + Vec2::new(-5.0, 0.85), o + Vec2::new(5.0, 0.85), CellKind::Obstacle);
+        assert_eq!(n, 16);
+        assert_eq!(
+            g.mark_segment(
+                o + Vec2::new(-5.0, -1.0),
+                o + Vec2::new(-1.0, -5.0),
+                CellKind::Obstacle
+            ),
+            0
+        );
+        assert_eq!(g.mark_segment(Vec2::new(f32::NAN, 0.0), o, CellKind::Obstacle), 0);
+        let n = g.mark_segment(
+            o + Vec2::new(-50.0, -50.0),
+            o + Vec2::new(50.0, 50.0),
+            CellKind::Unknown,
+        );
+        assert!(n >= 16 && n <= 32, "{n}");
+    }
+
+    #[test]
+    fn a_full_circle_closes_its_inside_off() {
+        let mut g = free::<48, 48>();
+        let centre = g.centre(g.centre_cell());
+        g.mark_arc(centre, 1.5, 0.0, core::f32::consts::TAU, CellKind::Obstacle);
+        // Flood from the centre over non-obstacle cells (4-connected): the edge is unreachable.
+        let mut seen = std::vec![false; 48 * 48];
+        let mut stack = std::vec![(24usize, 24usize)];
+        while let Some((c, r)) = stack.pop() {
+            if seen[r * 48 + c] || g.kind(g.cell(c, r).unwrap()) == CellKind::Obstacle {
+                continue;
+            }
+            seen[r * 48 + c] = true;
+            assert!(c > 0 && r > 0 && c < 47 && r < 47, "escaped at ({c}, {r})");
+            stack.extend([(c + 1, r), (c - 1, r), (c, r + 1), (c, r - 1)]);
+        }
+        // And it marks only cells near the circle.
+        for (c, r) in marked(&g, CellKind::Obstacle) {
+            let d = (g.centre(g.cell(c, r).unwrap()) - centre).norm();
+            assert!((d - 1.5).abs() < 0.08, "({c}, {r}) at {d}");
+        }
+    }
+
+    #[test]
+    fn an_arc_covers_only_its_span() {
+        let mut g = free::<48, 48>();
+        let centre = g.centre(g.centre_cell());
+        let n = g.mark_arc(centre, 1.0, 0.0, core::f32::consts::FRAC_PI_2, CellKind::Obstacle);
+        assert!(n > 0);
+        for (c, r) in marked(&g, CellKind::Obstacle) {
+            let d = g.centre(g.cell(c, r).unwrap()) - centre;
+            assert!(d.x > -0.1 && d.y > -0.1, "({c}, {r}) {d:?}");
+        }
+        // From 3π/2 counter-clockwise to π/2 wraps through 0: the right half only.
+        let mut h = free::<48, 48>();
+        h.mark_arc(
+            centre,
+            1.0,
+            1.5 * core::f32::consts::PI,
+            0.5 * core::f32::consts::PI,
+            CellKind::Obstacle,
+        );
+        for (c, r) in marked(&h, CellKind::Obstacle) {
+            assert!((h.centre(h.cell(c, r).unwrap()) - centre).x > -0.1);
+        }
+        assert_eq!(h.mark_arc(centre, f32::NAN, 0.0, 1.0, CellKind::Obstacle), 0);
+    }
+
+    #[test]
+    fn a_sector_marks_the_cells_whose_centres_it_holds() {
+        let mut g = free::<64, 64>();
+        let apex = g.centre(g.centre_cell());
+        let (from, to) = (0.3, 0.9);
+        let n = g.mark_sector(apex, 2.0, from, to, CellKind::Unknown, None);
+        let mut expected = 0;
+        for row in 0..64 {
+            for col in 0..64 {
+                let c = g.cell(col, row).unwrap();
+                let d = g.centre(c) - apex;
+                let a = libm::atan2f(d.y, d.x);
+                let inside = d.norm() <= 2.0 && ((from..=to).contains(&a) || d.norm() == 0.0);
+                // Cells right on an edge may go either way in f32.
+                let near_edge = (a - from).abs() < 1e-4
+                    || (a - to).abs() < 1e-4
+                    || (d.norm() - 2.0).abs() < 1e-4;
+                if !near_edge {
+                    assert_eq!(g.kind(c) == CellKind::Unknown, inside, "({col}, {row})");
+                }
+                expected += usize::from(inside);
+            }
+        }
+        assert!(n.abs_diff(expected) <= 2, "{n} vs {expected}");
+        // `only`: an overwrite of unknown cells leaves the rest alone.
+        g.set_kind(g.centre_cell(), CellKind::Fixed);
+        let m = g.mark_sector(apex, 2.0, from, to, CellKind::Free, Some(CellKind::Unknown));
+        assert_eq!(m, n - 1);
+        assert_eq!(g.kind(g.centre_cell()), CellKind::Fixed);
+        assert_eq!(g.count(CellKind::Unknown), 0);
+    }
+
+    #[test]
+    fn a_wide_sector_and_a_full_disc() {
+        let mut g = free::<32, 32>();
+        let apex = g.centre(g.centre_cell());
+        // 3π/2 wide, missing only the quadrant below and to the right.
+        let n =
+            g.mark_sector(apex, 1.0, 0.0, 1.5 * core::f32::consts::PI, CellKind::Obstacle, None);
+        for (c, r) in marked(&g, CellKind::Obstacle) {
+            let d = g.centre(g.cell(c, r).unwrap()) - apex;
+            assert!(!(d.x > 0.01 && d.y < -0.01), "({c}, {r})");
+        }
+        let mut h = free::<32, 32>();
+        let full = h.mark_sector(apex, 1.0, 0.0, core::f32::consts::TAU, CellKind::Obstacle, None);
+        assert!(full > n && (full as f32 - core::f32::consts::PI * 100.0).abs() < 20.0, "{full}");
+    }
+
+    #[test]
+    fn inflation_grows_obstacles_by_the_radius_without_cascading() {
+        let mut g = free::<16, 16>();
+        g.set_kind(g.cell(8, 8).unwrap(), CellKind::Obstacle);
+        let mut once = g.clone();
+        // 0.1 m at 0.1 m cells: the four edge neighbours only, not their neighbours.
+        assert_eq!(once.inflate_obstacles(0.1), 4);
+        assert_eq!(once.count(CellKind::Obstacle), 5);
+        // 0.25 m: every cell centre within 2.5 cells, 21 in all.
+        assert_eq!(g.inflate_obstacles(0.25), 20);
+        for (c, r) in marked(&g, CellKind::Obstacle) {
+            assert!(c.abs_diff(8).pow(2) + r.abs_diff(8).pow(2) <= 6, "({c}, {r})");
+        }
+    }
+
+    #[test]
+    fn inflation_converts_only_free_cells() {
+        let mut g = free::<12, 12>();
+        g.set_kind(g.cell(5, 5).unwrap(), CellKind::Obstacle);
+        g.set_kind(g.cell(6, 5).unwrap(), CellKind::Unknown);
+        g.set_fixed(g.cell(4, 5).unwrap(), 1.0);
+        g.inflate_obstacles(0.3);
+        assert_eq!(g.kind(g.cell(6, 5).unwrap()), CellKind::Unknown);
+        assert_eq!(g.kind(g.cell(4, 5).unwrap()), CellKind::Fixed);
+        assert_eq!(g.kind(g.cell(5, 7).unwrap()), CellKind::Obstacle);
+        assert_eq!(g.inflate_obstacles(f32::NAN), 0);
+        assert_eq!(g.inflate_obstacles(-1.0), 0);
+        // A huge radius is clamped to MAX_INFLATE_CELLS.
+        let mut h = free::<40, 40>();
+        h.set_kind(h.cell(20, 20).unwrap(), CellKind::Obstacle);
+        h.inflate_obstacles(100.0);
+        assert_eq!(h.kind(h.cell(20 + MAX_INFLATE_CELLS, 20).unwrap()), CellKind::Obstacle);
+        assert_eq!(h.kind(h.cell(21 + MAX_INFLATE_CELLS, 20).unwrap()), CellKind::Free);
+    }
+
+    #[test]
+    fn inflation_at_the_grid_edge_stays_inside() {
+        let mut g = free::<8, 8>();
+        g.set_kind(g.cell(0, 0).unwrap(), CellKind::Obstacle);
+        g.set_kind(g.cell(7, 7).unwrap(), CellKind::Obstacle);
+        assert_eq!(g.inflate_obstacles(0.2), 2 * 5);
+    }
+
+    proptest! {
+        #[test]
+        fn marking_never_panics_and_stays_bounded(
+            ax in -20.0f32..20.0, ay in -20.0f32..20.0, bx in -20.0f32..20.0, by in -20.0f32..20.0,
+            radius in -1.0f32..10.0, from in -10.0f32..10.0, to in -10.0f32..10.0,
+            inflate in -1.0f32..3.0,
+        ) {
+            let mut g = free::<24, 20>();
+            let (a, b) = (Vec2::new(ax, ay), Vec2::new(bx, by));
+            prop_assert!(g.mark_segment(a, b, CellKind::Obstacle) <= 24 + 20);
+            let arc = g.mark_arc(a, radius, from, to, CellKind::Unknown);
+            prop_assert!(arc <= MAX_ARC_CHORDS * (24 + 20));
+            prop_assert!(g.mark_sector(b, radius, from, to, CellKind::Obstacle, Some(CellKind::Free)) <= 24 * 20);
+            let before = g.count(CellKind::Free);
+            let grown = g.inflate_obstacles(inflate);
+            prop_assert_eq!(g.count(CellKind::Free), before - grown);
+        }
+    }
+}
