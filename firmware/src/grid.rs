@@ -765,7 +765,7 @@ mod tests {
             o + Vec2::new(50.0, 50.0),
             CellKind::Unknown,
         );
-        assert!(n >= 16 && n <= 32, "{n}");
+        assert!((16..=32).contains(&n), "{n}");
     }
 
     #[test]
