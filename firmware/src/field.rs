@@ -127,7 +127,8 @@ pub fn gradient_at<const W: usize, const H: usize>(
     sample(grid, p).map(|(_, g)| g)
 }
 
-/// Follows −∇V from `from` (q_s) toward `to` (q_p) in steps of `cfg.step_m`.
+/// Follows −∇V from `from` (q_s) toward `to` (q_p) in steps of `cfg.step_m` (at most one
+/// cell), and ends on `to` once within `cfg.arrive_m` of it with an open move there.
 ///
 /// A step that would enter a wall cell (or cut a wall's corner) is halved up to
 /// [`MAX_STEP_HALVINGS`] times, then tried along each axis alone; if nothing is open the
@@ -169,10 +170,13 @@ pub fn trace<const W: usize, const H: usize, const N: usize>(
         line.outcome = TraceOutcome::Full;
         return Ok(line);
     }
+    // Moves are checked cell by cell, so a step is at most one cell.
+    let step_m = cfg.step_m.min(grid.cell_m());
+    let arrived = |p: Vec2| distance(p, to) <= cfg.arrive_m && move_is_open(grid, p, to);
     let mut best = sample(grid, p).map_or(f32::INFINITY, |(v, _)| v);
     let mut since_lower = 0u16;
     for _ in 0..cfg.max_steps {
-        if distance(p, to) <= cfg.arrive_m {
+        if arrived(p) {
             line.outcome = finish(&mut line.points, p, to);
             return Ok(line);
         }
@@ -185,7 +189,7 @@ pub fn trace<const W: usize, const H: usize, const N: usize>(
             line.outcome = TraceOutcome::Stalled;
             return Ok(line);
         }
-        let Some(next) = open_step(grid, p, -g / g_norm, cfg.step_m) else {
+        let Some(next) = open_step(grid, p, -g / g_norm, step_m) else {
             line.outcome = TraceOutcome::Stalled;
             return Ok(line);
         };
@@ -206,7 +210,7 @@ pub fn trace<const W: usize, const H: usize, const N: usize>(
             }
         }
     }
-    if distance(p, to) <= cfg.arrive_m {
+    if arrived(p) {
         line.outcome = finish(&mut line.points, p, to);
     }
     Ok(line)
@@ -354,4 +358,196 @@ fn cell_gradient<const W: usize, const H: usize>(
     let south = at(Some(col), row.checked_sub(1));
     let two_h = 2.0 * grid.cell_m();
     Vec2::new((east - west) / two_h, (north - south) / two_h)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::grid::Cell;
+    use crate::solver::{Solver, SolverConfig, Start};
+    extern crate std;
+    use proptest::prelude::*;
+
+    fn wall_problem<const W: usize, const H: usize>() -> LocalGrid<W, H> {
+        let mut g = LocalGrid::<W, H>::new(0.1).unwrap();
+        for row in 0..H {
+            for col in 0..W {
+                let c = g.cell(col, row).unwrap();
+                let wall = (col == W / 2 || col == W / 2 - 1) && row >= H / 8 && row < H - H / 8;
+                g.set_kind(c, if wall { CellKind::Obstacle } else { CellKind::Free });
+            }
+        }
+        g.place_source(g.cell(W / 4, H / 2).unwrap()).unwrap();
+        g.place_sink(g.cell(3 * W / 4, H / 2).unwrap()).unwrap();
+        Solver::<W, H>::new().solve(&mut g, &SolverConfig::default(), Start::Cold).unwrap();
+        g
+    }
+
+    fn free<const W: usize, const H: usize>(v: impl Fn(Vec2) -> f32) -> LocalGrid<W, H> {
+        let mut g = LocalGrid::<W, H>::new(0.1).unwrap();
+        for row in 0..H {
+            for col in 0..W {
+                let c = g.cell(col, row).unwrap();
+                g.set_kind(c, CellKind::Free);
+                g.set_potential(c, v(g.centre(c)));
+            }
+        }
+        g
+    }
+
+    /// Every point of the line and of the straight moves between them lies in an open cell.
+    fn stays_open<const W: usize, const H: usize, const N: usize>(
+        g: &LocalGrid<W, H>,
+        line: &Streamline<N>,
+    ) -> bool {
+        let open = |p: Vec2| g.cell_at(p).is_some_and(|c| !g.kind(c).is_wall());
+        line.points
+            .windows(2)
+            .all(|w| (0..=20).all(|i| open(w[0] + (w[1] - w[0]) * (i as f32 / 20.0))))
+    }
+
+    #[test]
+    fn the_gradient_of_a_linear_field_is_exact_and_walls_mirror_it() {
+        let mut g = free::<16, 16>(|p| 0.5 + 0.3 * p.x - 0.2 * p.y);
+        for p in [Vec2::new(0.0, 0.0), Vec2::new(0.13, -0.27), Vec2::new(-0.41, 0.38)] {
+            let grad = gradient_at(&g, p).unwrap();
+            assert!((grad - Vec2::new(0.3, -0.2)).norm() < 1e-4, "{p:?}: {grad:?}");
+        }
+        // A wall east of a cell: its centre's x-difference mirrors, so it halves.
+        let c = g.cell(8, 8).unwrap();
+        g.set_kind(g.cell(9, 8).unwrap(), CellKind::Obstacle);
+        let grad = gradient_at(&g, g.centre(c)).unwrap();
+        assert!((grad.x - 0.15).abs() < 1e-4 && (grad.y + 0.2).abs() < 1e-4, "{grad:?}");
+    }
+
+    #[test]
+    fn the_gradient_is_none_outside_the_grid_or_inside_walls() {
+        let mut g = free::<8, 8>(|_| 0.5);
+        assert_eq!(gradient_at(&g, Vec2::new(5.0, 0.0)), None);
+        assert_eq!(gradient_at(&g, Vec2::new(f32::NAN, 0.0)), None);
+        for row in 0..8 {
+            for col in 0..8 {
+                g.set_kind(g.cell(col, row).unwrap(), CellKind::Obstacle);
+            }
+        }
+        assert_eq!(gradient_at(&g, Vec2::zeros()), None);
+    }
+
+    #[test]
+    fn a_streamline_goes_around_a_wall_without_touching_it() {
+        let g = wall_problem::<64, 64>();
+        let (from, to) = (g.centre(g.cell(16, 32).unwrap()), g.centre(g.cell(48, 32).unwrap()));
+        let line = trace::<64, 64, 512>(&g, from, to, &TraceConfig::default()).unwrap();
+        assert_eq!(line.outcome, TraceOutcome::Arrived);
+        assert_eq!((line.points.first(), line.points.last()), (Some(&from), Some(&to)));
+        assert!(stays_open(&g, &line));
+        // The wall spans rows 8..56 at columns 31 and 32: the path must pass an end of it.
+        let rows = line.points.iter().filter_map(|p| g.cell_at(*p)).map(Cell::row);
+        assert!(rows.clone().any(|r| !(8..56).contains(&r)));
+        // Downhill all the way.
+        let v: std::vec::Vec<f32> = line.points.iter().map(|p| sample(&g, *p).unwrap().0).collect();
+        assert!(v.windows(2).filter(|w| w[1] > w[0] + 1e-6).count() <= 2, "{v:?}");
+    }
+
+    #[test]
+    fn a_streamline_threads_a_sensed_disc_with_inflated_obstacles() {
+        let mut g = LocalGrid::<64, 64>::new(0.1).unwrap();
+        for row in 0..64 {
+            for col in 0..64 {
+                let (dx, dy) = (col as f32 - 32.0, row as f32 - 32.0);
+                let c = g.cell(col, row).unwrap();
+                let kind = if dx * dx + dy * dy > 900.0 {
+                    CellKind::Unknown
+                } else if (dx - 8.0).abs() < 2.0 && dy.abs() < 15.0 {
+                    CellKind::Obstacle
+                } else {
+                    CellKind::Free
+                };
+                g.set_kind(c, kind);
+            }
+        }
+        g.inflate_obstacles(0.2);
+        g.place_source(g.centre_cell()).unwrap();
+        let sink = g.cell(60, 33).unwrap();
+        g.place_sink(sink).unwrap();
+        Solver::<64, 64>::new().solve(&mut g, &SolverConfig::default(), Start::Cold).unwrap();
+        let (from, to) = (g.centre(g.centre_cell()), g.centre(sink));
+        let line = trace::<64, 64, 512>(&g, from, to, &TraceConfig::default()).unwrap();
+        assert_eq!(line.outcome, TraceOutcome::Arrived, "{} points", line.points.len());
+        assert!(stays_open(&g, &line));
+    }
+
+    #[test]
+    fn a_flat_field_stalls_at_once() {
+        let g = free::<16, 16>(|_| 0.5);
+        let line =
+            trace::<16, 16, 32>(&g, Vec2::zeros(), Vec2::new(0.5, 0.5), &TraceConfig::default());
+        let line = line.unwrap();
+        assert_eq!((line.outcome, line.points.len()), (TraceOutcome::Stalled, 1));
+    }
+
+    #[test]
+    fn the_step_bound_and_the_buffer_end_a_trace() {
+        let g = wall_problem::<64, 64>();
+        let (from, to) = (g.centre(g.cell(16, 32).unwrap()), g.centre(g.cell(48, 32).unwrap()));
+        let cfg = TraceConfig { max_steps: 5, ..TraceConfig::default() };
+        let line = trace::<64, 64, 512>(&g, from, to, &cfg).unwrap();
+        assert_eq!((line.outcome, line.points.len()), (TraceOutcome::StepLimit, 6));
+        let line = trace::<64, 64, 4>(&g, from, to, &TraceConfig::default()).unwrap();
+        assert_eq!((line.outcome, line.points.len()), (TraceOutcome::Full, 4));
+    }
+
+    #[test]
+    fn bad_settings_and_end_points_are_errors() {
+        let g = free::<16, 16>(|p| p.x);
+        let ok = TraceConfig::default();
+        assert!(ok.validate().is_ok());
+        let cases = [
+            (TraceConfig { step_m: 0.0, ..ok }, TraceError::BadStep),
+            (TraceConfig { step_m: f32::NAN, ..ok }, TraceError::BadStep),
+            (TraceConfig { max_steps: 0, ..ok }, TraceError::BadMaxSteps),
+            (TraceConfig { min_gradient: -1.0, ..ok }, TraceError::BadMinGradient),
+            (TraceConfig { arrive_m: f32::INFINITY, ..ok }, TraceError::BadArrive),
+        ];
+        for (cfg, err) in cases {
+            assert_eq!(trace::<16, 16, 8>(&g, Vec2::zeros(), Vec2::zeros(), &cfg), Err(err));
+        }
+        let far = Vec2::new(9.0, 0.0);
+        assert_eq!(trace::<16, 16, 8>(&g, far, Vec2::zeros(), &ok), Err(TraceError::StartOutside));
+        assert_eq!(trace::<16, 16, 8>(&g, Vec2::zeros(), far, &ok), Err(TraceError::GoalOutside));
+        let mut walled = g.clone();
+        walled.set_kind(walled.cell_at(Vec2::zeros()).unwrap(), CellKind::Obstacle);
+        assert_eq!(
+            trace::<16, 16, 8>(&walled, Vec2::zeros(), Vec2::new(0.3, 0.0), &ok),
+            Err(TraceError::StartBlocked)
+        );
+        assert!(std::format!("{}", TraceError::BadStep).contains("step_m"));
+    }
+
+    proptest! {
+        #[test]
+        fn traces_on_random_solved_grids_stay_open_and_bounded(
+            walls in proptest::collection::vec(0u8..10, 24 * 24),
+            source in (0usize..24, 0usize..24),
+            sink in (0usize..24, 0usize..24),
+            max_steps in 1u16..300,
+        ) {
+            let mut g = LocalGrid::<24, 24>::new(0.1).unwrap();
+            for (i, w) in walls.iter().enumerate() {
+                let kind = if *w < 2 { CellKind::Obstacle } else { CellKind::Free };
+                g.set_kind(g.cell(i % 24, i / 24).unwrap(), kind);
+            }
+            let (s, t) = (g.cell(source.0, source.1).unwrap(), g.cell(sink.0, sink.1).unwrap());
+            prop_assume!(s != t);
+            g.set_kind(s, CellKind::Free);
+            g.set_kind(t, CellKind::Free);
+            g.place_source(s).unwrap();
+            g.place_sink(t).unwrap();
+            Solver::<24, 24>::new().solve(&mut g, &SolverConfig::default(), Start::Cold).unwrap();
+            let cfg = TraceConfig { max_steps, ..TraceConfig::default() };
+            let line = trace::<24, 24, 256>(&g, g.centre(s), g.centre(t), &cfg).unwrap();
+            prop_assert!(line.points.len() <= usize::from(max_steps) + 2);
+            prop_assert!(stays_open(&g, &line));
+        }
+    }
 }
