@@ -1,1 +1,178 @@
 //! The machine-readable benchmark suite behind `ehpf-sim bench`.
+//!
+//! [`solver_suite`] times the firmware's multigrid solve of Eq. 3 against plain
+//! lexicographic Gauss–Seidel on the same problems in the same run: 32×32 and 64×64 local
+//! grids of free cells with a wall two cells thick across the middle three quarters of the
+//! height, the source a quarter of the way across and the sink three quarters. Both stop
+//! on the firmware's one residual test, max |mean of open neighbours − V| ≤ 1e-5.
+//!
+//! Timings are the fastest of several batches (each batch's mean), so a busy machine
+//! inflates them less; criterion's view of the same problems is `cargo bench -p firmware`.
+
+use firmware::grid::{CellKind, LocalGrid};
+use firmware::solver::{Solver, SolverConfig, Start, gauss_seidel};
+use std::time::{Duration, Instant};
+
+/// One problem's results; serialised as one object of the `bench solver` JSON array.
+#[derive(serde::Serialize, Debug, Clone)]
+pub struct SolverBench {
+    /// Grid size, `"64x64"`.
+    pub grid: String,
+    /// Work of the multigrid solve, fine-grid sweep equivalents.
+    pub sweeps: u32,
+    /// One red-black sweep's time divided by the grid's cells, nanoseconds.
+    pub ns_per_cell_update: f64,
+    /// Time of the multigrid solve to the tolerance, microseconds.
+    pub solve_us: f64,
+    /// Sweeps plain lexicographic Gauss–Seidel needs for the same tolerance.
+    pub gauss_seidel_sweeps: u32,
+    /// Time of that Gauss–Seidel solve, microseconds.
+    pub gauss_seidel_us: f64,
+    /// `gauss_seidel_us / solve_us`.
+    pub speedup: f64,
+    /// Residual the multigrid solve ended with.
+    pub residual: f64,
+    /// Whether the multigrid solve reached the tolerance.
+    pub converged: bool,
+}
+
+/// Batches timed per measurement; the fastest counts.
+const BATCHES: usize = 7;
+
+/// Time one batch should take, so short operations repeat enough to be stable.
+const BATCH_TIME: Duration = Duration::from_millis(40);
+
+/// Most Gauss–Seidel sweeps the reference may take.
+const GAUSS_SEIDEL_MAX_SWEEPS: u32 = 1_000_000;
+
+/// Red-black sweeps per timed smoothing call.
+const TIMED_SWEEPS: u32 = 64;
+
+/// The benchmark problem: free cells, a wall two cells thick across the middle three
+/// quarters of the height, the source at (W/4, H/2) and the sink at (3W/4, H/2).
+///
+/// # Panics
+/// Never for the sizes the suite uses (at least 8×8); a grid too small for the wall panics.
+pub fn wall_problem<const W: usize, const H: usize>() -> LocalGrid<W, H> {
+    let mut g = LocalGrid::<W, H>::new(firmware::grid::DEFAULT_CELL_M).expect("valid cell size");
+    for row in 0..H {
+        for col in 0..W {
+            let c = g.cell(col, row).expect("cell in range");
+            let wall = (col == W / 2 || col == W / 2 - 1) && row >= H / 8 && row < H - H / 8;
+            g.set_kind(c, if wall { CellKind::Obstacle } else { CellKind::Free });
+        }
+    }
+    g.place_source(g.cell(W / 4, H / 2).expect("cell in range")).expect("free cell");
+    g.place_sink(g.cell(3 * W / 4, H / 2).expect("cell in range")).expect("free cell");
+    g
+}
+
+/// The 32×32 and 64×64 wall problems, multigrid against Gauss–Seidel.
+pub fn solver_suite() -> Vec<SolverBench> {
+    vec![solver_bench::<32, 32>(), solver_bench::<64, 64>()]
+}
+
+/// Mean time of `f` over a batch sized to [`BATCH_TIME`], fastest of [`BATCHES`].
+fn fastest(mut f: impl FnMut()) -> Duration {
+    let once = {
+        let t = Instant::now();
+        f();
+        t.elapsed()
+    };
+    let reps = (BATCH_TIME.as_nanos() / once.as_nanos().max(1)).clamp(1, 100_000) as u32;
+    let mut best = Duration::MAX;
+    for _ in 0..BATCHES {
+        let t = Instant::now();
+        for _ in 0..reps {
+            f();
+        }
+        best = best.min(t.elapsed() / reps);
+    }
+    best
+}
+
+fn solver_bench<const W: usize, const H: usize>() -> SolverBench {
+    let cfg = SolverConfig::default();
+    let start = wall_problem::<W, H>();
+    let mut solver = Box::new(Solver::<W, H>::new());
+
+    let mut solved = start.clone();
+    let report = solver.solve(&mut solved, &cfg, Start::Cold).expect("the problem is well posed");
+    let mut scratch = start.clone();
+    let solve = fastest(|| {
+        scratch.clone_from(&start);
+        let _ = std::hint::black_box(solver.solve(&mut scratch, &cfg, Start::Cold));
+    });
+    // The copy back to the starting field is not the solver's work.
+    let copy = fastest(|| {
+        scratch.clone_from(std::hint::black_box(&start));
+    });
+    let solve = solve.saturating_sub(copy);
+
+    let sweeps = SolverConfig { max_sweeps: TIMED_SWEEPS, ..cfg };
+    let smooth = fastest(|| {
+        let _ = std::hint::black_box(solver.smooth(&mut solved, &sweeps));
+    });
+    let ns_per_cell_update =
+        smooth.as_secs_f64() * 1e9 / (f64::from(TIMED_SWEEPS) * (W * H) as f64);
+
+    let mut reference = start.clone();
+    let gs_report = gauss_seidel(&mut reference, GAUSS_SEIDEL_MAX_SWEEPS, cfg.tolerance);
+    let gs = fastest(|| {
+        scratch.clone_from(&start);
+        let _ = std::hint::black_box(gauss_seidel(
+            &mut scratch,
+            GAUSS_SEIDEL_MAX_SWEEPS,
+            cfg.tolerance,
+        ));
+    })
+    .saturating_sub(copy);
+
+    let solve_us = solve.as_secs_f64() * 1e6;
+    let gauss_seidel_us = gs.as_secs_f64() * 1e6;
+    SolverBench {
+        grid: format!("{W}x{H}"),
+        sweeps: report.sweeps,
+        ns_per_cell_update,
+        solve_us,
+        gauss_seidel_sweeps: gs_report.sweeps,
+        gauss_seidel_us,
+        speedup: if solve_us > 0.0 { gauss_seidel_us / solve_us } else { f64::INFINITY },
+        residual: f64::from(report.residual),
+        converged: report.converged && gs_report.converged,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_suite_reports_both_grids_with_a_real_speedup() {
+        let suite = solver_suite();
+        let grids: Vec<&str> = suite.iter().map(|b| b.grid.as_str()).collect();
+        assert_eq!(grids, ["32x32", "64x64"]);
+        for b in &suite {
+            assert!(b.converged && b.residual <= 1e-5, "{b:?}");
+            assert!(b.sweeps > 0 && b.sweeps < b.gauss_seidel_sweeps, "{b:?}");
+            assert!(b.solve_us > 0.0 && b.gauss_seidel_us > b.solve_us, "{b:?}");
+            assert!(b.ns_per_cell_update > 0.0 && b.ns_per_cell_update.is_finite(), "{b:?}");
+        }
+        let json = serde_json::to_value(&suite).expect("serialisable");
+        eprintln!("{}", serde_json::to_string_pretty(&json).unwrap_or_default());
+        let keys: Vec<&String> = json[1].as_object().expect("an object").keys().collect();
+        for key in [
+            "grid",
+            "sweeps",
+            "ns_per_cell_update",
+            "solve_us",
+            "gauss_seidel_sweeps",
+            "gauss_seidel_us",
+            "speedup",
+            "residual",
+            "converged",
+        ] {
+            assert!(keys.iter().any(|k| *k == key), "missing {key}");
+        }
+    }
+}
