@@ -1,24 +1,40 @@
 //! `ehpf-sim run` and `compare` through the binary: the DESIGN.md contract (exit 0 reached,
 //! 3 not reached, 2 bad input with one line on stderr; the JSON and SVG written).
 //!
-//! The binary is `hal_sim`'s, so it is looked up next to this test's own build folder
-//! (`target/<profile>/ehpf-sim`); `cargo test --workspace` builds it before any test runs.
+//! The binary is `hal_sim`'s, which cargo does not build for another package's tests, so the
+//! first test builds it into this test's own target folder and profile.
 
 use std::path::PathBuf;
 use std::process::{Command, Output};
+use std::sync::OnceLock;
 
-fn bin() -> PathBuf {
-    let exe = std::env::current_exe().unwrap();
-    // target/<profile>/deps/cli-<hash> → target/<profile>/ehpf-sim
-    let dir = exe.parent().and_then(|d| d.parent()).unwrap();
-    let bin = dir.join(format!("ehpf-sim{}", std::env::consts::EXE_SUFFIX));
-    assert!(
-        bin.exists(),
-        "{} is missing: build it with `cargo build -p hal_sim --bin ehpf-sim` (same profile) or \
-         run `cargo test --workspace`",
-        bin.display()
-    );
-    bin
+/// `target/<profile>/ehpf-sim`, built (or brought up to date) once per test run with the
+/// cargo that runs the tests, in the same target folder and profile.
+fn bin() -> &'static PathBuf {
+    static BIN: OnceLock<PathBuf> = OnceLock::new();
+    BIN.get_or_init(|| {
+        let exe = std::env::current_exe().unwrap();
+        // target/<profile>/deps/cli-<hash> → target/<profile>
+        let dir = exe.parent().and_then(|d| d.parent()).unwrap().to_path_buf();
+        let profile = dir.file_name().unwrap().to_string_lossy().into_owned();
+        let target = dir.parent().unwrap();
+        let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+        let mut build = Command::new(cargo);
+        build.args(["build", "--quiet", "-p", "hal_sim", "--bin", "ehpf-sim"]);
+        build.env("CARGO_TARGET_DIR", target);
+        match profile.as_str() {
+            "debug" => {}
+            "release" => {
+                build.arg("--release");
+            }
+            other => {
+                build.args(["--profile", other]);
+            }
+        }
+        let status = build.status().unwrap();
+        assert!(status.success(), "building ehpf-sim failed: {status}");
+        dir.join(format!("ehpf-sim{}", std::env::consts::EXE_SUFFIX))
+    })
 }
 
 fn scenario(name: &str) -> String {
