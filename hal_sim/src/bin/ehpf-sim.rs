@@ -298,10 +298,34 @@ fn bench(args: &BenchArgs) -> Result<ExitCode, Failure> {
         print!("{}", hal_sim::report::bench_table(&rows));
         json.insert("scenarios".into(), serde_json::to_value(&rows).unwrap_or_default());
     }
-    if matches!(args.suite, Some(BenchSuite::Solver)) {
-        return Err(Failure::bad_input(
-            "bench solver: the solver suite (hal_sim::bench::solver_suite) is not available yet",
-        ));
+    if matches!(args.suite, None | Some(BenchSuite::Solver)) {
+        let rows = hal_sim::bench::solver_suite();
+        println!(
+            "\n{:<8} {:>7} {:>12} {:>11} {:>10} {:>12} {:>8} {:>10}",
+            "grid",
+            "sweeps",
+            "ns/cell upd",
+            "solve us",
+            "GS sweeps",
+            "GS us",
+            "speedup",
+            "residual"
+        );
+        for r in &rows {
+            println!(
+                "{:<8} {:>7} {:>12.2} {:>11.1} {:>10} {:>12.1} {:>7.1}x {:>10.1e}{}",
+                r.grid,
+                r.sweeps,
+                r.ns_per_cell_update,
+                r.solve_us,
+                r.gauss_seidel_sweeps,
+                r.gauss_seidel_us,
+                r.speedup,
+                r.residual,
+                if r.converged { "" } else { " (not converged)" }
+            );
+        }
+        json.insert("solver".into(), serde_json::to_value(&rows).unwrap_or_default());
     }
     if let Some(path) = &args.json {
         let text = serde_json::to_string_pretty(&json).unwrap_or_default();
