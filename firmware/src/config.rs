@@ -67,6 +67,9 @@ pub struct Config {
     pub too_close_factor: f32,
     /// Step 4 places q_p this × δ beyond the end of the wall (2.0).
     pub wall_offset_factor: f32,
+    /// Step 3 along the line of sight up to an obstacle when it runs at least this far
+    /// through reachable space first, metres (1.5, half of ε).
+    pub los_to_obstacle_m: f32,
     /// Step 4 along a wall: the target beyond the sensed end is pushed along the wall until
     /// it lies at least this far from q_s, metres (1.5).
     pub wall_step_m: f32,
@@ -78,7 +81,7 @@ pub struct Config {
     /// λ of Eq. 5: a later path point this close to an earlier one closes a loop, metres (0.5).
     pub loop_lambda_m: f32,
     /// Extra clearance on top of δ: obstacles are inflated by δ + this, and stored free disks
-    /// shrink by δ + this, metres (0.05).
+    /// shrink by δ + this, metres (0.1).
     pub clearance_margin_m: f32,
     /// SOR settings of the Eq. 3 solve; its `max_sweeps` is replaced per call by the
     /// cycle's budget.
@@ -140,11 +143,12 @@ impl Default for Config {
             waypoint_tolerance_m: 0.3,
             too_close_factor: 1.5,
             wall_offset_factor: 2.0,
+            los_to_obstacle_m: 1.5,
             wall_step_m: 1.5,
             wall_half_angle_rad: 50.0 * PI / 180.0,
             sharp_turn_rad: 45.0 * PI / 180.0,
             loop_lambda_m: 0.5,
-            clearance_margin_m: 0.05,
+            clearance_margin_m: 0.1,
             solver: SolverConfig::default(),
             max_sweeps_per_cycle: 40,
             max_sweeps_per_plan: 800,
@@ -205,6 +209,8 @@ pub enum ConfigError {
     TooCloseFactor,
     /// `wall_offset_factor` is not finite and ≥ 0.
     WallOffsetFactor,
+    /// `los_to_obstacle_m` is not finite and ≥ 0.
+    LosToObstacle,
     /// `wall_step_m` is not finite and ≥ 0.
     WallStep,
     /// `wall_half_angle_rad` is not in (0, π].
@@ -274,6 +280,7 @@ impl ConfigError {
             Self::WaypointTolerance => "waypoint_tolerance_m",
             Self::TooCloseFactor => "too_close_factor",
             Self::WallOffsetFactor => "wall_offset_factor",
+            Self::LosToObstacle => "los_to_obstacle_m",
             Self::WallStep => "wall_step_m",
             Self::WallHalfAngle => "wall_half_angle_rad",
             Self::SharpTurn => "sharp_turn_rad",
@@ -368,6 +375,7 @@ impl Config {
         check(positive(self.waypoint_tolerance_m), E::WaypointTolerance)?;
         check(positive(self.too_close_factor), E::TooCloseFactor)?;
         check(non_negative(self.wall_offset_factor), E::WallOffsetFactor)?;
+        check(non_negative(self.los_to_obstacle_m), E::LosToObstacle)?;
         check(non_negative(self.wall_step_m), E::WallStep)?;
         check(
             positive(self.wall_half_angle_rad) && self.wall_half_angle_rad <= PI,
@@ -450,6 +458,7 @@ mod tests {
             (|c| c.waypoint_tolerance_m = 0.0, ConfigError::WaypointTolerance),
             (|c| c.too_close_factor = 0.0, ConfigError::TooCloseFactor),
             (|c| c.wall_offset_factor = -1.0, ConfigError::WallOffsetFactor),
+            (|c| c.los_to_obstacle_m = -1.0, ConfigError::LosToObstacle),
             (|c| c.wall_step_m = -1.0, ConfigError::WallStep),
             (|c| c.wall_half_angle_rad = 0.0, ConfigError::WallHalfAngle),
             (|c| c.sharp_turn_rad = 0.0, ConfigError::SharpTurn),

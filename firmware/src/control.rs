@@ -676,6 +676,11 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         self.view.as_ref()
     }
 
+    /// The last plan's reachability masks (reach, interior, band, probe, remembered cells).
+    pub fn masks(&self) -> &Masks<H> {
+        &self.masks
+    }
+
     /// The latest sonar scan.
     pub fn scan(&self) -> &Scan {
         &self.scan
@@ -759,6 +764,7 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
             }
             for (k, reading) in (g..n).step_by(groups).zip(buf.iter()) {
                 self.scan.update(k, *reading, fired_pose, fired_us);
+                self.masks.note_reading(&self.grid, &self.scan, k);
             }
         }
         let g = self.next_group % groups;
@@ -1440,6 +1446,8 @@ mod tests {
                     'Q'
                 } else if m.is_band(c) {
                     'B'
+                } else if m.is_probe(c) {
+                    'P'
                 } else if m.is_interior(c) {
                     'i'
                 } else if m.is_reachable(c) {
@@ -1517,13 +1525,12 @@ mod tests {
             }
             "branch-corridor" => {
                 walls = room(14.0, 12.0);
-                walls.extend(rect((0.0, 1.6), 5.7, 0.3, 0.0));
-                walls.extend(rect((7.7, 1.6), 3.3, 0.3, 0.0));
-                walls.extend(rect((6.0, 1.6), 4.7, 0.3, 90.0));
-                walls.extend(rect((7.7, 1.6), 4.7, 0.3, 90.0));
-                walls.extend(rect((5.7, 6.0), 2.0, 0.3, 0.0));
-                start = Pose::new(1.0, 0.8, 0.0);
-                goal = Vec2::new(6.7, 10.0);
+                walls.extend(rect((5.9, 0.0), 0.3, 9.3, 0.0));
+                walls.extend(rect((7.8, 0.0), 0.3, 4.0, 0.0));
+                walls.extend(rect((7.8, 5.6), 0.3, 3.7, 0.0));
+                walls.extend(rect((5.9, 9.0), 2.2, 0.3, 0.0));
+                start = Pose::new(7.0, 1.0, core::f32::consts::FRAC_PI_2);
+                goal = Vec2::new(7.0, 11.0);
             }
             "cluttered-room" => {
                 walls = room(12.0, 12.0);
@@ -1568,6 +1575,7 @@ mod tests {
                 "min_segment_m" => c.min_segment_m = f,
                 "progress_m" => c.progress_m = f,
                 "wall_step_m" => c.wall_step_m = f,
+                "los_to_obstacle_m" => c.los_to_obstacle_m = f,
                 "dead_end_radius_m" => c.dead_end_radius_m = f,
                 other => panic!("unknown EHPF_CFG field {other}"),
             }

@@ -23,7 +23,12 @@
 //!   sight is closed only by *inflation* (it runs on through cells some beam saw free): that
 //!   is a squeeze, like a passage seen from afar through one narrow cone, and driving up to it
 //!   along the line of sight brings the nearer readings that open it or prove it closed.
-//! - **Wall (Step 4)**: the line of sight hits a sensed obstacle and *every transducer whose
+//!   And when the line of sight runs at least `los_to_obstacle_m` through reachable space
+//!   before it meets an obstacle, q_p is the last interior cell before it: q_p on Γ' along
+//!   the line of sight, as Step 3 places it when an open sensor exists — the segment is long
+//!   enough to be worth driving before judging the obstacle from nearer (a far echo across a
+//!   corridor is as likely its walls converging in a 25° cone as a wall across it).
+//! - **Wall (Step 4)**: the line of sight hits a sensed obstacle nearer than that and *every transducer whose
 //!   axis lies within ±`wall_half_angle_rad` of it* has S_k = 1 (Invalid readings are not
 //!   counted either way). That is our reading of "S_k = 1 for k = 1..n": not literally every
 //!   transducer (one open sensor behind the robot says nothing about the way ahead), and not
@@ -58,6 +63,8 @@
 //! `dead_end_radius_m` of a dead end pay twice the visit penalty, and a line of sight ending
 //! near one gives way to the detour search — the world memory that lets the robot leave a
 //! U-shaped trap whose base it can no longer see from the mouth.
+//! Once stuck, the visit and dead-end penalties weigh three times as much: the planner
+//! explores rather than returns.
 //! The goal is declared unreachable after `give_up_plans` plans without progress, after
 //! `max_plans` plans in all, or when no reachable exit exists ([`MAX_ENCLOSED_PLANS`] plans
 //! in a row, turning a little between them for a different sonar view). So an attempt always
@@ -343,6 +350,88 @@ impl<const H: usize> Masks<H> {
             }
         }
         changed
+    }
+
+    /// Adds transducer `k`'s latest reading straight into the memory of what was seen, on
+    /// the lattice of the last drawn `grid` (between plans, so a glimpse through a door
+    /// while driving past is kept even after the transducer reads the jamb again): its free
+    /// sector as seen free, its echo arc as an obstacle. Does nothing before the first plan.
+    /// Visits at most the cells of the sector's bounding box.
+    pub fn note_reading<const W: usize, const N: usize>(
+        &mut self,
+        grid: &LocalGrid<W, H>,
+        scan: &Scan<N>,
+        k: usize,
+    ) {
+        const { assert!(W <= 64, "fix: the planner's row masks hold at most 64 grid columns") };
+        if self.seen_origin.is_none() {
+            return;
+        }
+        let (Some(s), Some(axis), Some(o)) = (scan.sample(k), scan.axis_rad(k), scan.origin(k))
+        else {
+            return;
+        };
+        let cell = grid.cell_m();
+        let half = scan.half_beam_rad();
+        let shy = 0.75 * cell;
+        let (free_r, echo) = match s.reading {
+            crate::drivers::sonar::Reading::Range(r) => {
+                (r - shy, (r <= scan.range_m()).then_some(r))
+            }
+            crate::drivers::sonar::Reading::NoEcho => (scan.range_m(), None),
+            crate::drivers::sonar::Reading::Invalid => return,
+        };
+        let apex = s.pose.position;
+        let radius = free_r + scan.mount_radius_m();
+        // Bounding box of the sector: apex, both edge ends and the axis end.
+        let mut lo = apex;
+        let mut hi = apex;
+        for a in [axis - half, axis, axis + half] {
+            let p = apex + unit(a) * radius.max(0.0);
+            lo = Vec2::new(lo.x.min(p.x), lo.y.min(p.y));
+            hi = Vec2::new(hi.x.max(p.x), hi.y.max(p.y));
+        }
+        let span = |a: f32, b: f32, n: usize| {
+            let a = libm::floorf(a / cell).clamp(0.0, n as f32) as usize;
+            let b = (libm::floorf(b / cell) + 1.0).clamp(0.0, n as f32) as usize;
+            a..b.max(a)
+        };
+        let (lo, hi) = (lo - grid.origin(), hi - grid.origin());
+        let cos_half = libm::cosf(half);
+        let u = unit(axis);
+        if radius > 0.0 {
+            for row in span(lo.y, hi.y, H) {
+                let mut bits = 0u64;
+                for col in span(lo.x, hi.x, W) {
+                    let Some(c) = grid.cell(col, row) else { continue };
+                    let d = grid.centre(c) - apex;
+                    let d2 = d.dot(&d);
+                    if d2 <= radius * radius && d.dot(&u) >= cos_half * libm::sqrtf(d2) {
+                        bits |= 1u64 << (col % 64);
+                    }
+                }
+                if let (Some(f), Some(b)) = (self.seen.get_mut(row), self.blocked.get_mut(row)) {
+                    *f |= bits;
+                    *b &= !bits;
+                }
+            }
+        }
+        // The echo arc, sampled every half cell, where not seen free.
+        if let Some(r) = echo {
+            let steps = libm::ceilf(2.0 * half * r / (0.5 * cell));
+            let steps =
+                if steps.is_finite() { (steps as usize).clamp(1, MAX_RAY_STEPS) } else { 1 };
+            for i in 0..=steps {
+                let a = axis - half + 2.0 * half * (i as f32 / steps as f32);
+                let Some(c) = grid.cell_at(o + unit(a) * r) else { continue };
+                if bit(&self.seen, c) {
+                    continue;
+                }
+                if let Some(b) = self.blocked.get_mut(c.row()) {
+                    *b |= 1u64 << (c.col() % 64);
+                }
+            }
+        }
     }
 
     /// Whether `c` is reachable from q_s.
@@ -644,6 +733,9 @@ impl Visited {
     }
 }
 
+/// How much more the visit and dead-end penalties weigh once the planner is stuck.
+const STUCK_PENALTY_GAIN: f32 = 3.0;
+
 /// Turns in place to look again at one place, at most.
 const MAX_LOOKS: u8 = 2;
 
@@ -704,6 +796,7 @@ pub struct Planner {
     dead_ends: heapless::Deque<Vec2, MAX_DEAD_ENDS>,
     looked_at: Option<Vec2>,
     looks: u8,
+    stuck_now: bool,
 }
 
 impl Default for Planner {
@@ -728,6 +821,7 @@ impl Planner {
             dead_ends: heapless::Deque::new(),
             looked_at: None,
             looks: 0,
+            stuck_now: false,
         }
     }
 
@@ -766,10 +860,13 @@ impl Planner {
 
     /// Cost of a candidate q_p at `p` aiming at `toward`: the distance plus the visit and
     /// dead-end penalties.
+    /// Once stuck the penalties weigh `STUCK_PENALTY_GAIN` times more: explore.
     fn cost(&self, p: Vec2, toward: Vec2, q_s: Vec2, cfg: &Config) -> f32 {
+        let gain = if self.stuck_now { STUCK_PENALTY_GAIN } else { 1.0 };
         distance(p, toward)
-            + cfg.visit_penalty_m * f32::from(self.visited.visits(p, cfg.visit_cell_m))
-            + if self.near_dead_end(p, q_s, cfg) { 2.0 * cfg.visit_penalty_m } else { 0.0 }
+            + gain
+                * (cfg.visit_penalty_m * f32::from(self.visited.visits(p, cfg.visit_cell_m))
+                    + if self.near_dead_end(p, q_s, cfg) { 2.0 * cfg.visit_penalty_m } else { 0.0 })
     }
 
     /// Remembers `p` as a dead end: Step 4 found a wall across the way there (or the
@@ -953,6 +1050,7 @@ impl Planner {
             return Err(Decision::Unreachable);
         }
         let stuck = self.is_stuck(cfg) && self.revisiting;
+        self.stuck_now = stuck;
         if stuck && self.since_flip >= cfg.no_progress_plans {
             self.since_flip = 0;
             self.wall_side = self.wall_side.map(Side::flip);
@@ -1033,7 +1131,11 @@ impl Planner {
         // Step 3: along the line of sight to Γ'' (or up to a squeeze). A line of sight into
         // open space the robot has already been in (it looked open from here before, and led
         // back) gives way to the detour search; a squeeze only once the planner is stuck.
-        if matches!(ray.exit, Exit::Open | Exit::Squeeze | Exit::Aim) {
+        let far_obstacle = ray.exit == Exit::Obstacle
+            && ray
+                .last_interior
+                .is_some_and(|c| distance(grid.centre(c), q_s) >= cfg.los_to_obstacle_m);
+        if far_obstacle || matches!(ray.exit, Exit::Open | Exit::Squeeze | Exit::Aim) {
             if let Some(c) = ray.last_interior {
                 let p = grid.centre(c);
                 let been = self.visited.crossed(q_s, p, cfg.visit_cell_m)
@@ -1056,47 +1158,68 @@ impl Planner {
                 }
             }
         }
+        let u = unit(angle_of(aim - q_s));
+        let projected = q_s + u * distance(q_s, aim).min(scan.range_m());
+        // A free edge beyond a passage too tight to trust (reachable only without the
+        // inflation), and the reachable cell nearest it: where to look from close by.
+        let probe =
+            self.best_cell(grid, masks, cfg, q_s, projected, Set::Probe, None).and_then(|p| {
+                let gate = grid.centre(p);
+                self.best_cell(grid, masks, cfg, q_s, gate, Set::Interior, None)
+                    .map(|c| (grid.centre(p), gate, c))
+            });
+        let squeeze = |this: &mut Self, alternative: Option<Vec2>| {
+            this.squeeze_pick(grid, cfg, q_s, projected, probe, alternative, stuck)
+        };
         // Step 2a → Step 4: a wall across the way.
         if ray.exit == Exit::Obstacle && is_wall(scan, q_s, aim, cfg) {
+            let side_before = self.wall_side;
             if let Some(c) = self.wall_choice(grid, masks, scan, cfg, q_s, aim) {
+                if let Some(pick) = squeeze(self, Some(c.target)) {
+                    self.wall_side = side_before;
+                    return Some(pick);
+                }
                 return go(c);
             }
         }
         // Step 3 with the line of sight blocked: the reachable free edge nearest it.
-        let u = unit(angle_of(aim - q_s));
-        let projected = q_s + u * distance(q_s, aim).min(scan.range_m());
         let side = self.wall_side.map(|s| (s, u));
-        let normal = self
-            .best_cell(grid, masks, cfg, q_s, projected, Set::Band, side)
-            .or_else(|| self.best_cell(grid, masks, cfg, q_s, projected, Set::Band, None));
-        // A free edge beyond a passage too tight to trust, much nearer the projection:
-        // drive up to the passage and look from close by.
-        let cost = |c: Cell| self.cost(grid.centre(c), projected, q_s, cfg);
-        if let Some(p) = self.best_cell(grid, masks, cfg, q_s, projected, Set::Probe, None) {
-            if normal.is_none_or(|n| cost(p) + cfg.min_segment_m * 2.0 < cost(n)) {
-                let gate = grid.centre(p);
-                if let Some(c) = self.best_cell(grid, masks, cfg, q_s, gate, Set::Interior, None) {
-                    // As near the passage as the robot can get already: look again, with the
-                    // beams shifted, rather than shuffle beside it.
-                    let at_gate =
-                        distance(q_s, gate) <= distance(grid.centre(c), gate) + cfg.cell_m;
-                    if at_gate && self.may_look(q_s, cfg) {
-                        return Some(Pick::Look);
-                    }
-                    if !at_gate && (!self.near_dead_end(grid.centre(c), q_s, cfg) || !stuck) {
-                        return go(Choice {
-                            target: grid.centre(c),
-                            cell: c,
-                            case: PlanCase::Squeeze,
-                            side: None,
-                        });
-                    }
-                }
-            }
+        let normal = self.best_cell(grid, masks, cfg, q_s, projected, Set::Band, side);
+        if let Some(pick) = squeeze(self, normal.map(|c| grid.centre(c))) {
+            return Some(pick);
         }
         normal.map(|c| {
             Pick::Go(Choice { target: grid.centre(c), cell: c, case: PlanCase::Detour, side: None })
         })
+    }
+
+    /// Drive up to a passage too tight to trust (or, standing at it already, look again
+    /// with the beams shifted) when its far side `probe` is much nearer the projection than
+    /// the `alternative` q_p.
+    #[allow(clippy::too_many_arguments)]
+    fn squeeze_pick<const W: usize, const H: usize>(
+        &mut self,
+        grid: &LocalGrid<W, H>,
+        cfg: &Config,
+        q_s: Vec2,
+        projected: Vec2,
+        probe: Option<(Vec2, Vec2, Cell)>,
+        alternative: Option<Vec2>,
+        stuck: bool,
+    ) -> Option<Pick> {
+        let (far, gate, c) = probe?;
+        let cost = |p: Vec2| self.cost(p, projected, q_s, cfg);
+        if alternative.is_some_and(|a| cost(far) + 2.0 * cfg.min_segment_m >= cost(a)) {
+            return None;
+        }
+        let near = grid.centre(c);
+        if distance(q_s, gate) <= distance(near, gate) + cfg.cell_m {
+            return self.may_look(q_s, cfg).then_some(Pick::Look);
+        }
+        if stuck && self.near_dead_end(near, q_s, cfg) {
+            return None;
+        }
+        Some(Pick::Go(Choice { target: near, cell: c, case: PlanCase::Squeeze, side: None }))
     }
 
     /// Whether the robot may turn in place to look again from `q_s` (twice per place).
@@ -1148,7 +1271,8 @@ impl Planner {
 
     /// The reachable cell (band cells only with `band`, else any interior cell) at least
     /// `min_segment_m` from q_s that minimises distance to `toward` plus the visit penalty;
-    /// with `side = Some((s, u))` only cells on side `s` of direction `u` from q_s.
+    /// with `side = Some((s, u))` cells off side `s` of direction `u` from q_s pay one visit
+    /// penalty more.
     #[allow(clippy::too_many_arguments)]
     fn best_cell<const W: usize, const H: usize>(
         &self,
@@ -1171,18 +1295,17 @@ impl Planner {
             if distance(p, q_s) < cfg.min_segment_m {
                 continue;
             }
-            if let Some((s, u)) = side {
+            // The wall side kept is a preference, not a fence: the other side costs extra.
+            let off_side = side.is_some_and(|(s, u)| {
                 let d = p - q_s;
-                let cross = u.x * d.y - u.y * d.x;
-                if (s == Side::Left) != (cross > 0.0) {
-                    continue;
-                }
-            }
+                (s == Side::Left) != (u.x * d.y - u.y * d.x > 0.0)
+            });
             let base = distance(p, toward);
             if best.is_some_and(|(b, _)| base >= b) {
                 continue;
             }
-            let cost = self.cost(p, toward, q_s, cfg);
+            let cost =
+                self.cost(p, toward, q_s, cfg) + if off_side { cfg.visit_penalty_m } else { 0.0 };
             if best.is_none_or(|(b, _)| cost < b) {
                 best = Some((cost, c));
             }
@@ -1507,6 +1630,34 @@ mod tests {
     }
 
     #[test]
+    fn readings_between_plans_are_remembered() {
+        // A corridor wall with a gap; the robot glimpses through the gap while driving past,
+        // then plans from where the gap is out of view: the glimpse is still free.
+        let mut world = room();
+        world.push(Seg(Vec2::new(1.0, -5.0), Vec2::new(1.0, 0.5)));
+        world.push(Seg(Vec2::new(1.0, 1.5), Vec2::new(1.0, 5.0)));
+        let cfg = Config::default();
+        let mut grid = Grid::new(cfg.cell_m).unwrap();
+        let mut masks = Masks::new();
+        let start = Pose::new(0.0, -1.0, core::f32::consts::FRAC_PI_2);
+        let scan = scan_of(&cfg, start, &world);
+        Planner::prepare(&mut grid, &mut masks, &scan, &cfg, start.position);
+        let beyond = Vec2::new(2.0, 1.0);
+        assert_ne!(grid.kind(grid.cell_at(beyond).unwrap()), CellKind::Free);
+        // Driving past the gap: transducer 12 faces +x from heading +y.
+        let passing = Pose::new(0.0, 1.0, core::f32::consts::FRAC_PI_2);
+        let mut glimpse = scan.clone();
+        glimpse.update(12, crate::sensing::tests::sonar(&cfg, passing, 12, &world), passing, 1);
+        assert_eq!(glimpse.sample(12).unwrap().reading, Reading::NoEcho);
+        masks.note_reading(&grid, &glimpse, 12);
+        // Back below the gap, the latest readings see only the wall.
+        let later = Pose::new(0.0, -0.5, core::f32::consts::FRAC_PI_2);
+        let scan = scan_of(&cfg, later, &world);
+        Planner::prepare(&mut grid, &mut masks, &scan, &cfg, later.position);
+        assert_eq!(grid.kind(grid.cell_at(beyond).unwrap()), CellKind::Free);
+    }
+
+    #[test]
     fn spread_fills_runs_containing_the_seed() {
         let free = 0b0111_0110u64;
         assert_eq!(spread(0b0000_0100, free), 0b0000_0110);
@@ -1642,7 +1793,7 @@ mod tests {
         let mut p = Planner::new();
         let far = Pose::new(-0.8, 0.0, 0.0);
         let c = plan(decide(&mut p, &world, far, Vec2::new(5.0, 0.0)).0);
-        assert!(matches!(c.case, PlanCase::LineOfSight), "{c:?}");
+        assert!(matches!(c.case, PlanCase::LineOfSight | PlanCase::Squeeze), "{c:?}");
         assert!(c.target.x > -0.3 && c.target.y.abs() < 0.15, "{c:?}");
     }
 

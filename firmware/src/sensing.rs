@@ -266,9 +266,9 @@ impl<const N: usize> Scan<N> {
 
 impl<const N: usize> Scan<N> {
     /// The too-close test against the path about to be driven: whether an echo taken at or
-    /// after `since_us` lies ahead of the robot, nearer than `radius_m` to its centre, and
-    /// within `body_m` of the path (the robot's position, then `ahead` in order, as far as
-    /// the points within `2·radius_m`). Each echo is tested at the middle and both edges of
+    /// after `since_us` lies nearer than `radius_m` to the robot centre and either straight
+    /// ahead within `body_m` of the centre, or within `body_m` of the path `ahead` (its
+    /// points in order, as far as those within `2·radius_m`). Each echo is tested at the middle and both edges of
     /// its cone. Unlike [`Scan::too_close`] it lets the robot pass close to a corner its path
     /// curves away from, and never lets it creep into one its path runs into.
     pub fn threat(
@@ -295,17 +295,24 @@ impl<const N: usize> Scan<N> {
             for off in [-self.half_beam_rad, 0.0, self.half_beam_rad] {
                 let e = o + unit(axis + off) * r;
                 let d = e - at;
-                if d.dot(&fwd) <= 0.0 || d.dot(&d) >= radius_m * radius_m {
+                if d.dot(&d) >= radius_m * radius_m {
                     continue;
                 }
-                let mut prev = at;
-                let mut hit = distance(e, at) < body_m;
+                // Straight ahead of the robot: in the way even before the path bends.
+                let mut hit = d.dot(&fwd) > 0.0 && distance(e, at) < body_m;
+                // Anywhere near: in the way if the path about to be driven passes it closer
+                // than the body (the robot's own position excluded, so an obstacle beside a
+                // path leading away does not freeze it).
+                let mut prev: Option<Vec2> = None;
                 for &q in ahead.iter().take_while(|q| near(**q)) {
                     if hit {
                         break;
                     }
-                    hit = crate::planner::point_segment_distance(e, prev, q) < body_m;
-                    prev = q;
+                    hit = match prev {
+                        Some(p) => crate::planner::point_segment_distance(e, p, q) < body_m,
+                        None => distance(e, q) < body_m,
+                    };
+                    prev = Some(q);
                 }
                 if hit {
                     return true;
@@ -512,13 +519,13 @@ pub(crate) mod tests {
     }
 
     /// What transducer `k` of a ring at `pose` reads in a world of segments: the nearest hit
-    /// of 25 rays across its cone (as the simulator's sonar does).
+    /// of 7 rays across its cone (as the simulator's sonar does).
     pub(crate) fn sonar(cfg: &Config, pose: Pose, k: usize, world: &[Seg]) -> Reading {
         let axis = pose.heading_rad + k as f32 * TAU / cfg.sonar_count as f32;
         let o = pose.position + unit(axis) * cfg.sonar_mount_radius_m;
         let mut best = f32::INFINITY;
-        for i in 0..25 {
-            let a = axis - 0.5 * cfg.sonar_beam_rad + cfg.sonar_beam_rad * i as f32 / 24.0;
+        for i in 0..7 {
+            let a = axis - 0.5 * cfg.sonar_beam_rad + cfg.sonar_beam_rad * i as f32 / 6.0;
             for s in world {
                 if let Some(t) = hit(o, unit(a), *s) {
                     best = best.min(t);
