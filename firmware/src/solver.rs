@@ -193,10 +193,9 @@ impl Level {
 pub struct Solver<const W: usize, const H: usize> {
     levels: [Level; MAX_COARSE_LEVELS],
     depth: usize,
-    /// Coarse corrections, all levels packed.
-    coarse_u: [f32; MAX_COARSE_CELLS],
-    /// Coarse right-hand sides (restricted residuals), all levels packed.
-    coarse_b: [f32; MAX_COARSE_CELLS],
+    /// Coarse corrections of all levels packed, then their right-hand sides (restricted
+    /// residuals); between coarse corrections, the fine sweeps' rows of weights.
+    coarse: [f32; 2 * MAX_COARSE_CELLS],
     /// Per coarse cell: bit 0 east face open, bit 1 north face open, bits 2..8 the count of
     /// fine edges from its free cells to fixed cells (saturating).
     coarse_code: [u8; MAX_COARSE_CELLS],
@@ -252,8 +251,7 @@ impl<const W: usize, const H: usize> Solver<W, H> {
         Self {
             levels,
             depth,
-            coarse_u: [0.0; MAX_COARSE_CELLS],
-            coarse_b: [0.0; MAX_COARSE_CELLS],
+            coarse: [0.0; 2 * MAX_COARSE_CELLS],
             coarse_code: [0; MAX_COARSE_CELLS],
         }
     }
@@ -304,7 +302,7 @@ impl<const W: usize, const H: usize> Solver<W, H> {
             // restricted in the same pass.
             let multigrid = multigrid_ok && budget.affords(cycle + 2 * fine);
             let restrict = self.levels.first().filter(|_| multigrid).copied();
-            let b = restrict.and_then(|l| Some((self.coarse_b.get_mut(l.range())?, l.w)));
+            let b = restrict.and_then(|l| Some((self.rhs_mut().get_mut(l.range())?, l.w)));
             report.residual = residual_pass(kinds, pots, Some((lo, hi)), b);
             budget.spend(fine);
             if report.residual <= cfg.tolerance {
@@ -324,7 +322,7 @@ impl<const W: usize, const H: usize> Solver<W, H> {
                     pots,
                     mg_omega,
                     FINE_SWEEPS,
-                    &mut self.coarse_b,
+                    &mut self.coarse,
                 );
                 budget.spend(FINE_SWEEPS * fine);
                 continue;
@@ -337,7 +335,7 @@ impl<const W: usize, const H: usize> Solver<W, H> {
                 break;
             }
             report.max_update =
-                red_black_sweeps::<W, H, true>(kinds, pots, cfg.omega, sweeps, &mut self.coarse_b);
+                red_black_sweeps::<W, H, true>(kinds, pots, cfg.omega, sweeps, &mut self.coarse);
             budget.spend(sweeps * fine);
         }
         report.sweeps = budget.sweeps();
@@ -363,7 +361,7 @@ impl<const W: usize, const H: usize> Solver<W, H> {
         prepare(kinds, pots, Start::Warm, lo, hi);
         let sweeps = usize::try_from(cfg.max_sweeps).unwrap_or(usize::MAX);
         let max_update =
-            red_black_sweeps::<W, H, true>(kinds, pots, cfg.omega, sweeps, &mut self.coarse_b);
+            red_black_sweeps::<W, H, true>(kinds, pots, cfg.omega, sweeps, &mut self.coarse);
         let residual = residual_pass(kinds, pots, Some((lo, hi)), None);
         Ok(SolveReport {
             sweeps: cfg.max_sweeps,
@@ -451,6 +449,21 @@ impl<const W: usize, const H: usize> Solver<W, H> {
         }
     }
 
+    /// The coarse corrections of every level.
+    fn corrections(&self) -> &[f32] {
+        self.coarse.get(..MAX_COARSE_CELLS).unwrap_or(&[])
+    }
+
+    /// The coarse corrections of every level, writable.
+    fn corrections_mut(&mut self) -> &mut [f32] {
+        self.coarse.get_mut(..MAX_COARSE_CELLS).unwrap_or(&mut [])
+    }
+
+    /// The coarse right-hand sides of every level, writable.
+    fn rhs_mut(&mut self) -> &mut [f32] {
+        self.coarse.get_mut(MAX_COARSE_CELLS..).unwrap_or(&mut [])
+    }
+
     /// One coarse-grid correction of the fine potentials, from the residual already
     /// restricted to the first coarse level: a V-cycle over the coarse levels, then the
     /// correction added to every free fine cell.
@@ -466,7 +479,7 @@ impl<const W: usize, const H: usize> Solver<W, H> {
         // Down: smooth, then restrict to the next level.
         for i in 0..self.depth {
             let Some(level) = self.levels.get(i).copied() else { break };
-            if let Some(u) = self.coarse_u.get_mut(level.range()) {
+            if let Some(u) = self.corrections_mut().get_mut(level.range()) {
                 u.fill(0.0);
             }
             let last = i + 1 == self.depth;
@@ -504,7 +517,7 @@ impl<const W: usize, const H: usize> Solver<W, H> {
             self.smooth_level(level, COARSE_POST_SWEEPS, omega);
             budget.spend(COARSE_POST_SWEEPS * level.cells());
         }
-        if let Some(u) = self.coarse_u.get(first.range()) {
+        if let Some(u) = self.corrections().get(first.range()) {
             prolong_fine(kinds, pots, u, first.w);
         }
         budget.spend(fine);
@@ -513,11 +526,10 @@ impl<const W: usize, const H: usize> Solver<W, H> {
     /// `sweeps` red-black SOR sweeps of the correction equation on one coarse level.
     fn smooth_level(&mut self, level: Level, sweeps: usize, omega: f32) {
         let r = level.range();
-        let (Some(u), Some(b), Some(code)) = (
-            self.coarse_u.get_mut(r.clone()),
-            self.coarse_b.get(r.clone()),
-            self.coarse_code.get(r),
-        ) else {
+        let (u_all, b_all) = self.coarse.split_at_mut(MAX_COARSE_CELLS);
+        let (Some(u), Some(b), Some(code)) =
+            (u_all.get_mut(r.clone()), b_all.get(r.clone()), self.coarse_code.get(r))
+        else {
             return;
         };
         for _ in 0..sweeps {
@@ -530,11 +542,11 @@ impl<const W: usize, const H: usize> Solver<W, H> {
     /// Sums the residual of `level` over 2×2 blocks into the right-hand side of `next`.
     fn restrict_coarse(&mut self, level: Level, next: Level) {
         let r = level.range();
-        let (Some(u), Some(code)) = (self.coarse_u.get(r.clone()), self.coarse_code.get(r.clone()))
-        else {
+        let (u_all, b_all) = self.coarse.split_at_mut(MAX_COARSE_CELLS);
+        let (Some(u), Some(code)) = (u_all.get(r.clone()), self.coarse_code.get(r.clone())) else {
             return;
         };
-        let (head, tail) = self.coarse_b.split_at_mut(next.offset);
+        let (head, tail) = b_all.split_at_mut(next.offset);
         let (Some(b), Some(b_next)) = (head.get(r), tail.get_mut(..next.cells())) else { return };
         b_next.fill(0.0);
         if COARSE_PRE_SWEEPS == 0 {
@@ -572,7 +584,8 @@ impl<const W: usize, const H: usize> Solver<W, H> {
 
     /// Adds each cell of `next` to the active cells of its block on `level`.
     fn prolong_coarse(&mut self, level: Level, next: Level) {
-        let (head, tail) = self.coarse_u.split_at_mut(next.offset);
+        let (u_all, _) = self.coarse.split_at_mut(MAX_COARSE_CELLS);
+        let (head, tail) = u_all.split_at_mut(next.offset);
         let (Some(u), Some(u_next), Some(code)) = (
             head.get_mut(level.range()),
             tail.get(..next.cells()),
@@ -902,7 +915,7 @@ fn fill_weights<const W: usize>(
 }
 
 /// Most sweeps one pass of [`red_black_sweeps`] pipelines.
-const MAX_PIPELINE_SWEEPS: usize = 4;
+const MAX_PIPELINE_SWEEPS: usize = 8;
 
 /// `sweeps` red-black SOR sweeps of the fine grid (walls at 0), as few passes over the rows
 /// as `scratch` allows. In a pass of S sweeps, sweep j relaxes the red cells (col + row
@@ -967,19 +980,41 @@ fn red_black_pass<const W: usize, const H: usize, const TRACK: bool>(
             let track = TRACK && j + 1 == s;
             // Red cells of row t − 2j, then black cells of the row below it, whose
             // neighbours are all red and up to date; both start at the column of parity
-            // t − 2j.
-            for row in [step.checked_sub(2 * j), step.checked_sub(2 * j + 1)] {
-                let Some(row) = row.filter(|&r| r < H) else { continue };
-                let Some((n, w)) = weight_slot::<W>(buf, row % slots) else { continue };
-                let first_odd = (step - 2 * j) & 1 == 1;
-                let m = match (track, first_odd) {
-                    (false, false) => relax_row::<W, H, 0, false>(pots, row, n, w, &zero),
-                    (false, true) => relax_row::<W, H, 1, false>(pots, row, n, w, &zero),
-                    (true, false) => relax_row::<W, H, 0, true>(pots, row, n, w, &zero),
-                    (true, true) => relax_row::<W, H, 1, true>(pots, row, n, w, &zero),
-                };
-                max_bits = max_bits.max(m);
-            }
+            // t − 2j. Inside the grid both go in one fused pass.
+            let Some(red_row) = step.checked_sub(2 * j) else { continue };
+            let first_odd = red_row & 1 == 1;
+            let red = weight_slot::<W>(buf, red_row % slots).filter(|_| red_row < H);
+            let black = red_row
+                .checked_sub(1)
+                .filter(|&b| b < H)
+                .and_then(|b| weight_slot::<W>(buf, b % slots));
+            let m = match (red, black) {
+                (Some((rn, rw)), Some((bn, bw))) => match (track, first_odd) {
+                    (false, false) => {
+                        relax_row_pair::<W, H, 0, false>(pots, red_row, rn, rw, bn, bw, &zero)
+                    }
+                    (false, true) => {
+                        relax_row_pair::<W, H, 1, false>(pots, red_row, rn, rw, bn, bw, &zero)
+                    }
+                    (true, false) => {
+                        relax_row_pair::<W, H, 0, true>(pots, red_row, rn, rw, bn, bw, &zero)
+                    }
+                    (true, true) => {
+                        relax_row_pair::<W, H, 1, true>(pots, red_row, rn, rw, bn, bw, &zero)
+                    }
+                },
+                (Some((n, w)), None) | (None, Some((n, w))) => {
+                    let row = if red.is_some() { red_row } else { red_row.saturating_sub(1) };
+                    match (track, first_odd) {
+                        (false, false) => relax_row::<W, H, 0, false>(pots, row, n, w, &zero),
+                        (false, true) => relax_row::<W, H, 1, false>(pots, row, n, w, &zero),
+                        (true, false) => relax_row::<W, H, 0, true>(pots, row, n, w, &zero),
+                        (true, true) => relax_row::<W, H, 1, true>(pots, row, n, w, &zero),
+                    }
+                }
+                (None, None) => 0,
+            };
+            max_bits = max_bits.max(m);
         }
     }
     f32::from_bits(max_bits as u32)
@@ -1044,6 +1079,65 @@ fn relax_row<const W: usize, const H: usize, const FIRST: usize, const TRACK: bo
         if let Some(slot) = mid.get_mut(col) {
             *slot = new;
         }
+    }
+    max_bits
+}
+
+/// The red cells of row `row` and then the black cells of row `row − 1` in one pass over
+/// their common columns `FIRST`, `FIRST + 2`, …: the black cell's upper neighbour is the red
+/// cell just relaxed, still in a register, and the red cell's lower neighbour is the black
+/// cell's old value, loaded once for both. Sums and updates are exactly those of two
+/// [`relax_row`] calls. Needs 1 ≤ `row` < H.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn relax_row_pair<const W: usize, const H: usize, const FIRST: usize, const TRACK: bool>(
+    pots: &mut [[f32; W]; H],
+    row: usize,
+    red_n: &[f32; W],
+    red_w: &[f32; W],
+    black_n: &[f32; W],
+    black_w: &[f32; W],
+    zero: &[f32; W],
+) -> i32 {
+    let Some(below) = row.checked_sub(1) else { return 0 };
+    let Some((lower, rest)) = pots.split_at_mut_checked(below) else { return 0 };
+    let Some((black, rest)) = rest.split_first_mut() else { return 0 };
+    let Some((red, upper)) = rest.split_first_mut() else { return 0 };
+    let down = lower.last().unwrap_or(zero);
+    let up = upper.first().unwrap_or(zero);
+    let offset = if FIRST == 0 { 0 } else { W.div_ceil(2) };
+    let at = |x: &[f32; W], i: usize| x.get(i).copied().unwrap_or(0.0);
+    let mut max_bits = 0i32;
+    let mut relax_at = |red: &mut [f32; W], black: &mut [f32; W], j: usize, edge_west: bool| {
+        let col = FIRST + 2 * j;
+        let (red_v, black_v) = (at(red, col), at(black, col));
+        let (red_west, black_west) =
+            if edge_west { (0.0, 0.0) } else { (at(red, col - 1), at(black, col - 1)) };
+        let (red_east, black_east) =
+            if col + 1 < W { (at(red, col + 1), at(black, col + 1)) } else { (0.0, 0.0) };
+        let red_sum = at(up, col) + black_v + red_west + red_east;
+        let red_new = relax(red_v, red_sum, at(red_n, offset + j), at(red_w, offset + j));
+        let black_sum = red_new + at(down, col) + black_west + black_east;
+        let black_new = relax(black_v, black_sum, at(black_n, offset + j), at(black_w, offset + j));
+        if TRACK {
+            max_bits = max_bits.max(abs_bits(red_new - red_v)).max(abs_bits(black_new - black_v));
+        }
+        if let Some(slot) = red.get_mut(col) {
+            *slot = red_new;
+        }
+        if let Some(slot) = black.get_mut(col) {
+            *slot = black_new;
+        }
+    };
+    // Columns with both horizontal neighbours in the grid, then the edge ones.
+    for j in usize::from(FIRST == 0)..(W - FIRST) / 2 {
+        relax_at(red, black, j, false);
+    }
+    if FIRST == 0 {
+        relax_at(red, black, 0, true);
+    }
+    if (W - 1) % 2 == FIRST {
+        relax_at(red, black, (W - 1 - FIRST) / 2, false);
     }
     max_bits
 }
