@@ -10,10 +10,10 @@ use crate::geometry::{Vec2, distance, norm};
 use crate::grid::{CellKind, LocalGrid};
 
 /// Most times a blocked step is halved before the tracer tries sliding along the wall.
-const MAX_STEP_HALVINGS: usize = 3;
+pub const MAX_STEP_HALVINGS: usize = 3;
 
 /// Steps without a lower potential after which the tracer reports a stall.
-const STALL_STEPS: u16 = 16;
+pub const STALL_STEPS: u16 = 16;
 
 /// Streamline tracer settings.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -11,20 +11,31 @@
 //! [`max_residual`] — `max_c |mean of open neighbours − V_c|` — is the one stopping test.
 //!
 //! **The method.** Red-black SOR, `V_c ← V_c + ω (mean_c − V_c)`, accelerated by a
-//! correction-scheme multigrid: the residual is summed over 2×2 blocks onto coarser grids
-//! (down to [`COARSEST_SIDE`] cells a side, packed into [`MAX_COARSE_CELLS`] cells of scratch),
-//! each coarse level is smoothed by the same red-black SOR, and the coarse corrections are
-//! added back to every free cell of their block. A coarse face between two blocks is open
-//! if any fine face across it joins two free cells, so walls one cell thick survive
-//! coarsening; a block's coupling to fixed cells is the count of fine edges to them (the
-//! Galerkin term), so a single-cell source or sink stays a weak Dirichlet condition instead
-//! of swelling to a whole fixed block. Every call's work is bounded by
-//! [`SolverConfig::max_sweeps`], counted in fine-grid sweep equivalents (coarse work by its
-//! share of the fine cell count). Grids whose coarse hierarchy does not fit the scratch are
-//! solved by red-black SOR alone.
+//! correction-scheme multigrid. Each cycle: one pass measures the residual (the stopping
+//! test) and sums it over 2×2 blocks onto the first coarse grid; the coarse levels (down to
+//! [`COARSEST_SIDE`] cells a side, packed into [`MAX_COARSE_CELLS`] cells of scratch) pass
+//! their right-hand sides down, the coarsest is relaxed to convergence, and on the way up
+//! each level adds its coarser correction to its blocks and takes two red-black sweeps;
+//! the fine grid then gets the first level's correction on every free cell of each block
+//! and two red-black sweeps. A coarse face between two blocks is open if any fine face
+//! across it joins two free cells, so walls one cell thick survive coarsening; a block's
+//! coupling to fixed cells is the count of fine edges to them (the Galerkin term), so a
+//! single-cell source or sink stays a weak Dirichlet condition instead of swelling into a
+//! fixed block. The multigrid smooths with ω capped at [`MULTIGRID_MAX_OMEGA`], and should
+//! its residual ever grow the call finishes with plain SOR at the configured ω. Grids whose
+//! coarse hierarchy does not fit the scratch are solved by plain red-black SOR.
 //!
-//! Inside the solver wall cells hold potential 0, so a neighbour sum needs no mask; the
-//! solver writes that on entry.
+//! **Bounds.** Every call's work is at most [`SolverConfig::max_sweeps`] fine-grid sweep
+//! equivalents, coarse work counted by its share of the fine cells and every residual pass
+//! as a sweep; a cycle starts only if it and the check after it fit. Free potentials are
+//! clamped into the range of the fixed values in every residual pass, so the maximum
+//! principle holds for whatever field a call returns.
+//!
+//! **Speed.** Inside the solver wall cells hold potential 0, so a neighbour sum needs no
+//! mask. A fine sweep goes down the rows relaxing the red cells of row r together with the
+//! black cells of row r − 1 (whose neighbours are then all new), only the cells of each
+//! colour, two to a pair of columns, in a loop the compiler vectorises; several sweeps share
+//! one pass, each a few rows behind the last, so each row's weights are worked out once.
 
 use crate::grid::{CellKind, LocalGrid};
 
@@ -66,7 +77,8 @@ const MULTIGRID_MAX_GROWTH: f32 = 2.0;
 /// Solver settings.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SolverConfig {
-    /// Relaxation factor ω of the red-black sweeps, in (0, 2).
+    /// Relaxation factor ω of the red-black sweeps, in (0, 2); the multigrid smooths with
+    /// at most [`MULTIGRID_MAX_OMEGA`] of it, plain SOR (no coarse levels) with all of it.
     pub omega: f32,
     /// Hard bound on the work of one call, in fine-grid sweep equivalents.
     pub max_sweeps: u32,
@@ -1182,7 +1194,7 @@ pub fn max_residual<const W: usize, const H: usize>(grid: &LocalGrid<W, H>) -> f
     if worst.is_nan() { f32::INFINITY } else { worst }
 }
 
-/// Plain lexicographic Gauss–Seidel (ω = 1, row 0 first, the same [`relax`] stencil and
+/// Plain lexicographic Gauss–Seidel (ω = 1, row 0 first, the same `relax` stencil and
 /// [`max_residual`] stopping test as [`Solver::solve`]), from the grid's potentials: the
 /// benchmark reference. Walls are set to 0 first. The residual, which after a lexicographic
 /// sweep never exceeds that sweep's largest change, is checked after every sweep whose
