@@ -934,7 +934,7 @@ const MAX_PIPELINE_SWEEPS: usize = 8;
 /// even) of row t − 2j and then the black cells of row t − 2j − 1 at step t: every cell sees
 /// exactly the neighbour values of S sweeps done one after the other, and each row's
 /// weights are computed once for all of them. A pass keeps 2S rows of weights (4·S·W
-/// floats) in `scratch`; with too little it uses a one-sweep buffer on the stack. Returns
+/// floats) in `scratch`; with too little, one sweep at a time on the stack. Returns
 /// the largest change of the last sweep when `TRACK`, else 0.
 fn red_black_sweeps<const W: usize, const H: usize, const TRACK: bool>(
     kinds: &[[CellKind; W]; H],
@@ -943,21 +943,42 @@ fn red_black_sweeps<const W: usize, const H: usize, const TRACK: bool>(
     sweeps: usize,
     scratch: &mut [f32],
 ) -> f32 {
-    let per_sweep = 4 * W;
-    let fits = (scratch.len() / per_sweep).min(MAX_PIPELINE_SWEEPS);
-    let mut fallback = [[0.0f32; W]; 4];
-    let (buf, depth): (&mut [f32], usize) =
-        if fits == 0 { (fallback.as_flattened_mut(), 1) } else { (scratch, fits) };
+    let fits = (scratch.len() / (4 * W)).min(MAX_PIPELINE_SWEEPS);
+    if fits == 0 {
+        return red_black_sweeps_on_stack::<W, H, TRACK>(kinds, pots, omega, sweeps);
+    }
     let mut done = 0;
     let mut max_update = 0.0;
     // Bounded by `sweeps`: every pass does at least one.
     while done < sweeps {
-        let s = depth.min(sweeps - done);
+        let s = fits.min(sweeps - done);
         done += s;
         max_update = if TRACK && done == sweeps {
-            red_black_pass::<W, H, true>(kinds, pots, omega, s, buf)
+            red_black_pass::<W, H, true>(kinds, pots, omega, s, scratch)
         } else {
-            red_black_pass::<W, H, false>(kinds, pots, omega, s, buf)
+            red_black_pass::<W, H, false>(kinds, pots, omega, s, scratch)
+        };
+    }
+    max_update
+}
+
+/// [`red_black_sweeps`] one sweep per pass with its weight rows on the stack, for grids too
+/// wide for the scratch; apart, so the usual path's stack frame does not carry the buffer.
+#[inline(never)]
+fn red_black_sweeps_on_stack<const W: usize, const H: usize, const TRACK: bool>(
+    kinds: &[[CellKind; W]; H],
+    pots: &mut [[f32; W]; H],
+    omega: f32,
+    sweeps: usize,
+) -> f32 {
+    let mut rows = [[0.0f32; W]; 4];
+    let buf = rows.as_flattened_mut();
+    let mut max_update = 0.0;
+    for done in 1..=sweeps {
+        max_update = if TRACK && done == sweeps {
+            red_black_pass::<W, H, true>(kinds, pots, omega, 1, buf)
+        } else {
+            red_black_pass::<W, H, false>(kinds, pots, omega, 1, buf)
         };
     }
     max_update
@@ -1710,6 +1731,25 @@ mod tests {
         let cfg = SolverConfig { omega: 1.95, max_sweeps: 3000, tolerance: 1e-5 };
         let r = s.solve(&mut g, &cfg, Start::Cold).unwrap();
         assert!(r.converged, "{r:?}");
+        // Wider than the scratch holds weight rows for: one sweep per pass on the stack.
+        let mut strip = LocalGrid::<700, 6>::new(0.1).unwrap();
+        for row in 0..6 {
+            for col in 0..40 {
+                strip.set_kind(strip.cell(col, row).unwrap(), CellKind::Free);
+            }
+        }
+        strip.place_source(strip.cell(3, 2).unwrap()).unwrap();
+        strip.place_sink(strip.cell(36, 3).unwrap()).unwrap();
+        let exact = dense_solution(&strip);
+        let cfg = SolverConfig { omega: 1.8, max_sweeps: 3000, tolerance: 5e-7 };
+        let r = Solver::<700, 6>::new().solve(&mut strip, &cfg, Start::Cold).unwrap();
+        assert!(r.converged, "{r:?}");
+        for (i, x) in exact.iter().enumerate() {
+            if let Some(x) = x {
+                let v = strip.potential(strip.cell(i % 700, i / 700).unwrap());
+                assert!((f64::from(v) - x).abs() < 1e-4, "{i}: {v} vs {x}");
+            }
+        }
     }
 
     #[test]
