@@ -5,8 +5,8 @@
 //! [`Ranger`] (the sonar ring), [`Drive`] (the wheels) and [`PoseSource`] (odometry or
 //! localisation; the simulator gives the true pose) — gathered in a [`Hardware`]. Adapters
 //! over the embedded-hal drivers are here too: [`Ranger`] for
-//! [`SonarRing`](crate::drivers::sonar::SonarRing) and [`MotorDrive`] over
-//! [`DiffDriveMotors`](crate::drivers::motor::DiffDriveMotors).
+//! [`SonarRing`] and [`MotorDrive`] over
+//! [`DiffDriveMotors`].
 //!
 //! # One cycle
 //!
@@ -16,10 +16,13 @@
 //! by a burst of steps. Each step:
 //!
 //! 1. **Sense** ([`Phase::Sense`]): collect the firing group fired last cycle (an SRF08
-//!    needs up to 65 ms, so one group per 100 ms cycle), fire the next group, record the
-//!    path, and check the too-close stop (Step 3's note): while driving forward, an echo
-//!    nearer than 1.5δ in the swept corridor ahead stops the motors at once; the current
-//!    position becomes q_p and planning starts again from Step 1.
+//!    needs up to 65 ms, so one group per 100 ms cycle) into the scan — each reading with the
+//!    pose it was fired from — and into the planner's memory of what was seen, fire the next
+//!    group, record the path, and check the too-close stop (Step 3's note): while driving
+//!    forward, an echo nearer than 1.5δ to the centre that is straight ahead or that the
+//!    segment about to be driven passes closer than the body stops the motors at once
+//!    (brake, no ramp); the current position becomes q_p, that segment's q_p is penalised,
+//!    and the next plan (from Step 1) keeps the 1.5δ distance in its inflation.
 //! 2. **Solve** ([`Phase::Solve`]): at the start of a plan, the scan is rasterised and q_p
 //!    chosen ([`crate::planner`], costed as [`SETUP_COST_SWEEPS`] sweeps); then SOR sweeps
 //!    of Eq. 3, at most `max_sweeps_per_cycle` per cycle in all: a plan spans cycles,
@@ -224,13 +227,14 @@ pub struct StepReport {
 }
 
 impl StepReport {
-    /// Keeps the most telling event of the cycle: the end of the attempt over a too-close
-    /// stop over anything else, and the first of equals.
+    /// Keeps the most telling event of the cycle: the end of the attempt, then a too-close
+    /// stop, then a plan or segment started, then anything else; the first of equals.
     fn note(&mut self, e: Event) {
         let rank = |e: Event| match e {
             Event::None => 0,
-            Event::Reached | Event::Unreachable => 3,
-            Event::TooClose => 2,
+            Event::Reached | Event::Unreachable => 4,
+            Event::TooClose => 3,
+            Event::PlanStarted(_) | Event::SegmentStarted => 2,
             _ => 1,
         };
         if rank(e) > rank(self.event) {
@@ -1586,6 +1590,7 @@ mod tests {
     /// EHPF_SWEEP=name,...: each scenario from EHPF_VARIANTS (default 6) perturbed starts,
     /// summarised: how many ended as expected, mean path and time.
     #[test]
+    #[ignore = "tuning tool: EHPF_SWEEP=paper,u-trap cargo test -- --ignored --nocapture"]
     fn scenario_sweep_from_env() {
         let Ok(names) = std::env::var("EHPF_SWEEP") else { return };
         let n: u32 = std::env::var("EHPF_VARIANTS").ok().and_then(|a| a.parse().ok()).unwrap_or(6);
@@ -1630,6 +1635,7 @@ mod tests {
 
     /// Runs every scenario named in EHPF_SCENARIOS (comma-separated) and prints its outcome.
     #[test]
+    #[ignore = "tuning tool: EHPF_SCENARIOS=paper,u-trap cargo test -- --ignored --nocapture"]
     fn scenarios_from_env() {
         let Ok(names) = std::env::var("EHPF_SCENARIOS") else { return };
         for name in names.split(',') {

@@ -50,7 +50,7 @@ pub const MAX_WAYPOINTS: usize = 32;
 pub const MAX_COVER_STEPS: usize = 2048;
 
 /// Smallest step [`known_free`] takes, metres.
-const MIN_COVER_STEP_M: f32 = 0.005;
+pub const MIN_COVER_STEP_M: f32 = 0.005;
 
 /// One regional goal q_r of a route.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -7,74 +7,88 @@
 //! as it takes, traces the segment q_s → q_p ([`crate::field`]) and drives it; at q_p the
 //! robot senses again (Eq. 4: the path is the sum of these segments).
 //!
-//! # How the Steps are read
+//! # What the planner knows
 //!
 //! Reachability first: a flood fill from q_s over free cells ([`Masks`]) gives the part of
 //! Ω_s the robot can actually reach. Targets are pulled back from unknown space by δ + margin
 //! (the *interior*), since something may stand just beyond the sensed edge; the reachable
-//! cells right at that pulled-back edge are the *band*, the reachable part of Γ''. Then, in
-//! this order ([`PlanCase`]):
+//! cells right at that pulled-back edge are the *band*, the reachable part of Γ'' (unknown
+//! space grows into it only through free cells, so the unknown behind a wall never makes a
+//! frontier on its near side). The grid of every plan sits on one world lattice, and
+//! [`Masks`] carries what earlier scans saw from grid to grid ([`Masks::remember`]; every
+//! reading also goes in as it arrives, [`Masks::note_reading`]): cells once seen free stay
+//! free (a cone's free claim is certain, an arc only says "somewhere on here"), cells seen
+//! as obstacles and never free stay obstacles. That memory lives in the 64×64 window and
+//! scrolls away with it.
+//!
+//! # How the Steps are read
+//!
+//! In this order ([`PlanCase`]):
 //!
 //! - **Goal (Step 3, last segment)**: the goal (or the current regional goal q_r) lies in a
 //!   reachable cell: q_p = the goal. After that segment comes Step 5.
 //! - **Line of sight (Step 3)**: walking the line of sight from q_s to the goal, it leaves the
 //!   reachable region into unknown space (Γ'') at least `min_segment_m` away: q_p = the last
-//!   interior cell on it — the projected point q_p of §2.1. The same holds when the line of
-//!   sight is closed only by *inflation* (it runs on through cells some beam saw free): that
-//!   is a squeeze, like a passage seen from afar through one narrow cone, and driving up to it
-//!   along the line of sight brings the nearer readings that open it or prove it closed.
-//!   And when the line of sight runs at least `los_to_obstacle_m` through reachable space
-//!   before it meets an obstacle, q_p is the last interior cell before it: q_p on Γ' along
-//!   the line of sight, as Step 3 places it when an open sensor exists — the segment is long
-//!   enough to be worth driving before judging the obstacle from nearer (a far echo across a
-//!   corridor is as likely its walls converging in a 25° cone as a wall across it).
-//! - **Wall (Step 4)**: the line of sight hits a sensed obstacle nearer than that and *every transducer whose
-//!   axis lies within ±`wall_half_angle_rad` of it* has S_k = 1 (Invalid readings are not
-//!   counted either way). That is our reading of "S_k = 1 for k = 1..n": not literally every
-//!   transducer (one open sensor behind the robot says nothing about the way ahead), and not
-//!   ±90° either (a straight wall across the way is never seen by the two transducers
-//!   parallel to it — the 90° cone's edge at 77.5° meets a wall at distance d only within
-//!   4.6·d — so a ±90° test would call a wall a wall only from 0.65 m). O_1 and O_2 are the
-//!   echo points of the last flagged transducers walking from the line of sight to the left
-//!   and to the right (the ends of the wall as sensed); α and β their angles from the line
-//!   of sight. If α > β, q_p goes 2δ beyond O_2 (else beyond O_1), along the wall (the
-//!   direction from the previous echo to the end) — the reachable interior cell nearest that
-//!   point. The note "the agent moves along a line parallel to the wall until a different
-//!   scenario is found" is kept by remembering the side chosen: while successive plans are
-//!   Step 4 the same end is taken, so along a wall longer than ε the robot keeps going the
-//!   same way; any other case forgets the side.
-//! - **Detour (Step 3, blocked line of sight)**: some goal-side transducer is open but the
-//!   line of sight is blocked: q_p = the band cell nearest the point ε along the line of
-//!   sight (the projection of §2.1 onto the reachable Γ''), plus a penalty per earlier visit
-//!   of its coarse cell.
+//!   interior cell on it — the projected point q_p of §2.1. Also when the line of sight runs
+//!   at least `los_to_obstacle_m` through reachable space before it meets an obstacle: q_p
+//!   is then the last interior cell before it (q_p on Γ' along the line of sight; a far echo
+//!   across a corridor is as likely its walls converging in a 25° cone as a wall across it,
+//!   and nearer readings tell). A line of sight into space the robot has already been
+//!   through, or ending near a dead end, gives way to the cases below.
+//! - **Squeeze (Step 3, a passage too tight to trust)**: the line of sight is closed only by
+//!   a thin layer of obstacle cells with cells seen free beyond it, or a free edge is
+//!   reachable only without the inflation (the *probe* cells, a flood fill over cells seen
+//!   free and not next to a sensed obstacle) and lies much nearer the goal than any other
+//!   choice: q_p is the reachable cell nearest the passage. A 0.8 m door seen from afar is
+//!   only ever seen through one 25° cone at a time; close up, or after turning in place by
+//!   half the transducer spacing ([`Decision::Rotate`], at most twice per place), the union
+//!   of the cones that saw through it opens it — or shows it is closed.
+//! - **Wall (Step 4)**: the line of sight hits a sensed obstacle nearer than
+//!   `los_to_obstacle_m` and *every transducer whose axis lies within
+//!   ±`wall_half_angle_rad` of it* has S_k = 1 (Invalid readings are not counted either
+//!   way). That is our reading of "S_k = 1 for k = 1..n": not literally every transducer (one
+//!   open sensor behind the robot says nothing about the way ahead), and not ±90° either (a
+//!   straight wall across the way is never seen by the two transducers parallel to it — the
+//!   90° cone's edge at 77.5° meets a wall at distance d only within 4.6·d — so a ±90° test
+//!   would call a wall a wall only from 0.65 m). O_1 and O_2 are the echo points of the last
+//!   flagged transducers walking from the line of sight to the left and to the right (the
+//!   ends of the wall as sensed); α and β their angles from the line of sight. If α > β, q_p
+//!   goes 2δ beyond O_2 (else beyond O_1), along the wall (the direction from the previous
+//!   echo to the end), pushed on along it until at least `wall_step_m` from q_s (along a wall
+//!   the sensed "end" is where the beams graze it, often just ahead); q_p is the reachable
+//!   interior cell nearest that point. The note "the agent moves along a line parallel to
+//!   the wall until a different scenario is found" is kept by remembering the side chosen
+//!   until the way toward the goal opens (a Goal or Line of sight plan): later Step 4 plans
+//!   take the same end, and detours prefer that side.
+//! - **Detour (Step 3, blocked line of sight)**: q_p = the band cell nearest the point ε
+//!   along the line of sight (the projection of §2.1 onto the reachable Γ''), plus the
+//!   penalties below.
 //! - **Corridor (§2.3 case 4)**: in an improved attempt, on a known-free corridor from the
 //!   stored path, Ω_s is that corridor and q_p its far end ([`apply_corridor`]).
 //!
 //! # Progress, oscillation and giving up
 //!
-//! Potential-field planners oscillate. Every plan start is recorded in a small visited set
-//! of coarse cells ([`MAX_VISITED`] entries of `visit_cell_m`); a candidate q_p pays
-//! `visit_penalty_m` per earlier visit, which steers repeated plans to unexplored exits, and a
-//! line-of-sight target in a visited place gives way to the detour search once the planner is
-//! stuck. Stuck means `no_progress_plans` plans without getting `progress_m` nearer the goal
-//! than ever before; then (and again after 3×, 7×, … that many) the wall side is switched.
-//! Every Step 4 plan also records its q_s as a *dead end* ([`MAX_DEAD_ENDS`], oldest
-//! forgotten first): the way toward the goal was walled there. Targets within
-//! `dead_end_radius_m` of a dead end pay twice the visit penalty, and a line of sight ending
-//! near one gives way to the detour search — the world memory that lets the robot leave a
-//! U-shaped trap whose base it can no longer see from the mouth.
-//! Once stuck, the visit and dead-end penalties weigh three times as much: the planner
-//! explores rather than returns.
-//! The goal is declared unreachable after `give_up_plans` plans without progress, after
-//! `max_plans` plans in all, or when no reachable exit exists ([`MAX_ENCLOSED_PLANS`] plans
-//! in a row, turning a little between them for a different sonar view). So an attempt always
-//! ends.
+//! Potential-field planners oscillate. The robot's coarse cells (`visit_cell_m`) are
+//! counted in a small visited set ([`MAX_VISITED`], least recently visited forgotten first)
+//! as it drives — a pass counts once, each return again; a candidate q_p pays
+//! `visit_penalty_m` per visit. Every Step 4 plan also records its q_s as a *dead end*
+//! ([`MAX_DEAD_ENDS`]): targets within `dead_end_radius_m` of one pay twice the visit
+//! penalty — the world memory that lets the robot leave a U-shaped trap whose base it can no
+//! longer see from the mouth. Stuck means `no_progress_plans` plans without getting
+//! `progress_m` nearer the goal than ever before while starting where it has been before;
+//! then the penalties weigh three times as much (explore rather than return) and the wall
+//! side is switched (at most every `no_progress_plans` plans). The goal is declared
+//! unreachable after `give_up_plans` plans without progress, after `no_progress_plans`
+//! plans in a row toward places already driven through without progress (every exit
+//! explored), after `max_plans` plans in all, or when no reachable exit exists
+//! ([`MAX_ENCLOSED_PLANS`] plans in a row, turning a little between them for a different
+//! sonar view). So an attempt always ends.
 //!
 //! # No-panic contract
 //!
 //! No function here panics or allocates. Loops are bounded by W, H, [`MAX_FILL_PASSES`],
-//! [`MAX_RAY_STEPS`], the ring size and [`MAX_VISITED`]. The row masks hold one `u64` per grid
-//! row, so the planner needs W ≤ 64 (checked at compile time).
+//! [`MAX_RAY_STEPS`], the ring size, [`MAX_VISITED`] and [`MAX_DEAD_ENDS`]. The row masks
+//! hold one `u64` per grid row, so the planner needs W ≤ 64 (checked at compile time).
 #![allow(clippy::doc_markdown)]
 
 use core::f32::consts::PI;

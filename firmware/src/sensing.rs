@@ -33,10 +33,14 @@
 //! The arc of a far echo is wide (a 25° cone at 1 m spans 0.44 m), so from a distance a
 //! passage just wider than 2δ looks closed in configuration space: only the one cone that
 //! sees through it certifies free space, and a cone narrower than the robot cannot. The
-//! carving in step 3 keeps every part of a passage that *any* beam has seen through (and,
-//! as readings come from several poses, more of it as the robot moves), and the planner
-//! drives toward such a squeeze along the line of sight, where nearer readings open it
-//! (see [`crate::planner`]).
+//! carving in step 3 keeps every part of a passage that *any* beam has seen through; the
+//! planner's memory ([`crate::planner::Masks::remember`]) adds what beams saw from earlier
+//! poses, so more of it opens as the robot moves or turns; and the planner drives up to such
+//! a squeeze, where nearer readings open it (see [`crate::planner`]).
+//!
+//! Geometry helpers for the rest of the loop: [`Scan::clearance_m`] (the disk known free
+//! around a point, stored with the path), [`Scan::nearest_echo_m`] (the follower slows near
+//! obstacles) and [`Scan::threat`] (the too-close stop).
 //!
 //! # No-panic contract
 //!
