@@ -208,6 +208,22 @@ fn render(args: &RenderArgs) -> Result<ExitCode, Failure> {
     Ok(ExitCode::SUCCESS)
 }
 
+/// `print!` that ignores a closed stdout (e.g. piped into `head`) instead of panicking.
+macro_rules! out {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        let _ = write!(std::io::stdout(), $($t)*);
+    }};
+}
+
+/// `println!` that ignores a closed stdout.
+macro_rules! outln {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout(), $($t)*);
+    }};
+}
+
 /// The scenario `run` was asked for: a file, a map with start and goal, or the paper's case.
 fn run_scenario(args: &RunArgs) -> Result<Scenario, Failure> {
     if let Some(map) = &args.map {
@@ -253,15 +269,15 @@ fn run(args: &RunArgs) -> Result<ExitCode, Failure> {
     let output = hal_sim::sim::run_recorded(&world, &setup)
         .map_err(|e| Failure::bad_input(format_args!("{}: {e}", scenario.source)))?;
     let report = output.report(&world);
-    print!("{}", hal_sim::report::run_summary(&scenario.name, &output, &report));
+    out!("{}", hal_sim::report::run_summary(&scenario.name, &output, &report));
     if let Some(path) = &args.json {
         write_output(path, report.to_json().as_bytes())?;
-        println!("wrote {}", path.display());
+        outln!("wrote {}", path.display());
     }
     if let Some(path) = &args.svg {
         let svg = hal_sim::report::picture(&world, &scenario, &output, &report).render();
         write_output(path, svg.as_bytes())?;
-        println!("wrote {}", path.display());
+        outln!("wrote {}", path.display());
     }
     Ok(reached_code(report.reached))
 }
@@ -270,10 +286,10 @@ fn run(args: &RunArgs) -> Result<ExitCode, Failure> {
 fn compare(args: &CompareArgs) -> Result<ExitCode, Failure> {
     let scenario = Scenario::load(&args.scenario)?;
     let comparison = hal_sim::report::compare(&scenario).map_err(Failure::bad_input)?;
-    print!("{}", hal_sim::report::compare_table(&scenario.name, &comparison));
+    out!("{}", hal_sim::report::compare_table(&scenario.name, &comparison));
     if let Some(path) = &args.json {
         write_output(path, comparison.report.to_json().as_bytes())?;
-        println!("wrote {}", path.display());
+        outln!("wrote {}", path.display());
     }
     Ok(reached_code(comparison.report.run.reached))
 }
@@ -295,12 +311,12 @@ fn bench(args: &BenchArgs) -> Result<ExitCode, Failure> {
             let scenario = Scenario::load(path)?;
             rows.push(hal_sim::report::bench_scenario(&scenario).map_err(Failure::bad_input)?);
         }
-        print!("{}", hal_sim::report::bench_table(&rows));
+        out!("{}", hal_sim::report::bench_table(&rows));
         json.insert("scenarios".into(), serde_json::to_value(&rows).unwrap_or_default());
     }
     if matches!(args.suite, None | Some(BenchSuite::Solver)) {
         let rows = hal_sim::bench::solver_suite();
-        println!(
+        outln!(
             "\n{:<8} {:>7} {:>12} {:>11} {:>10} {:>12} {:>8} {:>10}",
             "grid",
             "sweeps",
@@ -312,7 +328,7 @@ fn bench(args: &BenchArgs) -> Result<ExitCode, Failure> {
             "residual"
         );
         for r in &rows {
-            println!(
+            outln!(
                 "{:<8} {:>7} {:>12.2} {:>11.1} {:>10} {:>12.1} {:>7.1}x {:>10.1e}{}",
                 r.grid,
                 r.sweeps,
@@ -330,7 +346,7 @@ fn bench(args: &BenchArgs) -> Result<ExitCode, Failure> {
     if let Some(path) = &args.json {
         let text = serde_json::to_string_pretty(&json).unwrap_or_default();
         write_output(path, text.as_bytes())?;
-        println!("wrote {}", path.display());
+        outln!("wrote {}", path.display());
     }
     Ok(ExitCode::SUCCESS)
 }
