@@ -96,6 +96,9 @@ const MOVING_MPS: f32 = 0.02;
 /// Slowest forward speed the follower commands while not turning in place, m/s.
 const CREEP_MPS: f32 = 0.05;
 
+/// Travel behind the robot that does not count as an earlier pass, metres.
+const RECENT_PATH_M: f32 = 2.0;
+
 /// Gain of the turn-rate command on the heading error, 1/s.
 const TURN_GAIN: f32 = 2.5;
 
@@ -856,6 +859,9 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
             }
         }
         let (aim, tol, last) = self.aim();
+        if self.returned_to(q_s) {
+            self.planner.note_return();
+        }
         let mut decision = None;
         if let Some(w) = self.route.waypoints.get(self.route_index).filter(|w| w.corridor) {
             let from = self
@@ -956,6 +962,16 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
                 Event::PlanStarted(c.case)
             }
         }
+    }
+
+    /// Whether `p` lies within `visit_cell_m` of a point stored earlier in this attempt than
+    /// the last `RECENT_PATH_M` of travel: the robot came back here.
+    fn returned_to(&self, p: Vec2) -> bool {
+        let path = self.memory.current();
+        let recent = libm::ceilf(RECENT_PATH_M / self.cfg.path_spacing_m);
+        let recent = if recent.is_finite() { recent as usize } else { path.len() };
+        let older = path.len().saturating_sub(recent);
+        path.iter().take(older).any(|q| distance(q.position, p) < self.cfg.visit_cell_m)
     }
 
     /// Moves on to the next regional goal.

@@ -811,6 +811,7 @@ pub struct Planner {
     looked_at: Option<Vec2>,
     looks: u8,
     stuck_now: bool,
+    returned: bool,
 }
 
 impl Default for Planner {
@@ -836,6 +837,7 @@ impl Planner {
             looked_at: None,
             looks: 0,
             stuck_now: false,
+            returned: false,
         }
     }
 
@@ -907,6 +909,13 @@ impl Planner {
     /// Counts a visit at `p` (e.g. a target that could not be driven to).
     pub fn penalise(&mut self, p: Vec2, cfg: &Config) {
         self.visited.record(p, cfg.visit_cell_m);
+    }
+
+    /// Tells the next plan that its q_s lies where the robot has been before on an earlier
+    /// pass (the control loop checks its stored path; coarse cells alone miss a return
+    /// half a cell over).
+    pub fn note_return(&mut self) {
+        self.returned = true;
     }
 
     /// The robot is at `p` (the control loop calls this as it records the path).
@@ -1042,8 +1051,10 @@ impl Planner {
     /// `Ok(stuck)`, or the verdict [`Decision::Unreachable`] when a bound is hit. Stuck is
     /// `no_progress_plans` plans without progress *and* starting where plans started before.
     fn account(&mut self, cfg: &Config, d_aim: f32, q_s: Vec2) -> Result<bool, Decision> {
-        // Driving through counts one visit; a second means the robot came back.
-        self.revisiting = self.visited.visits(q_s, cfg.visit_cell_m) >= 2;
+        // Driving through counts one visit; a second means the robot came back (or the
+        // caller knows it from the stored path, `note_return`).
+        self.revisiting = self.returned || self.visited.visits(q_s, cfg.visit_cell_m) >= 2;
+        self.returned = false;
         self.plans = self.plans.saturating_add(1);
         if self.plans > cfg.max_plans {
             log::warn!("planner: {} plans without reaching the goal: unreachable", cfg.max_plans);
