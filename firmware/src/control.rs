@@ -529,7 +529,7 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
                 );
                 self.wheels = (0.0, 0.0);
                 self.drive_result(hw.drive.stop())?;
-                self.stats.too_close_stops += 1;
+                self.stats.too_close_stops = self.stats.too_close_stops.saturating_add(1);
                 // That segment led into something: its q_p is not to be tried again soon.
                 if let Some(v) = self.view.as_ref() {
                     self.planner.penalise(v.target, &self.cfg);
@@ -571,7 +571,7 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
                         if budget == 0 {
                             break;
                         }
-                        self.stats.unconverged += 1;
+                        self.stats.unconverged = self.stats.unconverged.saturating_add(1);
                         self.mode = Mode::Trace;
                         continue;
                     }
@@ -629,8 +629,8 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
                         self.mode = Mode::Sweep { since_us: now_us };
                         break;
                     }
-                    let w = (TURN_GAIN * e)
-                        .clamp(-self.cfg.max_turn_rate_rps, self.cfg.max_turn_rate_rps);
+                    let max_w = self.cfg.max_turn_rate_rps;
+                    let w = within(TURN_GAIN * e, -max_w, max_w);
                     target = self.wheel_speeds(0.0, w);
                     self.mode = Mode::Rotate { heading_rad, cycles: cycles + 1 };
                     break;
@@ -752,7 +752,7 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
             None => period,
         };
         self.last_now_us = Some(now_us);
-        dt.clamp(0.0, 4.0 * period)
+        within(dt, 0.0, 4.0 * period)
     }
 
     fn scan_groups<R: Ranger, D, P>(&self, hw: &Hardware<R, D, P>) -> usize {
@@ -1126,14 +1126,14 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         // pursuit cuts no corner into them).
         let clearance = self.scan.nearest_echo_m(p) - self.cfg.robot_radius_m;
         let lookahead =
-            self.cfg.lookahead_m * (clearance / self.cfg.slow_clearance_m).clamp(0.4, 1.0);
+            self.cfg.lookahead_m * within(clearance / self.cfg.slow_clearance_m, 0.4, 1.0);
         let look =
             pts.iter().skip(best.0).find(|q| distance(**q, p) >= lookahead).copied().unwrap_or(end);
         let to_look = look - p;
         let e = wrap_angle(angle_of(to_look) - pose.heading_rad);
         let max_w = self.cfg.max_turn_rate_rps;
         if e.abs() > self.cfg.turn_in_place_rad {
-            let w = (TURN_GAIN * e).clamp(-max_w, max_w);
+            let w = within(TURN_GAIN * e, -max_w, max_w);
             return (self.wheel_speeds(0.0, w), Event::None);
         }
         let ld = crate::geometry::norm(to_look).max(0.05);
@@ -1141,12 +1141,12 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         // Slow down to stop at q_p, near obstacles, and with a heading error.
         let v_end = libm::sqrtf(2.0 * 0.5 * self.cfg.max_accel_mps2 * remaining);
         let v_obstacle =
-            self.cfg.max_speed_mps * (clearance / self.cfg.slow_clearance_m).clamp(0.3, 1.0);
+            self.cfg.max_speed_mps * within(clearance / self.cfg.slow_clearance_m, 0.3, 1.0);
         let v_heading = self.cfg.max_speed_mps * libm::cosf(e).max(0.0);
         let mut v = self.cfg.max_speed_mps.min(v_end).min(v_obstacle).min(v_heading).max(CREEP_MPS);
         let mut w = v * curvature;
         if w.abs() > max_w {
-            w = w.clamp(-max_w, max_w);
+            w = within(w, -max_w, max_w);
             v = (w / curvature).abs().min(v);
         }
         (self.wheel_speeds(v, w), Event::None)
@@ -1166,7 +1166,7 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         let step = self.cfg.max_accel_mps2 * dt_s;
         let approach = |from: f32, to: f32| {
             let to = if to.is_finite() { to } else { 0.0 };
-            from + (to - from).clamp(-step, step)
+            from + within(to - from, -step, step)
         };
         (approach(self.wheels.0, target.0), approach(self.wheels.1, target.1))
     }
@@ -1226,7 +1226,7 @@ impl<L: MotorChannel, R: MotorChannel> MotorDrive<L, R> {
 
     fn fraction(&self, mps: f32) -> f32 {
         let f = mps / self.max_wheel_speed_mps;
-        if f.is_finite() { f.clamp(-1.0, 1.0) } else { 0.0 }
+        if f.is_finite() { within(f, -1.0, 1.0) } else { 0.0 }
     }
 }
 
@@ -1239,6 +1239,12 @@ impl<L: MotorChannel, R: MotorChannel> Drive for MotorDrive<L, R> {
     fn stop(&mut self) -> Result<(), Error> {
         self.motors.stop().map_err(|_| Error::Drive)
     }
+}
+
+/// `x` limited to [lo, hi] by `max`/`min` (never panics, unlike `clamp`; NaN gives `lo`).
+#[inline]
+fn within(x: f32, lo: f32, hi: f32) -> f32 {
+    x.max(lo).min(hi)
 }
 
 #[cfg(test)]

@@ -167,7 +167,16 @@ impl PathMemory {
             }
         }
         self.points.truncate(n - cut);
-        self.spans.remove(0);
+        // Shift the spans down by one (no `remove`: its bounds check could panic).
+        let spans = self.spans.len();
+        for i in 1..spans {
+            if let Some(&next) = self.spans.get(i) {
+                if let Some(slot) = self.spans.get_mut(i - 1) {
+                    *slot = next;
+                }
+            }
+        }
+        self.spans.truncate(spans.saturating_sub(1));
         let cut16 = cut as u16;
         for s in self.spans.iter_mut() {
             s.start = s.start.saturating_sub(cut16);

@@ -406,8 +406,8 @@ impl<const H: usize> Masks<H> {
             hi = Vec2::new(hi.x.max(p.x), hi.y.max(p.y));
         }
         let span = |a: f32, b: f32, n: usize| {
-            let a = libm::floorf(a / cell).clamp(0.0, n as f32) as usize;
-            let b = (libm::floorf(b / cell) + 1.0).clamp(0.0, n as f32) as usize;
+            let a = within(libm::floorf(a / cell), 0.0, n as f32) as usize;
+            let b = within(libm::floorf(b / cell) + 1.0, 0.0, n as f32) as usize;
             a..b.max(a)
         };
         let (lo, hi) = (lo - grid.origin(), hi - grid.origin());
@@ -434,7 +434,7 @@ impl<const H: usize> Masks<H> {
         if let Some(r) = echo {
             let steps = libm::ceilf(2.0 * half * r / (0.5 * cell));
             let steps =
-                if steps.is_finite() { (steps as usize).clamp(1, MAX_RAY_STEPS) } else { 1 };
+                if steps.is_finite() { (steps as usize).max(1).min(MAX_RAY_STEPS) } else { 1 };
             for i in 0..=steps {
                 let a = axis - half + 2.0 * half * (i as f32 / steps as f32);
                 let Some(c) = grid.cell_at(o + unit(a) * r) else { continue };
@@ -627,7 +627,7 @@ fn shift<const H: usize>(m: &mut [u64; H], dx: i32, dy: i32, full: u64) {
 /// (so unknown space behind a wall does not leak through it); outside the grid counts as
 /// set (the grid edge is unknown space).
 fn dilate<const W: usize, const H: usize>(m: &mut [u64; H], open: &[u64; H], full: u64) {
-    let edge = 1u64 | 1u64 << (W.clamp(1, 64) - 1);
+    let edge = 1u64 | 1u64 << (W.max(1).min(64) - 1);
     let h = |x: u64| (x | x << 1 | x >> 1 | edge) & full;
     let mut prev = full;
     for row in 0..H {
@@ -673,7 +673,7 @@ impl Visited {
     fn key(p: Vec2, size_m: f32) -> (i16, i16) {
         let q = |x: f32| {
             let v = libm::floorf(x / size_m);
-            if v.is_finite() { v.clamp(i16::MIN as f32, i16::MAX as f32) as i16 } else { 0 }
+            if v.is_finite() { within(v, i16::MIN as f32, i16::MAX as f32) as i16 } else { 0 }
         };
         (q(p.x), q(p.y))
     }
@@ -697,14 +697,17 @@ impl Visited {
             e.stamp = stamp;
             return;
         }
+        let entry = VisitEntry { key, count: 1, stamp };
         if self.cells.is_full() {
+            // The least recently visited entry makes way (overwritten in place).
             let age = |e: &VisitEntry| stamp.wrapping_sub(e.stamp);
             let oldest = self.cells.iter().enumerate().max_by_key(|(_, e)| age(e)).map(|(i, _)| i);
-            if let Some(i) = oldest {
-                self.cells.swap_remove(i);
+            if let Some(slot) = oldest.and_then(|i| self.cells.get_mut(i)) {
+                *slot = entry;
             }
+            return;
         }
-        let _ = self.cells.push(VisitEntry { key, count: 1, stamp });
+        let _ = self.cells.push(entry);
     }
 
     /// Visits of the coarse cell holding `p`.
@@ -1011,7 +1014,7 @@ impl Planner {
                 && !Visited::same_cell(c.target, q_s, cfg.visit_cell_m)
         });
         if known && self.since_progress > 0 {
-            self.exhausted += 1;
+            self.exhausted = self.exhausted.saturating_add(1);
         } else {
             self.exhausted = 0;
         }
@@ -1032,7 +1035,7 @@ impl Planner {
                 Decision::Plan(c)
             }
             None => {
-                self.enclosed += 1;
+                self.enclosed = self.enclosed.saturating_add(1);
                 if self.enclosed >= MAX_ENCLOSED_PLANS {
                     log::warn!(
                         "planner: no reachable exit in {} views: unreachable",
@@ -1342,7 +1345,7 @@ impl Planner {
 /// Cells targets keep from unknown space: ⌈(δ + margin) / cell⌉.
 fn pull_cells(cfg: &Config) -> usize {
     let n = libm::ceilf(cfg.inflation_m() / cfg.cell_m);
-    if n.is_finite() { n.clamp(0.0, 16.0) as usize } else { 0 }
+    if n.is_finite() { within(n, 0.0, 16.0) as usize } else { 0 }
 }
 
 /// Walks the line of sight from `q_s` to `aim` in half-cell steps. Past the reachable
@@ -1585,7 +1588,7 @@ pub fn apply_corridor<const W: usize, const H: usize>(
 pub fn point_segment_distance(p: Vec2, a: Vec2, b: Vec2) -> f32 {
     let ab = b - a;
     let l2 = ab.dot(&ab);
-    let t = if l2 > 0.0 { ((p - a).dot(&ab) / l2).clamp(0.0, 1.0) } else { 0.0 };
+    let t = if l2 > 0.0 { within((p - a).dot(&ab) / l2, 0.0, 1.0) } else { 0.0 };
     distance(p, a + ab * t)
 }
 
@@ -1608,6 +1611,12 @@ pub fn corridor_target<const W: usize, const H: usize>(
     let u = if len > 0.0 { (to - from) / len } else { Vec2::zeros() };
     // From the far end back, the first point inside the grid.
     (0..=steps).map(|i| to - u * (step * i as f32).min(len)).find(|&p| inside(p))
+}
+
+/// `x` limited to [lo, hi] by `max`/`min` (never panics, unlike `clamp`; NaN gives `lo`).
+#[inline]
+fn within(x: f32, lo: f32, hi: f32) -> f32 {
+    x.max(lo).min(hi)
 }
 
 #[cfg(test)]

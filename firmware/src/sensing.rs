@@ -456,8 +456,8 @@ fn mark_band<const W: usize, const H: usize>(
     let lo = apex - Vec2::new(r_out, r_out) - grid.origin();
     let hi = apex + Vec2::new(r_out, r_out) - grid.origin();
     let span = |a: f32, b: f32, n: usize| {
-        let a = libm::floorf(a / cell).clamp(0.0, n as f32) as usize;
-        let b = (libm::floorf(b / cell) + 1.0).clamp(0.0, n as f32) as usize;
+        let a = within(libm::floorf(a / cell), 0.0, n as f32) as usize;
+        let b = within(libm::floorf(b / cell) + 1.0, 0.0, n as f32) as usize;
         a..b.max(a)
     };
     let (cols, rows) = (span(lo.x, hi.x, W), span(lo.y, hi.y, H));
@@ -496,6 +496,12 @@ pub fn finish<const W: usize, const H: usize>(
         grid.set_kind(c, CellKind::Free);
     }
     report.free_cells = grid.count(CellKind::Free);
+}
+
+/// `x` limited to [lo, hi] by `max`/`min` (never panics, unlike `clamp`; NaN gives `lo`).
+#[inline]
+fn within(x: f32, lo: f32, hi: f32) -> f32 {
+    x.max(lo).min(hi)
 }
 
 #[cfg(test)]
