@@ -434,7 +434,7 @@ impl<const H: usize> Masks<H> {
         if let Some(r) = echo {
             let steps = libm::ceilf(2.0 * half * r / (0.5 * cell));
             let steps =
-                if steps.is_finite() { (steps as usize).max(1).min(MAX_RAY_STEPS) } else { 1 };
+                if steps.is_finite() { (steps as usize).clamp(1, MAX_RAY_STEPS) } else { 1 };
             for i in 0..=steps {
                 let a = axis - half + 2.0 * half * (i as f32 / steps as f32);
                 let Some(c) = grid.cell_at(o + unit(a) * r) else { continue };
@@ -627,7 +627,7 @@ fn shift<const H: usize>(m: &mut [u64; H], dx: i32, dy: i32, full: u64) {
 /// (so unknown space behind a wall does not leak through it); outside the grid counts as
 /// set (the grid edge is unknown space).
 fn dilate<const W: usize, const H: usize>(m: &mut [u64; H], open: &[u64; H], full: u64) {
-    let edge = 1u64 | 1u64 << (W.max(1).min(64) - 1);
+    let edge = 1u64 | 1u64 << (W.clamp(1, 64) - 1);
     let h = |x: u64| (x | x << 1 | x >> 1 | edge) & full;
     let mut prev = full;
     for row in 0..H {
