@@ -1804,6 +1804,20 @@ mod tests {
     }
 
     #[test]
+    fn a_return_to_an_earlier_place_is_recognised_from_the_stored_path() {
+        let cfg = Config::default();
+        let mut lp = ControlLoop::<64, 64>::new(cfg, Vec2::new(8.0, 0.0)).unwrap();
+        for i in 0..40 {
+            let p = PathPoint { position: Vec2::new(0.15 * i as f32, 0.0), clearance_m: 1.0 };
+            lp.memory.push(p).unwrap();
+        }
+        // Near the start, 6 m of path ago: a return. Near the last point: just the trail.
+        assert!(lp.returned_to(Vec2::new(0.3, 0.2)));
+        assert!(!lp.returned_to(Vec2::new(5.8, 0.2)));
+        assert!(!lp.returned_to(Vec2::new(3.0, 3.0)));
+    }
+
+    #[test]
     fn overrun_is_counted_and_schedule_reanchored() {
         let cfg = Config::default();
         let world =

@@ -1890,6 +1890,33 @@ mod tests {
     }
 
     #[test]
+    fn dead_ends_steer_detours_away() {
+        let mut world = room();
+        world.extend(boxed(Vec2::new(1.2, -0.2), Vec2::new(1.6, 0.2)));
+        let goal = Vec2::new(8.0, 0.0);
+        let (cfg, scan, grid, masks) = setup(&world, Pose::new(0.0, 0.0, 0.0));
+        let mut p = Planner::new();
+        let first = plan(p.decide(&grid, &masks, &scan, &cfg, Vec2::zeros(), goal, 0.15));
+        assert_eq!(first.case, PlanCase::Detour);
+        // Something walled the way there before: the next detour goes elsewhere.
+        let mut q = Planner::new();
+        q.note_dead_end(first.target);
+        let second = plan(q.decide(&grid, &masks, &scan, &cfg, Vec2::zeros(), goal, 0.15));
+        assert!(distance(second.target, first.target) > cfg.dead_end_radius_m, "{second:?}");
+        assert_eq!(q.dead_ends().count(), 1);
+    }
+
+    #[test]
+    fn at_a_squeeze_the_planner_looks_again_at_most_twice() {
+        let cfg = Config::default();
+        let mut p = Planner::new();
+        assert!(p.may_look(Vec2::zeros(), &cfg));
+        assert!(p.may_look(Vec2::new(0.05, 0.0), &cfg));
+        assert!(!p.may_look(Vec2::new(0.1, 0.0), &cfg), "a third look at the same place");
+        assert!(p.may_look(Vec2::new(2.0, 0.0), &cfg), "a new place");
+    }
+
+    #[test]
     fn visited_set_is_bounded() {
         let mut v = Visited::new();
         for i in 0..(MAX_VISITED as i32 + 10) {
