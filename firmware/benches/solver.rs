@@ -44,7 +44,7 @@ fn problem<const W: usize, const H: usize>(c: &mut Criterion, gauss_seidel_sampl
     // One red-black sweep, timed per cell: the smoother's inner loop.
     let mut solved = start.clone();
     solver.solve(&mut solved, &cfg, Start::Cold).expect("solvable");
-    const SWEEPS: u32 = 16;
+    const SWEEPS: u32 = 64;
     let sweeps = SolverConfig { max_sweeps: SWEEPS, ..cfg };
     group.throughput(Throughput::Elements(u64::from(SWEEPS) * (W * H) as u64));
     group.bench_function("red-black sweep per cell", |b| {

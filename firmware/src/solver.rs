@@ -1789,6 +1789,7 @@ mod tests {
     fn grid_and_solver_fit_the_memory_budget() {
         let grid = core::mem::size_of::<LocalGrid<64, 64>>();
         let solver = core::mem::size_of::<Solver<64, 64>>();
+        std::eprintln!("LocalGrid<64, 64>: {grid} B, Solver<64, 64>: {solver} B");
         assert!(grid <= 20 * 1024 + 64, "grid {grid} B");
         assert!(solver <= 12 * 1024 + 256, "solver {solver} B");
         assert!(grid + solver <= 33 * 1024, "{grid} + {solver} B");
