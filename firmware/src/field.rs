@@ -29,15 +29,19 @@ pub struct TraceConfig {
 }
 
 impl Default for TraceConfig {
-    /// Half-cell steps of 0.05 m, 400 steps (20 m), a floor of 1e-4 /m (well above what
-    /// f32 potentials in [0, 1] resolve over a 0.1 m cell, and the solver's tolerance), and
-    /// arrival within one 0.1 m cell.
+    /// [`TraceConfig::DEFAULT`].
     fn default() -> Self {
-        Self { step_m: 0.05, max_steps: 400, min_gradient: 1e-4, arrive_m: 0.1 }
+        Self::DEFAULT
     }
 }
 
 impl TraceConfig {
+    /// The defaults, as a constant: half-cell steps of 0.05 m, 400 steps (20 m), a floor of
+    /// 1e-4 /m (well above what f32 potentials in [0, 1] resolve over a 0.1 m cell, and the
+    /// solver's tolerance), and arrival within one 0.1 m cell.
+    pub const DEFAULT: Self =
+        Self { step_m: 0.05, max_steps: 400, min_gradient: 1e-4, arrive_m: 0.1 };
+
     /// Checks every field; the error names the first bad one.
     ///
     /// # Errors

@@ -128,7 +128,9 @@ impl<const W: usize, const H: usize> LocalGrid<W, H> {
     ///
     /// # Errors
     /// [`GridError::BadCellSize`] if `cell_m` is not finite and above zero.
-    pub fn new(cell_m: f32) -> Result<Self, GridError> {
+    ///
+    /// A `const fn`, so a grid (or a whole control loop) can be built in a `static`.
+    pub const fn new(cell_m: f32) -> Result<Self, GridError> {
         const {
             assert!(
                 W >= 4 && H >= 4 && W <= 4096 && H <= 4096,
@@ -138,14 +140,21 @@ impl<const W: usize, const H: usize> LocalGrid<W, H> {
         if !(cell_m.is_finite() && cell_m > 0.0) {
             return Err(GridError::BadCellSize);
         }
-        let mut grid = Self {
+        // What `recentre(Vec2::zeros())` sets (it is not a `const fn`): centre − half = −half.
+        let (half_x, half_y) = Self::half_extent(cell_m);
+        Ok(Self {
             kinds: [[CellKind::Unknown; W]; H],
             potentials: [[0.0; W]; H],
-            origin: Vec2::zeros(),
+            origin: Vec2::new(-half_x, -half_y),
             cell_m,
-        };
-        grid.recentre(Vec2::zeros());
-        Ok(grid)
+        })
+    }
+
+    /// Offset from the centre point of cell (W/2, H/2) back to the grid's lower-left corner,
+    /// metres, for cells `cell_m` wide.
+    #[inline]
+    const fn half_extent(cell_m: f32) -> (f32, f32) {
+        (((W / 2) as f32 + 0.5) * cell_m, ((H / 2) as f32 + 0.5) * cell_m)
     }
 
     /// Cell size, metres.
@@ -163,8 +172,8 @@ impl<const W: usize, const H: usize> LocalGrid<W, H> {
     /// Moves the grid so `centre` is the centre of cell (W/2, H/2); every cell becomes
     /// unknown with potential 0.
     pub fn recentre(&mut self, centre: Vec2) {
-        let half = Vec2::new((W / 2) as f32 + 0.5, (H / 2) as f32 + 0.5) * self.cell_m;
-        self.origin = centre - half;
+        let (half_x, half_y) = Self::half_extent(self.cell_m);
+        self.origin = centre - Vec2::new(half_x, half_y);
         self.kinds = [[CellKind::Unknown; W]; H];
         self.potentials = [[0.0; W]; H];
     }
@@ -599,6 +608,21 @@ mod tests {
     extern crate std;
     use proptest::prelude::*;
     use std::vec::Vec;
+
+    /// Built at compile time, as a `static` control loop builds it.
+    static CONST_GRID: Result<LocalGrid<8, 6>, GridError> = LocalGrid::new(0.25);
+
+    #[test]
+    fn const_new_matches_recentre_at_origin() {
+        let built = CONST_GRID.as_ref().unwrap();
+        let mut g = LocalGrid::<8, 6>::new(0.25).unwrap();
+        g.recentre(Vec2::new(1.0, 2.0));
+        g.recentre(Vec2::zeros());
+        assert_eq!(built.origin(), g.origin());
+        assert_eq!(built.centre(built.centre_cell()), Vec2::zeros());
+        const BAD: Result<LocalGrid<8, 6>, GridError> = LocalGrid::new(f32::NAN);
+        assert!(matches!(BAD, Err(GridError::BadCellSize)));
+    }
 
     fn free<const W: usize, const H: usize>() -> LocalGrid<W, H> {
         let mut g = LocalGrid::<W, H>::new(0.1).unwrap();

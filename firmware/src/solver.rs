@@ -87,15 +87,19 @@ pub struct SolverConfig {
 }
 
 impl Default for SolverConfig {
-    /// ω = 1.2 (the best red-black smoother measured for the 64×64 multigrid: 34–71 sweep
-    /// equivalents on a wall problem and sensed discs with obstacles, against 39–82 at
-    /// ω = 1), 200 sweep equivalents (three times what those needed), tolerance 1e-5.
+    /// [`SolverConfig::DEFAULT`].
     fn default() -> Self {
-        Self { omega: 1.2, max_sweeps: 200, tolerance: 1e-5 }
+        Self::DEFAULT
     }
 }
 
 impl SolverConfig {
+    /// The defaults, as a constant: ω = 1.2 (the best red-black smoother measured for the
+    /// 64×64 multigrid: 34–71 sweep equivalents on a wall problem and sensed discs with
+    /// obstacles, against 39–82 at ω = 1), 200 sweep equivalents (three times what those
+    /// needed), tolerance 1e-5.
+    pub const DEFAULT: Self = Self { omega: 1.2, max_sweeps: 200, tolerance: 1e-5 };
+
     /// Checks every field; the error names the first bad one.
     ///
     /// # Errors
@@ -242,16 +246,22 @@ impl Budget {
 
 impl<const W: usize, const H: usize> Solver<W, H> {
     /// A solver with zeroed scratch and the coarse hierarchy that fits it.
-    pub fn new() -> Self {
-        let mut levels = [Level::default(); MAX_COARSE_LEVELS];
+    ///
+    /// A `const fn`, so a solver (or a whole control loop) can be built in a `static`.
+    pub const fn new() -> Self {
+        let mut levels = [Level { w: 0, h: 0, offset: 0 }; MAX_COARSE_LEVELS];
         let mut depth = 0;
         let (mut w, mut h, mut offset) = (W, H, 0);
-        for slot in levels.iter_mut() {
-            if w.max(h) <= COARSEST_SIDE {
+        // One turn per level slot (`for` and `get_mut` are not allowed in a const fn).
+        let mut free: &mut [Level] = &mut levels;
+        while let [slot, rest @ ..] = free {
+            if w <= COARSEST_SIDE && h <= COARSEST_SIDE {
                 break;
             }
             (w, h) = (w.div_ceil(2), h.div_ceil(2));
-            if offset + w * h > MAX_COARSE_CELLS {
+            // Saturating: a huge grid simply does not fit, and const evaluation never
+            // overflows.
+            if offset + w.saturating_mul(h) > MAX_COARSE_CELLS {
                 // The rest does not fit: no multigrid at all rather than a deep coarsest level.
                 depth = 0;
                 break;
@@ -259,6 +269,7 @@ impl<const W: usize, const H: usize> Solver<W, H> {
             *slot = Level { w, h, offset };
             offset += w * h;
             depth += 1;
+            free = rest;
         }
         Self {
             levels,
@@ -1320,6 +1331,20 @@ mod tests {
     extern crate std;
     use proptest::prelude::*;
     use std::vec::Vec;
+
+    /// Built at compile time, as a `static` control loop builds it.
+    static CONST_SOLVER: Solver<64, 64> = Solver::new();
+    const CONST_CONFIG: SolverConfig = SolverConfig::DEFAULT;
+
+    #[test]
+    fn const_new_builds_the_same_hierarchy() {
+        let run = Solver::<64, 64>::new();
+        assert_eq!(CONST_SOLVER.levels, run.levels);
+        assert_eq!(CONST_SOLVER.coarse_levels(), 4);
+        assert_eq!(CONST_CONFIG, SolverConfig::default());
+        // Too big for the scratch: no coarse levels at all.
+        assert_eq!(Solver::<200, 200>::new().coarse_levels(), 0);
+    }
 
     /// A grid drawn as text, top row first: `.` free, `#` obstacle, `?` unknown, `S` the
     /// source (V = 1), `T` the sink (V = 0).
