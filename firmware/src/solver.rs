@@ -414,6 +414,11 @@ impl<const W: usize, const H: usize> Solver<W, H> {
     fn build_codes(&mut self, kinds: &[[CellKind; W]; H]) {
         let Some(first) = self.levels.first().copied() else { return };
         let Some(codes) = self.coarse_code.get_mut(first.range()) else { return };
+        if first.w == 0 {
+            // Never: a level is at least one cell wide. Seen here, `chunks_exact_mut` cannot
+            // panic.
+            return;
+        }
         let free = |col: usize, row: usize| {
             kinds.get(row).and_then(|r| r.get(col)) == Some(&CellKind::Free)
         };
@@ -446,11 +451,16 @@ impl<const W: usize, const H: usize> Solver<W, H> {
             let (Some(fine), Some(coarse)) = (self.levels.get(i - 1), self.levels.get(i)) else {
                 break;
             };
-            let (head, tail) = self.coarse_code.split_at_mut(coarse.offset);
+            let Some((head, tail)) = self.coarse_code.split_at_mut_checked(coarse.offset) else {
+                break;
+            };
             let (Some(src), Some(dst)) = (head.get(fine.range()), tail.get_mut(..coarse.cells()))
             else {
                 break;
             };
+            if coarse.w == 0 {
+                break;
+            }
             let at = |x: usize, y: usize| {
                 if x < fine.w && y < fine.h { src.get(y * fine.w + x).copied() } else { None }
             };
@@ -549,7 +559,9 @@ impl<const W: usize, const H: usize> Solver<W, H> {
     /// `sweeps` red-black SOR sweeps of the correction equation on one coarse level.
     fn smooth_level(&mut self, level: Level, sweeps: usize, omega: f32) {
         let r = level.range();
-        let (u_all, b_all) = self.coarse.split_at_mut(MAX_COARSE_CELLS);
+        let Some((u_all, b_all)) = self.coarse.split_at_mut_checked(MAX_COARSE_CELLS) else {
+            return;
+        };
         let (Some(u), Some(b), Some(code)) =
             (u_all.get_mut(r.clone()), b_all.get(r.clone()), self.coarse_code.get(r))
         else {
@@ -565,12 +577,17 @@ impl<const W: usize, const H: usize> Solver<W, H> {
     /// Sums the residual of `level` over 2×2 blocks into the right-hand side of `next`.
     fn restrict_coarse(&mut self, level: Level, next: Level) {
         let r = level.range();
-        let (u_all, b_all) = self.coarse.split_at_mut(MAX_COARSE_CELLS);
+        let Some((u_all, b_all)) = self.coarse.split_at_mut_checked(MAX_COARSE_CELLS) else {
+            return;
+        };
         let (Some(u), Some(code)) = (u_all.get(r.clone()), self.coarse_code.get(r.clone())) else {
             return;
         };
-        let (head, tail) = b_all.split_at_mut(next.offset);
+        let Some((head, tail)) = b_all.split_at_mut_checked(next.offset) else { return };
         let (Some(b), Some(b_next)) = (head.get(r), tail.get_mut(..next.cells())) else { return };
+        if level.w == 0 {
+            return;
+        }
         b_next.fill(0.0);
         if COARSE_PRE_SWEEPS == 0 {
             // The level's correction is still 0, so its residual is its right-hand side.
@@ -607,8 +624,8 @@ impl<const W: usize, const H: usize> Solver<W, H> {
 
     /// Adds each cell of `next` to the active cells of its block on `level`.
     fn prolong_coarse(&mut self, level: Level, next: Level) {
-        let (u_all, _) = self.coarse.split_at_mut(MAX_COARSE_CELLS);
-        let (head, tail) = u_all.split_at_mut(next.offset);
+        let Some(u_all) = self.coarse.get_mut(..MAX_COARSE_CELLS) else { return };
+        let Some((head, tail)) = u_all.split_at_mut_checked(next.offset) else { return };
         let (Some(u), Some(u_next), Some(code)) = (
             head.get_mut(level.range()),
             tail.get(..next.cells()),
@@ -616,6 +633,9 @@ impl<const W: usize, const H: usize> Solver<W, H> {
         ) else {
             return;
         };
+        if level.w == 0 {
+            return;
+        }
         for (y, (u_row, code_row)) in
             u.chunks_exact_mut(level.w).zip(code.chunks_exact(level.w)).enumerate()
         {
@@ -647,10 +667,23 @@ fn prepare<const W: usize, const H: usize>(
                 *pot = match start {
                     Start::Cold => lo,
                     Start::Warm if pot.is_nan() => lo,
-                    Start::Warm => pot.clamp(lo, hi),
+                    Start::Warm => clamp_into(*pot, lo, hi),
                 };
             }
         }
+    }
+}
+
+/// `v` clamped into [lo, hi], NaN kept (as `f32::clamp`, but with no panic path: bounds
+/// that are NaN or inverted just give one of them).
+#[inline]
+fn clamp_into(v: f32, lo: f32, hi: f32) -> f32 {
+    if v < lo {
+        lo
+    } else if v > hi {
+        hi
+    } else {
+        v
     }
 }
 
@@ -735,7 +768,7 @@ fn coarse_half_sweep(u: &mut [f32], b: &[f32], code: &[u8], w: usize, colour: us
     }
     let rows = u.len() / w;
     for y in 0..rows {
-        let (lower, rest) = u.split_at_mut(y * w);
+        let Some((lower, rest)) = u.split_at_mut_checked(y * w) else { break };
         let Some((mid, upper)) = rest.split_at_mut_checked(w) else { break };
         let down = lower.len().checked_sub(w).and_then(|s| lower.get(s..));
         let up = upper.get(..w);
@@ -776,7 +809,7 @@ fn residual_pass<const W: usize, const H: usize>(
     if let Some((lo, hi)) = clamp {
         for (kind, pot) in kinds.iter().flatten().zip(pots.iter_mut().flatten()) {
             let free = *kind as u8 == CellKind::Free as u8;
-            *pot = if free { pot.clamp(lo, hi) } else { *pot };
+            *pot = if free { clamp_into(*pot, lo, hi) } else { *pot };
         }
     }
     let pots = &*pots;
@@ -1014,8 +1047,9 @@ fn red_black_pass<const W: usize, const H: usize, const TRACK: bool>(
             let ku = kinds.get(step + 1).unwrap_or(&walls);
             let k = step % slots;
             if let Some(pair) = buf.get_mut(2 * k * W..(2 * k + 2) * W) {
-                let (n, w) = pair.split_at_mut(W);
-                if let (Ok(n), Ok(w)) = (n.try_into(), w.try_into()) {
+                if let Some((n, w)) = pair.split_at_mut_checked(W)
+                    && let (Ok(n), Ok(w)) = (n.try_into(), w.try_into())
+                {
                     fill_weights(n, w, km, ku, kd, omega);
                 }
             }
