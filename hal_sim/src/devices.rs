@@ -8,6 +8,12 @@
 //! ([`crate::robot`]), checks collisions against the [`World`], and answers rangings by ray
 //! casting ([`crate::sonar`]) with seeded noise and dropouts.
 //!
+//! The simulator's work happens while simulated time passes ([`SimCore::advance`]), never
+//! inside a bus transaction: a ranging command only records the pose, the time and the
+//! ranging's random draws, and the ray casting for that pose runs in the next `advance`. So
+//! the firmware's own time on the bus — what the emulated chip counts as its sense phase —
+//! is the cost of copying bytes, as with a real ranger.
+//!
 //! # Usage
 //! ```
 //! use core::cell::RefCell;
@@ -33,7 +39,8 @@
 //!
 //! # SRF08 protocol (7-bit address 0x70 + transducer index)
 //! - Write `[0x00, cmd]`: `0x51` ranges in centimetres (`0x50` inches, `0x52` µs); the echo
-//!   is taken at the pose when the command arrives and is ready `ranging_time_us` later.
+//!   is taken at the pose when the command arrives and is ready `ranging_time_us` later
+//!   (measured during the next [`SimCore::advance`]).
 //!   Writes `[0x01, gain]` and `[0x02, range]` set the gain (stored, no effect) and the
 //!   reach (range + 1) × 43 mm (power-on 255; the model's ε caps it). Writes while ranging
 //!   are ignored, as the real ranger does not listen then.
@@ -68,7 +75,7 @@ use firmware::geometry::Pose;
 
 use crate::rng::Rng;
 use crate::robot::{DiffDrive, RobotState};
-use crate::sonar::{Measurement, SonarModel};
+use crate::sonar::{Draw, Measurement, SonarModel};
 use crate::world::World;
 
 /// Kinematic sub-step of [`SimCore::advance`], µs (collisions are checked after each).
@@ -130,14 +137,65 @@ enum Result16 {
     Dropped,
 }
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// A ranging as started on the bus, not measured yet: what the measurement needs.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Pending {
+    /// The robot's pose when the command arrived (the echo is taken there).
+    pose: Pose,
+    /// Reach from the range register, metres.
+    reach_m: f32,
+    /// The command's unit.
+    unit: Unit,
+    /// Dropout and noise, drawn when the command arrived (keeps the random stream's order).
+    draw: Draw,
+}
+
+impl Pending {
+    /// Ray casts the ranging of transducer `index` and converts it to register contents.
+    fn resolve(&self, sonar: &SonarModel, world: &World<'_>, index: usize) -> Result16 {
+        match sonar.resolve(world, self.pose, index, self.reach_m, self.draw) {
+            Measurement::Dropped => Result16::Dropped,
+            Measurement::NoEcho => Result16::Value(0),
+            Measurement::Echo(d) => {
+                let v = match self.unit {
+                    Unit::Centimetres => d * 100.0,
+                    Unit::Inches => d / 0.0254,
+                    Unit::Microseconds => 2.0 * d / SPEED_OF_SOUND_MPS * 1e6,
+                };
+                // An echo is never 0, which means "none": contact reads as 1.
+                Result16::Value(libm::roundf(v).clamp(1.0, 65_535.0) as u16)
+            }
+        }
+    }
+}
+
+/// The echo of a ranging in flight.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Echo {
+    /// Started, to be measured when simulated time next passes.
+    Pending(Pending),
+    /// Measured, waiting for its ranging time to pass.
+    Measured(Result16),
+}
+
+impl Echo {
+    /// The register contents, ray casting now if still pending.
+    fn settle(self, sonar: &SonarModel, world: &World<'_>, index: usize) -> Result16 {
+        match self {
+            Self::Pending(p) => p.resolve(sonar, world, index),
+            Self::Measured(r) => r,
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
 enum Phase {
     Idle,
-    Ranging { done_us: u64, result: Result16 },
+    Ranging { done_us: u64, echo: Echo },
     Ready(Result16),
 }
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 struct Ranger {
     phase: Phase,
     pointer: u8,
@@ -291,10 +349,13 @@ impl<'w, 'm> SimCore<'w, 'm> {
         }
     }
 
-    /// Moves simulated time on by `dt_us`: integrates the wheels and pose in sub-steps of
-    /// [`SUBSTEP_US`], stopping the robot at contact with an obstacle (counted once per
-    /// event), and completes rangings whose time has come. Work is dt_us / SUBSTEP_US steps.
+    /// Moves simulated time on by `dt_us`: measures the rangings started since the last
+    /// call (ray casting at the pose each started at), integrates the wheels and pose in
+    /// sub-steps of [`SUBSTEP_US`], stopping the robot at contact with an obstacle (counted
+    /// once per event), and completes rangings whose time has come. Work is dt_us /
+    /// SUBSTEP_US steps plus one cone per ranging started.
     pub fn advance(&mut self, dt_us: u64) {
+        self.measure_pending();
         let mut left = dt_us;
         while left > 0 {
             let h = left.min(u64::from(SUBSTEP_US));
@@ -308,6 +369,17 @@ impl<'w, 'm> SimCore<'w, 'm> {
         let total = self.pending_ns.saturating_add(dt_ns);
         self.pending_ns = total % 1000;
         self.advance(total / 1000);
+    }
+
+    /// Ray casts every ranging started on the bus and not measured yet.
+    fn measure_pending(&mut self) {
+        let (sonar, world) = (&self.sonar, self.world);
+        for (index, rg) in self.rangers.iter_mut().enumerate() {
+            if let Phase::Ranging { done_us, echo: Echo::Pending(p) } = rg.phase {
+                let echo = Echo::Measured(p.resolve(sonar, world, index));
+                rg.phase = Phase::Ranging { done_us, echo };
+            }
+        }
     }
 
     fn substep(&mut self, h_us: u64) {
@@ -358,10 +430,11 @@ impl<'w, 'm> SimCore<'w, 'm> {
             self.state = RobotState { pose: best.pose, left_mps: 0.0, right_mps: 0.0 };
         }
         let now = self.time_us;
-        for rg in &mut self.rangers {
-            if let Phase::Ranging { done_us, result } = rg.phase {
+        let (sonar, world) = (&self.sonar, self.world);
+        for (index, rg) in self.rangers.iter_mut().enumerate() {
+            if let Phase::Ranging { done_us, echo } = rg.phase {
                 if now >= done_us {
-                    rg.phase = Phase::Ready(result);
+                    rg.phase = Phase::Ready(echo.settle(sonar, world, index));
                 }
             }
         }
@@ -373,29 +446,19 @@ impl<'w, 'm> SimCore<'w, 'm> {
         (index < self.sonar.count && present).then_some(index)
     }
 
-    /// Starts a ranging on transducer `index` at the current pose.
+    /// Starts a ranging on transducer `index` at the current pose: draws its randomness
+    /// now (the stream's order is the order of the commands) and leaves the ray casting to
+    /// the next [`SimCore::advance`].
     fn start_ranging(&mut self, index: usize, unit: Unit) {
         let Some(range_reg) = self.rangers.get(index).map(|r| r.range_reg) else {
             return;
         };
-        let reach = (f32::from(range_reg) + 1.0) * 0.043;
-        let m = self.sonar.measure(self.world, self.state.pose, index, reach, &mut self.rng);
-        let result = match m {
-            Measurement::Dropped => Result16::Dropped,
-            Measurement::NoEcho => Result16::Value(0),
-            Measurement::Echo(d) => {
-                let v = match unit {
-                    Unit::Centimetres => d * 100.0,
-                    Unit::Inches => d / 0.0254,
-                    Unit::Microseconds => 2.0 * d / SPEED_OF_SOUND_MPS * 1e6,
-                };
-                // An echo is never 0, which means "none": contact reads as 1.
-                Result16::Value(libm::roundf(v).clamp(1.0, 65_535.0) as u16)
-            }
-        };
+        let reach_m = (f32::from(range_reg) + 1.0) * 0.043;
+        let draw = self.sonar.draw(&mut self.rng);
+        let pending = Pending { pose: self.state.pose, reach_m, unit, draw };
         let done_us = self.time_us.saturating_add(u64::from(self.sonar.ranging_time_us));
         if let Some(r) = self.rangers.get_mut(index) {
-            r.phase = Phase::Ranging { done_us, result };
+            r.phase = Phase::Ranging { done_us, echo: Echo::Pending(pending) };
         }
     }
 
@@ -433,12 +496,14 @@ impl<'w, 'm> SimCore<'w, 'm> {
 
     fn i2c_read(&mut self, index: usize, buf: &mut [u8]) -> Result<(), i2c::ErrorKind> {
         let now = self.time_us;
+        let (sonar, world) = (&self.sonar, self.world);
         let Some(r) = self.rangers.get_mut(index) else {
             return Err(i2c::ErrorKind::NoAcknowledge(NoAcknowledgeSource::Address));
         };
-        if let Phase::Ranging { done_us, result } = r.phase {
+        if let Phase::Ranging { done_us, echo } = r.phase {
             if now >= done_us {
-                r.phase = Phase::Ready(result);
+                // Measured already unless no time passed since the command.
+                r.phase = Phase::Ready(echo.settle(sonar, world, index));
             }
         }
         let value = match r.phase {

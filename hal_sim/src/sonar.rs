@@ -1,7 +1,9 @@
 //! The sonar ring model: cones sampled by rays, maximum range, noise, dropouts and ranging time.
 //!
-//! Where it sits: [`crate::devices::SimI2c`] answers an SRF08 ranging command with
-//! [`SonarModel::measure`], taken at the pose when the ranging started; the firmware's
+//! Where it sits: [`crate::devices::SimCore`] answers an SRF08 ranging command with
+//! [`SonarModel::measure`], taken at the pose when the ranging started: the random part
+//! ([`SonarModel::draw`]) when the command arrives on the bus, the ray casting
+//! ([`SonarModel::resolve`]) while simulated time passes (`SimCore::advance`); the firmware's
 //! `sensing` step (paper Step 1) only ever sees the bytes. Transducer `i` sits on the body
 //! edge at heading + i·2π/count and looks outward; its range is measured from that face. The
 //! echo is the nearest hit of `rays_per_beam` rays spread evenly over the full cone
@@ -196,6 +198,8 @@ impl SonarModel {
     /// used): a dropout with probability `dropout`, else the true echo plus Gaussian noise
     /// of std `noise_m`, kept within [0, reach]. Always draws the same number of samples
     /// from `rng` (one uniform, one Gaussian), so streams stay aligned for a seed.
+    ///
+    /// The same as [`SonarModel::draw`] followed by [`SonarModel::resolve`].
     pub fn measure(
         &self,
         world: &World<'_>,
@@ -204,15 +208,45 @@ impl SonarModel {
         max_range_m: f32,
         rng: &mut Rng,
     ) -> Measurement {
-        let reach = max_range_m.min(self.range_m).max(0.0);
+        let draw = self.draw(rng);
+        self.resolve(world, robot, index, max_range_m, draw)
+    }
+
+    /// The random part of one ranging, drawn when it starts: whether it is lost and its
+    /// noise. Draws one uniform and one Gaussian from `rng`, in that order.
+    pub fn draw(&self, rng: &mut Rng) -> Draw {
         let lost = rng.chance(self.dropout);
-        let noise = rng.gaussian() * self.noise_m;
-        if lost {
+        let noise_m = rng.gaussian() * self.noise_m;
+        Draw { lost, noise_m }
+    }
+
+    /// The measurement of a ranging whose randomness `draw` was drawn: the ray casting of
+    /// [`SonarModel::measure`], with no draws from the random stream (so it can run later
+    /// than the draw, for the pose at the draw, without changing the result).
+    pub fn resolve(
+        &self,
+        world: &World<'_>,
+        robot: Pose,
+        index: usize,
+        max_range_m: f32,
+        draw: Draw,
+    ) -> Measurement {
+        let reach = max_range_m.min(self.range_m).max(0.0);
+        if draw.lost {
             return Measurement::Dropped;
         }
         match self.true_echo_m(world, robot, index, reach) {
-            Some(d) => Measurement::Echo((d + noise).clamp(0.0, reach)),
+            Some(d) => Measurement::Echo((d + draw.noise_m).clamp(0.0, reach)),
             None => Measurement::NoEcho,
         }
     }
+}
+
+/// The random part of one ranging ([`SonarModel::draw`]), kept until it is resolved.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Draw {
+    /// The measurement is lost (a dropout).
+    pub lost: bool,
+    /// Range noise to add to the true echo, metres.
+    pub noise_m: f32,
 }

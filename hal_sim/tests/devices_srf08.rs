@@ -5,8 +5,9 @@ use core::cell::RefCell;
 use embedded_hal::i2c::{ErrorKind, I2c, NoAcknowledgeSource, Operation};
 use firmware::geometry::{Pose, Vec2};
 use hal_sim::devices::{Devices, SimCore, SimI2c};
+use hal_sim::rng::Rng;
 use hal_sim::robot::DiffDrive;
-use hal_sim::sonar::SonarModel;
+use hal_sim::sonar::{Measurement, SonarModel};
 use hal_sim::world::{Rect, World};
 
 const NACK_ADDRESS: ErrorKind = ErrorKind::NoAcknowledge(NoAcknowledgeSource::Address);
@@ -221,4 +222,60 @@ fn a_borrowed_core_makes_the_bus_fail_instead_of_panicking() {
     assert_eq!(bus.write(0x70, &[0x00, 0x51]), Err(ErrorKind::Other));
     drop(held);
     assert_eq!(bus.write(0x70, &[0x00, 0x51]), Ok(()));
+}
+
+#[test]
+fn a_ring_fired_at_once_reads_what_the_model_measures_in_command_order() {
+    // The bus only draws the randomness; the ray casting happens in `advance`, for the pose
+    // at the command. The results are the model's `measure`, drawn in command order.
+    let world = wall_world();
+    let sonar = SonarModel { noise_m: 0.05, dropout: 0.3, ..SonarModel::default() };
+    let cell = core(&world, sonar);
+    let mut bus = SimI2c::new(&cell);
+    let start = cell.borrow().pose();
+    for k in 0..16u8 {
+        bus.write(0x70 + k, &[0x00, 0x51]).unwrap();
+    }
+    cell.borrow_mut().advance(65_000);
+    let mut rng = Rng::new(7);
+    let mut dropped = 0;
+    for k in 0..16u8 {
+        let got = read(&mut bus, 0x70 + k, 2, 2).map(|b| u16::from_be_bytes([b[0], b[1]]));
+        let reach = (255.0 + 1.0) * 0.043;
+        let want = match sonar.measure(&world, start, usize::from(k), reach, &mut rng) {
+            Measurement::Dropped => Err(NACK_DATA),
+            Measurement::NoEcho => Ok(0),
+            Measurement::Echo(d) => Ok(libm::roundf(d * 100.0).max(1.0) as u16),
+        };
+        dropped += usize::from(want.is_err());
+        assert_eq!(got, want, "transducer {k}");
+    }
+    assert!(dropped > 0 && dropped < 16, "both outcomes were exercised: {dropped} lost");
+}
+
+#[test]
+fn a_ranging_with_no_time_to_wait_is_measured_on_the_read() {
+    // No `advance` between the command and the read: the read measures it itself.
+    let world = wall_world();
+    let cell = core(&world, SonarModel { ranging_time_us: 0, ..SonarModel::default() });
+    let mut bus = SimI2c::new(&cell);
+    bus.write(0x70, &[0x00, 0x51]).unwrap();
+    let mut b = [0u8; 4];
+    bus.read(0x70, &mut b).unwrap();
+    assert_eq!(b, [6, 0x80, 0x00, 0xB4]);
+}
+
+#[test]
+fn a_new_attempt_cancels_rangings_not_measured_yet() {
+    let world = wall_world();
+    let cell = core(&world, SonarModel::default());
+    let mut bus = SimI2c::new(&cell);
+    bus.write(0x70, &[0x00, 0x51]).unwrap();
+    cell.borrow_mut().reset_pose(Pose::new(3.0, 6.0, 0.0));
+    cell.borrow_mut().advance(65_000);
+    assert_eq!(read(&mut bus, 0x70, 2, 2), Ok(vec![0x00, 0x00]), "idle: no echo");
+    bus.write(0x70, &[0x00, 0x51]).unwrap();
+    cell.borrow_mut().advance(65_000);
+    // Transducer face at x = 3.2, the wall at 8: 4.8 m, past the model's 3 m: no echo.
+    assert_eq!(read(&mut bus, 0x70, 2, 2), Ok(vec![0x00, 0x00]));
 }
