@@ -44,7 +44,16 @@ pub const PATH_COLOURS: [&str; 8] =
 const MARGIN_PX: f32 = 48.0;
 const TITLE_PX: f32 = 34.0;
 const BOTTOM_PX: f32 = 56.0;
+/// Narrowest legend column (box and margins), pixels; wider for long labels.
 const LEGEND_PX: f32 = 210.0;
+/// Font size of the picture's text (legend labels included), pixels.
+const FONT_PX: f32 = 13.0;
+/// Legend box: left padding, swatch and gap before a label's text, pixels.
+const LEGEND_TEXT_X_PX: f32 = 44.0;
+/// Legend box: padding after the longest label, pixels.
+const LEGEND_PAD_PX: f32 = 12.0;
+/// Canvas beside the legend box: the gap before it and the margin after it, pixels.
+const LEGEND_GAPS_PX: f32 = 30.0;
 const OBSTACLE_FILL: &str = "#555555";
 
 /// What one cell of a local grid is, for [`Picture::grid_kinds`].
@@ -262,7 +271,7 @@ impl<'a> Picture<'a> {
 
     /// The SVG document.
     pub fn render(&self) -> String {
-        let frame = Frame::new(self.world, self.size_px, !self.legend.is_empty());
+        let frame = Frame::new(self.world, self.size_px, self.legend_column_px());
         let mut s = String::with_capacity(16 * 1024);
         let _ = write!(
             s,
@@ -391,6 +400,18 @@ impl<'a> Picture<'a> {
         );
     }
 
+    /// Width of the legend's box: room for the swatch and the longest label.
+    fn legend_box_px(&self) -> f32 {
+        let longest =
+            self.legend.iter().map(|(l, _)| text_width_px(l, FONT_PX)).fold(0.0, f32::max);
+        (LEGEND_TEXT_X_PX + longest + LEGEND_PAD_PX).max(LEGEND_PX - LEGEND_GAPS_PX)
+    }
+
+    /// Width of the canvas column the legend takes (0 without one).
+    fn legend_column_px(&self) -> f32 {
+        if self.legend.is_empty() { 0.0 } else { self.legend_box_px() + LEGEND_GAPS_PX }
+    }
+
     fn render_legend(&self, s: &mut String, f: &Frame) {
         if self.legend.is_empty() {
             return;
@@ -404,7 +425,7 @@ impl<'a> Picture<'a> {
              stroke=\"#999999\"/>",
             x - 8.0,
             y - 8.0,
-            LEGEND_PX - 30.0
+            self.legend_box_px()
         );
         s.push_str(
             "<defs><linearGradient id=\"ramp\">\
@@ -473,7 +494,9 @@ struct Frame {
 }
 
 impl Frame {
-    fn new(world: &World<'_>, size_px: f32, legend: bool) -> Self {
+    /// The frame of `world` drawn `size_px` on its longest side, with a legend column of
+    /// `legend_w` pixels on the right (0 = none).
+    fn new(world: &World<'_>, size_px: f32, legend_w: f32) -> Self {
         let (mut min, mut max) = (world.min(), world.max());
         if !(min.x.is_finite() && min.y.is_finite() && max.x.is_finite() && max.y.is_finite()) {
             (min, max) = (Vec2::new(0.0, 0.0), Vec2::new(1.0, 1.0));
@@ -483,7 +506,6 @@ impl Frame {
         let (world_w, world_h) = (span.x * scale, span.y * scale);
         let left = MARGIN_PX;
         let top = TITLE_PX + 8.0;
-        let legend_w = if legend { LEGEND_PX } else { 0.0 };
         Self {
             min,
             max,
@@ -594,6 +616,22 @@ fn render_item(s: &mut String, f: &Frame, item: &Item) {
             }
         }
     }
+}
+
+/// Approximate width of `text` in a sans-serif font of `font_px`, from rough per-character
+/// advances (DejaVu Sans-like, on the generous side so that labels fit).
+fn text_width_px(text: &str, font_px: f32) -> f32 {
+    let em: f32 = text
+        .chars()
+        .map(|c| match c {
+            'i' | 'j' | 'l' | '.' | ',' | ':' | ';' | '\'' | '|' | '!' => 0.32,
+            ' ' | 'f' | 't' | 'r' | '(' | ')' | '[' | ']' | '-' | 'I' => 0.42,
+            'm' | 'w' | 'M' | 'W' | '@' | '%' => 0.95,
+            'A'..='Z' | '→' | '+' | '=' | '<' | '>' | '~' => 0.75,
+            _ => 0.64,
+        })
+        .sum();
+    em * font_px
 }
 
 fn render_start_goal(s: &mut String, f: &Frame, start: Pose, goal: Vec2) {
@@ -968,9 +1006,30 @@ mod tests {
     }
 
     #[test]
+    fn the_legend_box_grows_to_its_longest_label() {
+        let world = World::new(Vec2::new(12.0, 12.0)).unwrap();
+        let short = Picture::new(&world).path("a", &[]);
+        assert_eq!(short.legend_box_px(), LEGEND_PX - LEGEND_GAPS_PX, "never narrower");
+        let label = "attempt 1: reached, 15.6 m";
+        let long = Picture::new(&world).path("a", &[]).path(label, &[]);
+        let text_right = LEGEND_TEXT_X_PX + text_width_px(label, FONT_PX);
+        assert!(long.legend_box_px() >= text_right + LEGEND_PAD_PX - 1e-3);
+        // DejaVu Sans at 13 px sets this label 188 px wide.
+        assert!(text_width_px(label, FONT_PX) >= 188.0, "{}", text_width_px(label, FONT_PX));
+        // The canvas holds the box with its margins.
+        let (a, b) = (short.render(), long.render());
+        let width = |svg: &str| -> f32 {
+            let w = svg.split("width=\"").nth(1).unwrap().split('"').next().unwrap();
+            w.parse().unwrap()
+        };
+        let grown = long.legend_box_px() - short.legend_box_px();
+        assert!((width(&b) - width(&a) - grown).abs() <= 1.0, "{} {}", width(&a), width(&b));
+    }
+
+    #[test]
     fn world_y_up_is_flipped_for_svg() {
         let world = World::new(Vec2::new(10.0, 5.0)).unwrap();
-        let frame = Frame::new(&world, 1000.0, false);
+        let frame = Frame::new(&world, 1000.0, 0.0);
         let (x0, y0) = frame.px(Vec2::new(0.0, 0.0));
         let (x1, y1) = frame.px(Vec2::new(10.0, 5.0));
         assert!(x1 > x0 && y1 < y0, "y up in the world is up on the page");
