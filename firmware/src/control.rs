@@ -267,6 +267,22 @@ pub struct LoopStats {
     pub unconverged: u32,
 }
 
+impl LoopStats {
+    /// All counters zero.
+    pub const fn new() -> Self {
+        Self {
+            cycles: 0,
+            overruns: 0,
+            plans: 0,
+            segments: 0,
+            too_close_stops: 0,
+            max_cycle_sweeps: 0,
+            total_sweeps: 0,
+            unconverged: 0,
+        }
+    }
+}
+
 /// The loop's mode between steps.
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Mode {
@@ -346,6 +362,71 @@ pub struct ControlLoop<const W: usize = 64, const H: usize = 64> {
 }
 
 impl<const W: usize, const H: usize> ControlLoop<W, H> {
+    /// The grid of [`ControlLoop::empty`]: all unknown, cells of [`Config::DEFAULT`]'s size.
+    #[allow(clippy::panic, reason = "evaluated at compile time: a bad default fails the build")]
+    const EMPTY_GRID: LocalGrid<W, H> = match LocalGrid::new(Config::DEFAULT.cell_m) {
+        Ok(grid) => grid,
+        Err(_) => panic!("fix: Config::DEFAULT.cell_m must be a valid grid cell size"),
+    };
+
+    /// A loop that has not started: [`Config::DEFAULT`], the goal at the origin, no attempt
+    /// open and [`Status::Unreachable`], so a step only stops the motors. A `const fn`, for a
+    /// loop built in a `static` with no stack temporaries; start it with
+    /// [`ControlLoop::reset`], which validates.
+    ///
+    /// ```
+    /// use firmware::config::Config;
+    /// use firmware::control::{ControlLoop, Status};
+    /// use firmware::Vec2;
+    ///
+    /// static LOOP: ControlLoop<16, 16> = ControlLoop::empty();
+    /// assert_eq!(LOOP.status(), Status::Unreachable);
+    /// let mut lp = ControlLoop::<16, 16>::empty();
+    /// assert_eq!(lp.status(), Status::Unreachable);
+    /// lp.reset(Config::default(), Vec2::new(2.0, 2.0))?;
+    /// assert_eq!(lp.status(), Status::Running);
+    /// // A bad configuration is refused and the loop stays as it was:
+    /// let bad = Config { rate_hz: 0, ..Config::default() };
+    /// assert!(lp.reset(bad, Vec2::new(2.0, 2.0)).is_err());
+    /// assert_eq!(lp.config().rate_hz, Config::default().rate_hz);
+    /// # Ok::<(), firmware::error::Error>(())
+    /// ```
+    pub const fn empty() -> Self {
+        const { assert!(W <= 64, "fix: ControlLoop's planner masks hold at most 64 grid columns") };
+        let cfg = Config::DEFAULT;
+        Self {
+            cfg,
+            goal: Vec2::new(0.0, 0.0),
+            // `Ok` for the default cell size (so at run time the constant is never copied);
+            // `EMPTY_GRID` proves that at compile time.
+            grid: match LocalGrid::new(Config::DEFAULT.cell_m) {
+                Ok(grid) => grid,
+                Err(_) => Self::EMPTY_GRID,
+            },
+            solver: Solver::new(),
+            masks: Masks::new(),
+            scan: Scan::new(&cfg),
+            planner: Planner::new(),
+            memory: PathMemory::new(),
+            route: Route::new(),
+            route_index: 0,
+            improve_report: ImproveReport::new(),
+            view: None,
+            mode: Mode::Done,
+            status: Status::Unreachable,
+            follow: Follow::new(),
+            after_too_close: false,
+            next_due_us: None,
+            last_now_us: None,
+            next_group: 0,
+            fired: None,
+            wheels: (0.0, 0.0),
+            last_recorded: None,
+            record_warned: false,
+            stats: LoopStats::new(),
+        }
+    }
+
     /// A loop for `cfg` heading for `goal`, starting its first attempt.
     ///
     /// # Errors
@@ -396,7 +477,12 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         if !(goal.x.is_finite() && goal.y.is_finite()) {
             return Err(Error::Grid(crate::grid::GridError::OutOfGrid));
         }
-        self.grid = LocalGrid::new(cfg.cell_m)?;
+        if cfg.cell_m == self.grid.cell_m() {
+            // In place: a new grid would be a temporary of the grid's size on the stack.
+            self.grid.recentre(Vec2::zeros());
+        } else {
+            self.grid = LocalGrid::new(cfg.cell_m)?;
+        }
         self.cfg = cfg;
         self.goal = goal;
         self.masks = Masks::new();
@@ -405,8 +491,8 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         self.memory.clear();
         self.memory.begin_attempt().map_err(|_| Error::PathFull)?;
         self.route.clear();
-        self.improve_report = ImproveReport::default();
-        self.stats = LoopStats::default();
+        self.improve_report = ImproveReport::new();
+        self.stats = LoopStats::new();
         self.restart(None);
         Ok(())
     }

@@ -116,6 +116,20 @@ pub struct ImproveReport {
     pub dropped: usize,
 }
 
+impl ImproveReport {
+    /// Nothing done yet.
+    pub const fn new() -> Self {
+        Self {
+            points_in: 0,
+            loops_removed: 0,
+            sharp_turns_smoothed: 0,
+            shortcuts: 0,
+            corridors: 0,
+            dropped: 0,
+        }
+    }
+}
+
 /// Whether every point of the segment `a`–`b` lies within `clearance − shrink_m` of some
 /// stored point: inside the known-free corridor of `path`. Steps along the segment by the
 /// depth of the deepest covering disk, so it is exact up to [`MIN_COVER_STEP_M`]; `false` if

@@ -89,10 +89,10 @@ pub struct Scan<const N: usize = MAX_SONARS> {
 
 impl<const N: usize> Scan<N> {
     /// An empty scan for the ring of `cfg` (at most `N` transducers are kept).
-    pub fn new(cfg: &Config) -> Self {
+    pub const fn new(cfg: &Config) -> Self {
         Self {
             samples: [None; N],
-            count: cfg.sonar_count.min(N),
+            count: if cfg.sonar_count < N { cfg.sonar_count } else { N },
             range_m: cfg.sonar_range_m,
             mount_radius_m: cfg.sonar_mount_radius_m,
             half_beam_rad: 0.5 * cfg.sonar_beam_rad,

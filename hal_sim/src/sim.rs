@@ -1,7 +1,8 @@
 //! The closed loop: the firmware's ControlLoop driving the simulated robot through its devices.
 //!
-//! Where it sits: on top of everything else. A [`Simulation`] owns the firmware's
-//! [`ControlLoop`] and the real drivers — the SRF08 [`SonarRing`] over [`SimI2c`], two
+//! Where it sits: on top of everything else. A [`Simulation`] borrows the firmware's
+//! [`ControlLoop`] (which may live in a `static`, built by the `const fn`
+//! [`ControlLoop::empty`]) and owns the real drivers — the SRF08 [`SonarRing`] over [`SimI2c`], two
 //! [`HBridge`]es over [`SimPwm`] + [`SimPin`] paired in [`DiffDriveMotors`] behind the
 //! firmware's [`MotorDrive`] — and a [`TruePose`] source. Every control period it calls
 //! [`ControlLoop::step_profiled`] at the simulated time, tells an [`Observer`] what happened,
@@ -22,12 +23,14 @@
 //!
 //! ```
 //! use core::cell::RefCell;
+//! use firmware::control::ControlLoop;
 //! use hal_sim::sim::{paper_world, AttemptEnd, PathDigest, SimSetup, Simulation};
 //!
 //! let world = paper_world().unwrap();
 //! let setup = SimSetup { attempts: 1, max_time_us: 2_000_000, ..SimSetup::paper() };
 //! let core = RefCell::new(setup.core(&world));
-//! let mut sim = Simulation::<64, 64>::new(&core, &setup).unwrap();
+//! let mut control = Box::new(ControlLoop::<64, 64>::empty());
+//! let mut sim = Simulation::new(&core, &mut control, &setup).unwrap();
 //! let mut digest = PathDigest::new();
 //! let summary = sim.run(&mut digest);
 //! // Two simulated seconds are not enough to cross the room.
@@ -573,11 +576,12 @@ impl<const W: usize, const H: usize, A: Observer<W, H>, B: Observer<W, H>> Obser
 /// The firmware's [`ControlLoop`] on a `W`×`H` grid, closed over the simulated robot.
 ///
 /// The caller owns the [`SimCore`] (in a `RefCell`, shared with the devices) and the world it
-/// borrows; the simulation owns the control loop and the drivers.
+/// borrows, and the control loop (reset for the setup by [`Simulation::new`]); the simulation
+/// owns the drivers.
 #[derive(Debug)]
 pub struct Simulation<'a, 'w, 'm, const W: usize = 64, const H: usize = 64> {
     core: &'a RefCell<SimCore<'w, 'm>>,
-    control: ControlLoop<W, H>,
+    control: &'a mut ControlLoop<W, H>,
     hw: SimHardware<'a, 'w, 'm>,
     start: Pose,
     attempts: u32,
@@ -594,15 +598,20 @@ pub struct Simulation<'a, 'w, 'm, const W: usize = 64, const H: usize = 64> {
 
 impl<'a, 'w, 'm, const W: usize, const H: usize> Simulation<'a, 'w, 'm, W, H> {
     /// Builds the drivers over `core`'s devices (the sonar ring configured, the motors in
-    /// their safe state) and the control loop for `setup`, first attempt starting now.
+    /// their safe state) and resets `control` in place for `setup` ([`ControlLoop::reset`]),
+    /// first attempt starting now.
     ///
     /// # Errors
     /// [`SimError::Setup`] for an inconsistent setup, [`SimError::Firmware`] if the loop
     /// refuses to start, [`SimError::Sonar`] / [`SimError::Motor`] if a driver cannot start.
-    pub fn new(core: &'a RefCell<SimCore<'w, 'm>>, setup: &SimSetup) -> Result<Self, SimError> {
+    pub fn new(
+        core: &'a RefCell<SimCore<'w, 'm>>,
+        control: &'a mut ControlLoop<W, H>,
+        setup: &SimSetup,
+    ) -> Result<Self, SimError> {
         setup.validate()?;
         let cfg = setup.config;
-        let control = ControlLoop::<W, H>::new(cfg, setup.goal).map_err(SimError::Firmware)?;
+        control.reset(cfg, setup.goal).map_err(SimError::Firmware)?;
         let ring_cfg = SonarConfig {
             max_range_m: cfg.sonar_range_m,
             groups: cfg.sonar_groups,
@@ -645,7 +654,7 @@ impl<'a, 'w, 'm, const W: usize, const H: usize> Simulation<'a, 'w, 'm, W, H> {
 
     /// The firmware's control loop (grid, scan, last plan, path memory, stats).
     pub fn control(&self) -> &ControlLoop<W, H> {
-        &self.control
+        self.control
     }
 
     /// The simulation core the devices share.
@@ -768,7 +777,7 @@ impl<'a, 'w, 'm, const W: usize, const H: usize> Simulation<'a, 'w, 'm, W, H> {
             report,
             collisions,
         };
-        observer.on_cycle(&record, &self.control);
+        observer.on_cycle(&record, self.control);
 
         let ended = match report.status {
             Status::Running => None,
@@ -807,7 +816,7 @@ impl<'a, 'w, 'm, const W: usize, const H: usize> Simulation<'a, 'w, 'm, W, H> {
 
     fn end_attempt<O: Observer<W, H>>(&mut self, end: AttemptEnd, observer: &mut O) {
         self.current.end = Some(end);
-        observer.on_attempt_end(&self.current, &self.control);
+        observer.on_attempt_end(&self.current, self.control);
     }
 
     fn finish<O: Observer<W, H>>(&mut self, end: AttemptEnd, observer: &mut O) {
@@ -1200,7 +1209,8 @@ mod host {
         setup: &SimSetup,
     ) -> Result<(RunSummary, PathDigest), SimError> {
         let core = RefCell::new(setup.core(world));
-        let mut sim = Box::new(Simulation::<64, 64>::new(&core, setup)?);
+        let mut control = Box::new(ControlLoop::<64, 64>::empty());
+        let mut sim = Simulation::new(&core, &mut control, setup)?;
         let mut digest = PathDigest::new();
         let summary = sim.run(&mut digest);
         Ok((summary, digest))
@@ -1215,7 +1225,8 @@ mod host {
         setup: &SimSetup,
     ) -> Result<(RunSummary, StepTimer), SimError> {
         let core = RefCell::new(setup.core(world));
-        let mut sim = Box::new(Simulation::<64, 64>::new(&core, setup)?);
+        let mut control = Box::new(ControlLoop::<64, 64>::empty());
+        let mut sim = Simulation::new(&core, &mut control, setup)?;
         let mut timer = StepTimer::default();
         let summary = sim.run_profiled(&mut (), &mut timer);
         Ok((summary, timer))
@@ -1239,8 +1250,9 @@ mod host {
         recorder: Recorder,
     ) -> Result<RunOutput, SimError> {
         let core = RefCell::new(setup.core(world));
-        // The loop and its grids are ~60 KB: keep them off a small test-thread stack.
-        let mut sim = Box::new(Simulation::<64, 64>::new(&core, setup)?);
+        // The loop and its grids are ~43 KB: keep them off a small test-thread stack.
+        let mut control = Box::new(ControlLoop::<64, 64>::empty());
+        let mut sim = Simulation::new(&core, &mut control, setup)?;
         let mut observers = (recorder, PathDigest::new());
         let summary = sim.run(&mut observers);
         let (recorder, digest) = observers;
@@ -1290,8 +1302,9 @@ mod tests {
         let setup = SimSetup { attempts: 1, max_time_us: 3_000_000, ..SimSetup::paper() };
         let run = || {
             let core = RefCell::new(setup.core(&w));
+            let mut control = ControlLoop::<64, 64>::empty();
             let mut sim =
-                Simulation::<64, 64>::new(&core, &setup).unwrap_or_else(|e| panic!("{e}"));
+                Simulation::new(&core, &mut control, &setup).unwrap_or_else(|e| panic!("{e}"));
             let mut d = PathDigest::new();
             let s = sim.run(&mut d);
             (s, d)
@@ -1313,7 +1326,9 @@ mod tests {
         setup.config.sonar_groups = 2;
         setup.sonar.count = 8;
         let core = RefCell::new(setup.core(&w));
-        let mut sim = Simulation::<64, 64>::new(&core, &setup).unwrap_or_else(|e| panic!("{e}"));
+        let mut control = ControlLoop::<64, 64>::empty();
+        let mut sim =
+            Simulation::new(&core, &mut control, &setup).unwrap_or_else(|e| panic!("{e}"));
         sim.run(&mut ());
         let scan = sim.control().scan();
         assert_eq!(scan.len(), 8);

@@ -35,13 +35,15 @@ fn main() -> ! {
 /// The paper's scenario, closed over `hal_sim`'s world: the firmware's `ControlLoop` with its
 /// real drivers over simulated devices, one `Simulation::step` per control cycle.
 ///
-/// Where things live: the simulation (the firmware's `ControlLoop` and its drivers) in `.bss`,
-/// counted as the firmware's RAM; the world and the simulated devices' core in `.sim`, apart.
+/// Where things live: the firmware's `ControlLoop` in a static built at compile time by its
+/// `const fn` (no stack temporary; reset in place for the setup), the simulation (the drivers
+/// and a borrow of the loop) in `.bss`, both counted as the firmware's RAM; the world and the
+/// simulated devices' core in `.sim`, apart.
 mod closed {
     use super::*;
     use core::cell::RefCell;
     use ehpf_qemu::report::PhaseMeter;
-    use ehpf_qemu::static_cell::StaticCell;
+    use ehpf_qemu::static_cell::{ConstCell, StaticCell};
     use firmware::control::ControlLoop;
     use hal_sim::devices::SimCore;
     use hal_sim::sim::{
@@ -59,6 +61,7 @@ mod closed {
     static WORLD: StaticCell<Result<World<'static>, WorldError>> = StaticCell::new();
     #[unsafe(link_section = ".sim")]
     static CORE: StaticCell<RefCell<SimCore<'static, 'static>>> = StaticCell::new();
+    static CONTROL: ConstCell<ControlLoop<SIDE, SIDE>> = ConstCell::new(ControlLoop::empty());
     static SIM: StaticCell<Result<Sim, SimError>> = StaticCell::new();
 
     /// Builds the world, the simulated devices and the simulation in their statics.
@@ -76,7 +79,8 @@ mod closed {
         let world: &'static World<'static> = world;
         let core: &'static RefCell<SimCore<'static, 'static>> =
             CORE.init_with(|| RefCell::new(setup.core(world)))?;
-        match SIM.init_with(|| Simulation::new(core, &setup))? {
+        let control = CONTROL.take()?;
+        match SIM.init_with(|| Simulation::new(core, control, &setup))? {
             Ok(sim) => Some(sim),
             Err(e) => {
                 hprintln!("closed_loop: the simulation could not start: {}", e);
