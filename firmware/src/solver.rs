@@ -807,9 +807,12 @@ fn residual_pass<const W: usize, const H: usize>(
     mut restrict: Option<(&mut [f32], usize)>,
 ) -> f32 {
     if let Some((lo, hi)) = clamp {
-        for (kind, pot) in kinds.iter().flatten().zip(pots.iter_mut().flatten()) {
-            let free = *kind as u8 == CellKind::Free as u8;
-            *pot = if free { clamp_into(*pot, lo, hi) } else { *pot };
+        // Row by row: zipped `flatten`s cost a row-end test per cell on the chip.
+        for (kind_row, pot_row) in kinds.iter().zip(pots.iter_mut()) {
+            for (kind, pot) in kind_row.iter().zip(pot_row.iter_mut()) {
+                let free = *kind as u8 == CellKind::Free as u8;
+                *pot = if free { clamp_into(*pot, lo, hi) } else { *pot };
+            }
         }
     }
     let pots = &*pots;
@@ -874,8 +877,19 @@ fn prolong_fine<const W: usize, const H: usize>(
 ) {
     for (row, (pot_row, kind_row)) in pots.iter_mut().zip(kinds.iter()).enumerate() {
         let Some(src) = u.get((row / 2) * coarse_w..(row / 2 + 1) * coarse_w) else { break };
-        for ((pair, kinds), e) in pot_row.chunks_mut(2).zip(kind_row.chunks(2)).zip(src) {
-            for (v, k) in pair.iter_mut().zip(kinds) {
+        // Whole pairs of columns unrolled (no inner loop per block on the chip), then the odd
+        // last column, if any; `chunks_exact` of a constant 2 cannot panic.
+        let pairs = pot_row.chunks_exact_mut(2).zip(kind_row.chunks_exact(2)).zip(src);
+        for ((pair, kinds), e) in pairs {
+            if let ([v0, v1], [k0, k1]) = (pair, kinds) {
+                *v0 += if *k0 == CellKind::Free { *e } else { 0.0 };
+                *v1 += if *k1 == CellKind::Free { *e } else { 0.0 };
+            }
+        }
+        if W % 2 == 1 {
+            if let (Some(v), Some(k), Some(e)) =
+                (pot_row.last_mut(), kind_row.last(), src.get(W / 2))
+            {
                 *v += if *k == CellKind::Free { *e } else { 0.0 };
             }
         }
@@ -892,14 +906,19 @@ fn row_counts<const W: usize>(
     counts: &mut [u8; W],
 ) {
     // CellKind's discriminant has bit 0 set exactly for the open kinds (Free, Fixed).
-    for ((n, u), d) in counts.iter_mut().zip(ku).zip(kd) {
-        *n = (*u as u8 & 1) + (*d as u8 & 1);
+    let open = |k: Option<&CellKind>| k.map_or(0, |k| *k as u8 & 1);
+    // One pass, the interior columns first (both horizontal neighbours in the row), so
+    // each count is stored once rather than read and written back by three loops.
+    for c in 1..W - 1 {
+        if let Some(n) = counts.get_mut(c) {
+            *n = open(ku.get(c)) + open(kd.get(c)) + open(km.get(c + 1)) + open(km.get(c - 1));
+        }
     }
-    for (n, e) in counts.iter_mut().zip(km.iter().skip(1)) {
-        *n += *e as u8 & 1;
+    if let Some(n) = counts.first_mut() {
+        *n = open(ku.first()) + open(kd.first()) + open(km.get(1));
     }
-    for (n, w) in counts.iter_mut().skip(1).zip(km.iter()) {
-        *n += *w as u8 & 1;
+    if let Some(n) = counts.last_mut() {
+        *n = open(ku.last()) + open(kd.last()) + open(km.get(W - 2));
     }
 }
 
@@ -1047,10 +1066,10 @@ fn red_black_pass<const W: usize, const H: usize, const TRACK: bool>(
             let ku = kinds.get(step + 1).unwrap_or(&walls);
             let k = step % slots;
             if let Some(pair) = buf.get_mut(2 * k * W..(2 * k + 2) * W) {
-                if let Some((n, w)) = pair.split_at_mut_checked(W)
-                    && let (Ok(n), Ok(w)) = (n.try_into(), w.try_into())
-                {
-                    fill_weights(n, w, km, ku, kd, omega);
+                if let Some((n, w)) = pair.split_at_mut_checked(W) {
+                    if let (Ok(n), Ok(w)) = (n.try_into(), w.try_into()) {
+                        fill_weights(n, w, km, ku, kd, omega);
+                    }
                 }
             }
         }
