@@ -963,28 +963,32 @@ fn fill_weights<const W: usize>(
 ) {
     let mut counts = [0u8; W];
     row_counts(km, ku, kd, &mut counts);
-    let mut n_row = [0.0f32; W];
-    let mut w_row = [0.0f32; W];
-    for ((n, w), (c, k)) in n_row.iter_mut().zip(w_row.iter_mut()).zip(counts.iter().zip(km)) {
-        *n = f32::from(*c);
-        let live = (*k as u8 == CellKind::Free as u8) & (*c > 0);
-        *w = if live { omega / *n } else { 0.0 };
-    }
+    // n and ω/n by table (counts are 0..=4): the same bits as converting and dividing per
+    // cell, without a conversion and a division per cell on the chip.
+    let n_of = [0.0f32, 1.0, 2.0, 3.0, 4.0];
+    let w_of = n_of.map(|n| if n > 0.0 { omega / n } else { 0.0 });
+    let weights = |col: usize| -> (f32, f32) {
+        let c = counts.get(col).copied().unwrap_or(0);
+        let live = km.get(col).is_some_and(|k| *k as u8 == CellKind::Free as u8);
+        let n = n_of.get(usize::from(c)).copied().unwrap_or(0.0);
+        let w = if live { w_of.get(usize::from(c)).copied().unwrap_or(0.0) } else { 0.0 };
+        (n, w)
+    };
+    // Even columns to slots 0.., odd ones to slots ⌈W/2⌉.., in one pass.
     let odd = W.div_ceil(2);
-    for (src, dst) in [(&n_row, &mut *n_out), (&w_row, &mut *w_out)] {
-        for j in 0..W / 2 {
-            let (even_v, odd_v) = (src.get(2 * j).copied(), src.get(2 * j + 1).copied());
-            if let (Some(e), Some(slot)) = (even_v, dst.get_mut(j)) {
-                *slot = e;
-            }
-            if let (Some(o), Some(slot)) = (odd_v, dst.get_mut(odd + j)) {
-                *slot = o;
-            }
+    for j in 0..W / 2 {
+        let ((even_n, even_w), (odd_n, odd_w)) = (weights(2 * j), weights(2 * j + 1));
+        if let (Some(n), Some(w)) = (n_out.get_mut(j), w_out.get_mut(j)) {
+            (*n, *w) = (even_n, even_w);
         }
-        if W % 2 == 1 {
-            if let (Some(e), Some(slot)) = (src.get(W - 1).copied(), dst.get_mut(W / 2)) {
-                *slot = e;
-            }
+        if let (Some(n), Some(w)) = (n_out.get_mut(odd + j), w_out.get_mut(odd + j)) {
+            (*n, *w) = (odd_n, odd_w);
+        }
+    }
+    if W % 2 == 1 {
+        let (last_n, last_w) = weights(W - 1);
+        if let (Some(n), Some(w)) = (n_out.get_mut(W / 2), w_out.get_mut(W / 2)) {
+            (*n, *w) = (last_n, last_w);
         }
     }
 }
