@@ -86,7 +86,10 @@ pub struct Config {
     /// SOR settings of the Eq. 3 solve; its `max_sweeps` is replaced per call by the
     /// cycle's budget.
     pub solver: SolverConfig,
-    /// Work budget of one control cycle, in SOR sweeps (40); a plan spans cycles.
+    /// Work budget of one control cycle, in SOR sweeps (24: a cycle of the paper run stays
+    /// under ~7 M instructions on the emulated Cortex-M4F, inside its 11.2 M budget; the
+    /// multigrid needs at least 7); a plan spans cycles, its set-up
+    /// ([`SETUP_COST_SWEEPS`](crate::control::SETUP_COST_SWEEPS)) one of its own.
     pub max_sweeps_per_cycle: u32,
     /// Most sweeps one plan may take before its field is traced anyway (800).
     pub max_sweeps_per_plan: u32,
@@ -151,7 +154,7 @@ impl Config {
         loop_lambda_m: 0.5,
         clearance_margin_m: 0.1,
         solver: SolverConfig::DEFAULT,
-        max_sweeps_per_cycle: 40,
+        max_sweeps_per_cycle: 24,
         max_sweeps_per_plan: 800,
         trace: TraceConfig::DEFAULT,
         lookahead_m: 0.4,

@@ -24,7 +24,8 @@
 //!    (brake, no ramp); the current position becomes q_p, that segment's q_p is penalised,
 //!    and the next plan (from Step 1) keeps the 1.5δ distance in its inflation.
 //! 2. **Solve** ([`Phase::Solve`]): at the start of a plan, the scan is rasterised and q_p
-//!    chosen ([`crate::planner`], costed as [`SETUP_COST_SWEEPS`] sweeps); then SOR sweeps
+//!    chosen ([`crate::planner`], costed as [`SETUP_COST_SWEEPS`] sweeps, at most the whole
+//!    budget: a cycle of its own when it costs that much); then SOR sweeps
 //!    of Eq. 3, at most `max_sweeps_per_cycle` per cycle in all: a plan spans cycles,
 //!    `Start::Cold` first and `Start::Warm` after.
 //! 3. **Trace** ([`Phase::Trace`]): once converged (or after `max_sweeps_per_plan`), the
@@ -72,8 +73,10 @@ use crate::sensing::Scan;
 use crate::solver::{Solver, Start};
 
 /// Work of setting up one plan (rasterising the scan, the flood fill, choosing q_p), counted
-/// against the cycle's budget in SOR sweep equivalents.
-pub const SETUP_COST_SWEEPS: u32 = 4;
+/// against the cycle's budget in SOR sweep equivalents: measured on the emulated Cortex-M4F
+/// at up to ~6 M instructions, against ~0.23 M for one sweep of the 64 × 64 multigrid. A
+/// set-up costing the whole budget or more gets a cycle of its own.
+pub const SETUP_COST_SWEEPS: u32 = 24;
 
 /// Work of tracing one streamline, in SOR sweep equivalents.
 pub const TRACE_COST_SWEEPS: u32 = 2;
@@ -639,12 +642,14 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
                     }
                 }
                 Mode::Plan => {
-                    if budget < SETUP_COST_SWEEPS {
+                    // At most the whole budget: a set-up always fits in a fresh cycle.
+                    let cost = SETUP_COST_SWEEPS.min(self.cfg.max_sweeps_per_cycle);
+                    if budget < cost {
                         break;
                     }
                     prof.enter(Phase::Solve);
                     report.phase = Phase::Solve;
-                    budget -= SETUP_COST_SWEEPS;
+                    budget -= cost;
                     let event = self.setup_plan(pose);
                     report.note(event);
                 }
