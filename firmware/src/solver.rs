@@ -810,8 +810,9 @@ fn residual_pass<const W: usize, const H: usize>(
         // Row by row: zipped `flatten`s cost a row-end test per cell on the chip.
         for (kind_row, pot_row) in kinds.iter().zip(pots.iter_mut()) {
             for (kind, pot) in kind_row.iter().zip(pot_row.iter_mut()) {
-                let free = *kind as u8 == CellKind::Free as u8;
-                *pot = if free { clamp_into(*pot, lo, hi) } else { *pot };
+                if *kind as u8 == CellKind::Free as u8 {
+                    *pot = clamp_into(*pot, lo, hi);
+                }
             }
         }
     }
