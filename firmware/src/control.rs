@@ -480,12 +480,8 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         if !(goal.x.is_finite() && goal.y.is_finite()) {
             return Err(Error::Grid(crate::grid::GridError::OutOfGrid));
         }
-        if cfg.cell_m == self.grid.cell_m() {
-            // In place: a new grid would be a temporary of the grid's size on the stack.
-            self.grid.recentre(Vec2::zeros());
-        } else {
-            self.grid = LocalGrid::new(cfg.cell_m)?;
-        }
+        // In place: a new grid would be a temporary of the grid's size on the stack.
+        self.grid.set_cell_m(cfg.cell_m, Vec2::zeros())?;
         self.cfg = cfg;
         self.goal = goal;
         self.masks = Masks::new();

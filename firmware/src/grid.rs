@@ -178,6 +178,23 @@ impl<const W: usize, const H: usize> LocalGrid<W, H> {
         self.potentials = [[0.0; W]; H];
     }
 
+    /// Gives the grid `cell_m`-metre cells in place and recentres it on `centre`.
+    ///
+    /// The in-place twin of [`new`](Self::new): no grid-sized temporary on the stack, so a grid
+    /// kept in a zero-initialised static can be made ready at start-up.
+    ///
+    /// # Errors
+    /// [`GridError::BadCellSize`] if `cell_m` is not finite and above zero; the grid is left
+    /// as it was.
+    pub fn set_cell_m(&mut self, cell_m: f32, centre: Vec2) -> Result<(), GridError> {
+        if !(cell_m.is_finite() && cell_m > 0.0) {
+            return Err(GridError::BadCellSize);
+        }
+        self.cell_m = cell_m;
+        self.recentre(centre);
+        Ok(())
+    }
+
     /// The cell at (W/2, H/2), where [`recentre`](Self::recentre) puts its centre point.
     #[inline]
     pub fn centre_cell(&self) -> Cell {
@@ -605,6 +622,19 @@ fn stamp_disc<const W: usize, const H: usize, const RING: usize>(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn set_cell_m_matches_new_and_rejects_bad_sizes() {
+        let mut grid = LocalGrid::<8, 8>::new(0.1).unwrap();
+        grid.set_cell_m(0.25, Vec2::new(1.0, 2.0)).unwrap();
+        let mut fresh = LocalGrid::<8, 8>::new(0.25).unwrap();
+        fresh.recentre(Vec2::new(1.0, 2.0));
+        assert_eq!(grid.cell_m(), fresh.cell_m());
+        assert_eq!(grid.origin(), fresh.origin());
+        assert_eq!(grid.set_cell_m(0.0, Vec2::zeros()), Err(GridError::BadCellSize));
+        assert_eq!(grid.set_cell_m(f32::NAN, Vec2::zeros()), Err(GridError::BadCellSize));
+        assert_eq!(grid.cell_m(), 0.25, "a refused size leaves the grid as it was");
+    }
     extern crate std;
     use proptest::prelude::*;
     use std::vec::Vec;
