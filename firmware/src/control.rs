@@ -482,6 +482,7 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         }
         // In place: a new grid would be a temporary of the grid's size on the stack.
         self.grid.set_cell_m(cfg.cell_m, Vec2::zeros())?;
+        self.solver.reset();
         self.cfg = cfg;
         self.goal = goal;
         self.masks = Masks::new();

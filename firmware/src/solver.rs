@@ -249,6 +249,24 @@ impl<const W: usize, const H: usize> Solver<W, H> {
     ///
     /// A `const fn`, so a solver (or a whole control loop) can be built in a `static`.
     pub const fn new() -> Self {
+        let (levels, depth) = Self::hierarchy();
+        Self {
+            levels,
+            depth,
+            coarse: [0.0; 2 * MAX_COARSE_CELLS],
+            coarse_code: [0; MAX_COARSE_CELLS],
+        }
+    }
+
+    /// Makes the solver ready in place: the coarse hierarchy of [`new`](Self::new), without a
+    /// solver-sized temporary on the stack (the scratch is rebuilt by every solve), so a solver
+    /// kept in a zero-initialised static can be made ready at start-up.
+    pub fn reset(&mut self) {
+        (self.levels, self.depth) = Self::hierarchy();
+    }
+
+    /// The coarse levels below a W×H grid that fit the scratch, and how many there are.
+    const fn hierarchy() -> ([Level; MAX_COARSE_LEVELS], usize) {
         let mut levels = [Level { w: 0, h: 0, offset: 0 }; MAX_COARSE_LEVELS];
         let mut depth = 0;
         let (mut w, mut h, mut offset) = (W, H, 0);
@@ -271,12 +289,7 @@ impl<const W: usize, const H: usize> Solver<W, H> {
             depth += 1;
             free = rest;
         }
-        Self {
-            levels,
-            depth,
-            coarse: [0.0; 2 * MAX_COARSE_CELLS],
-            coarse_code: [0; MAX_COARSE_CELLS],
-        }
+        (levels, depth)
     }
 
     /// How many coarse levels this solver uses below the fine grid (0: plain SOR).
@@ -1386,6 +1399,18 @@ fn neighbour_sum<const W: usize, const H: usize>(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn reset_restores_the_hierarchy_of_new() {
+        let mut solver = Solver::<64, 64>::new();
+        let levels = solver.coarse_levels();
+        assert!(levels > 0);
+        solver.depth = 0;
+        solver.levels = [Level { w: 0, h: 0, offset: 0 }; MAX_COARSE_LEVELS];
+        solver.reset();
+        assert_eq!(solver.coarse_levels(), levels);
+        assert_eq!(solver.levels, Solver::<64, 64>::new().levels);
+    }
     extern crate std;
     use proptest::prelude::*;
     use std::vec::Vec;

@@ -35,8 +35,8 @@ fn main() -> ! {
 /// The paper's scenario, closed over `hal_sim`'s world: the firmware's `ControlLoop` with its
 /// real drivers over simulated devices, one `Simulation::step` per control cycle.
 ///
-/// Where things live: the firmware's `ControlLoop` in a static built at compile time by its
-/// `const fn` (no stack temporary; reset in place for the setup), the simulation (the drivers
+/// Where things live: the firmware's `ControlLoop` in a zero-initialised static (no stack
+/// temporary, no flash image; reset in place for the setup), the simulation (the drivers
 /// and a borrow of the loop) in `.bss`, both counted as the firmware's RAM; the world and the
 /// simulated devices' core in `.sim`, apart.
 mod closed {
@@ -61,7 +61,13 @@ mod closed {
     static WORLD: StaticCell<Result<World<'static>, WorldError>> = StaticCell::new();
     #[unsafe(link_section = ".sim")]
     static CORE: StaticCell<RefCell<SimCore<'static, 'static>>> = StaticCell::new();
-    static CONTROL: ConstCell<ControlLoop<SIDE, SIDE>> = ConstCell::new(ControlLoop::empty());
+    /// The firmware's loop, all zero bytes: in `.bss`, so neither an image in flash (a
+    /// `ControlLoop::empty()` here would put ~43 KB in `.data`) nor a temporary on the stack.
+    /// `Simulation::new` resets it in place, every field, before the first step.
+    // SAFETY: const evaluation checks a static's value, so this builds only if all-zero bytes
+    // are a valid `ControlLoop` (no references, every enum with a zero discriminant).
+    static CONTROL: ConstCell<ControlLoop<SIDE, SIDE>> =
+        ConstCell::new(unsafe { core::mem::zeroed() });
     static SIM: StaticCell<Result<Sim, SimError>> = StaticCell::new();
 
     /// Builds the world, the simulated devices and the simulation in their statics.
