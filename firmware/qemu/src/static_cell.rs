@@ -61,6 +61,8 @@ impl<T> ConstCell<T> {
     }
 
     /// Lends the value out for the rest of the run; `None` if it was taken before.
+    // The `&mut` is unique although `self` is shared: `taken` lets only the first call make it.
+    #[allow(clippy::mut_from_ref)]
     pub fn take(&'static self) -> Option<&'static mut T> {
         if self.taken.swap(true, Ordering::AcqRel) {
             return None;
