@@ -154,7 +154,7 @@ impl Config {
         loop_lambda_m: 0.5,
         clearance_margin_m: 0.1,
         solver: SolverConfig::DEFAULT,
-        max_sweeps_per_cycle: 24,
+        max_sweeps_per_cycle: 40,
         max_sweeps_per_plan: 800,
         trace: TraceConfig::DEFAULT,
         lookahead_m: 0.4,
