@@ -538,6 +538,38 @@ impl Frame {
     }
 }
 
+/// The names of the tags `svg` opens, in order, if every tag is closed in the order it was
+/// opened: a cheap well-formedness check of a picture (not an XML parser: no comments, CDATA
+/// or `>` inside attribute values, none of which this module writes).
+///
+/// # Errors
+/// A message naming the first `<` left open, mismatched closing tag or unclosed tag.
+pub fn tag_names(svg: &str) -> Result<Vec<String>, String> {
+    let mut stack: Vec<&str> = Vec::new();
+    let mut seen = Vec::new();
+    let mut rest = svg;
+    while let Some(open) = rest.find('<') {
+        let tail = rest.get(open..).unwrap_or("");
+        let close = tail.find('>').ok_or_else(|| "a `<` is never closed".to_owned())?;
+        let tag = tail.get(1..close).unwrap_or("");
+        if let Some(name) = tag.strip_prefix('/') {
+            let name = name.trim();
+            match stack.pop() {
+                Some(top) if top == name => {}
+                top => return Err(format!("`</{name}>` closes {top:?}")),
+            }
+        } else {
+            let name = tag.split_whitespace().next().unwrap_or("").trim_end_matches('/');
+            seen.push(name.to_owned());
+            if !tag.ends_with('/') {
+                stack.push(name);
+            }
+        }
+        rest = tail.get(close + 1..).unwrap_or("");
+    }
+    if stack.is_empty() { Ok(seen) } else { Err(format!("unclosed tags: {stack:?}")) }
+}
+
 fn render_item(s: &mut String, f: &Frame, item: &Item) {
     match item {
         Item::Path { colour, points } => {
@@ -903,27 +935,17 @@ mod tests {
         assert_eq!(raster_rgba(0, 3, |_, _| [0; 4]), None);
     }
 
-    /// Checks that every tag is closed in order, and returns the tag names seen.
+    /// Every tag closed in order; the names of the tags opened.
     fn balanced_tags(svg: &str) -> Vec<String> {
-        let mut stack: Vec<String> = Vec::new();
-        let mut seen = Vec::new();
-        let mut rest = svg;
-        while let Some(open) = rest.find('<') {
-            let close = rest[open..].find('>').expect("unclosed <") + open;
-            let tag = &rest[open + 1..close];
-            if let Some(name) = tag.strip_prefix('/') {
-                assert_eq!(stack.pop().as_deref(), Some(name.trim()), "mismatched </{name}>");
-            } else {
-                let name = tag.split_whitespace().next().unwrap_or("").trim_end_matches('/');
-                seen.push(name.to_owned());
-                if !tag.ends_with('/') {
-                    stack.push(name.to_owned());
-                }
-            }
-            rest = &rest[close + 1..];
-        }
-        assert!(stack.is_empty(), "unclosed tags: {stack:?}");
-        seen
+        tag_names(svg).unwrap()
+    }
+
+    #[test]
+    fn tag_names_rejects_mismatched_and_unclosed_tags() {
+        assert_eq!(tag_names("<svg><g/><text>a</text></svg>").unwrap(), ["svg", "g", "text"]);
+        assert!(tag_names("<svg><g></svg>").unwrap_err().contains("</svg>"));
+        assert!(tag_names("<svg><g>").unwrap_err().contains("unclosed"));
+        assert!(tag_names("<svg").is_err());
     }
 
     fn paper_world() -> World<'static> {

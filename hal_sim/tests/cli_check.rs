@@ -621,27 +621,9 @@ fn map_scenarios_check_ok() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
-/// Checks that every tag is closed in order; returns the names of the tags opened.
+/// Every tag closed in order; the names of the tags opened.
 fn balanced_tags(svg: &str) -> Vec<String> {
-    let mut stack: Vec<String> = Vec::new();
-    let mut seen = Vec::new();
-    let mut rest = svg;
-    while let Some(open) = rest.find('<') {
-        let close = rest[open..].find('>').expect("unclosed <") + open;
-        let tag = &rest[open + 1..close];
-        if let Some(name) = tag.strip_prefix('/') {
-            assert_eq!(stack.pop().as_deref(), Some(name.trim()), "mismatched </{name}>");
-        } else {
-            let name = tag.split_whitespace().next().unwrap_or("").trim_end_matches('/');
-            seen.push(name.to_owned());
-            if !tag.ends_with('/') {
-                stack.push(name.to_owned());
-            }
-        }
-        rest = &rest[close + 1..];
-    }
-    assert!(stack.is_empty(), "unclosed tags: {stack:?}");
-    seen
+    hal_sim::svg::tag_names(svg).unwrap()
 }
 
 #[test]
