@@ -680,3 +680,29 @@ fn render_of_a_bad_scenario_exits_2_without_writing() {
     assert!(!svg_path.exists());
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn bench_solver_json_is_an_array_of_one_object_per_problem() {
+    let dir = temp_dir("bench-solver");
+    let json = dir.join("solver.json");
+    let out = run(&["bench", "solver", "--json", json.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let value: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let rows = value.as_array().expect("a JSON array, one object per problem");
+    let grids: Vec<&str> = rows.iter().map(|r| r["grid"].as_str().unwrap()).collect();
+    assert_eq!(grids, ["32x32", "64x64"]);
+    for row in rows {
+        for key in [
+            "sweeps",
+            "ns_per_cell_update",
+            "solve_us",
+            "gauss_seidel_sweeps",
+            "gauss_seidel_us",
+            "speedup",
+        ] {
+            assert!(row[key].as_f64().is_some_and(|v| v > 0.0), "{key} in {row}");
+        }
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -295,6 +295,9 @@ fn compare(args: &CompareArgs) -> Result<ExitCode, Failure> {
 }
 
 /// `bench [solver|scenarios] [--dir DIR] [--json FILE]`: the benchmark suites.
+///
+/// With one suite named, the JSON file is that suite's array, one object per problem (the
+/// contract `bench solver --json` keeps); with none, an object holding both arrays.
 fn bench(args: &BenchArgs) -> Result<ExitCode, Failure> {
     let mut json = serde_json::Map::new();
     if matches!(args.suite, None | Some(BenchSuite::Scenarios)) {
@@ -344,7 +347,12 @@ fn bench(args: &BenchArgs) -> Result<ExitCode, Failure> {
         json.insert("solver".into(), serde_json::to_value(&rows).unwrap_or_default());
     }
     if let Some(path) = &args.json {
-        let text = serde_json::to_string_pretty(&json).unwrap_or_default();
+        let value = match args.suite {
+            Some(BenchSuite::Solver) => json.remove("solver").unwrap_or_default(),
+            Some(BenchSuite::Scenarios) => json.remove("scenarios").unwrap_or_default(),
+            None => serde_json::Value::Object(json),
+        };
+        let text = serde_json::to_string_pretty(&value).unwrap_or_default();
         write_output(path, text.as_bytes())?;
         outln!("wrote {}", path.display());
     }
