@@ -13,23 +13,14 @@
 #![no_main]
 
 use cortex_m_rt::entry;
-use cortex_m_semihosting::{debug, hprintln};
-use ehpf_qemu::meter::{self, Meter};
+use cortex_m_semihosting::hprintln;
+use ehpf_qemu::meter::Meter;
 use ehpf_qemu::report;
-use ehpf_qemu::{logger, stack};
+use ehpf_qemu::stack;
 
 #[entry]
 fn main() -> ! {
-    logger::init(log::LevelFilter::Info);
-    let Some(peripherals) = cortex_m::Peripherals::take() else {
-        hprintln!("closed_loop: core peripherals already taken");
-        exit(false)
-    };
-    let meter = Meter::start(peripherals.SYST);
-    report::calibration(&meter::calibrate(&meter));
-    let reached = closed::run(&meter);
-    report::stack(&stack::report());
-    exit(reached)
+    ehpf_qemu::run_and_exit("closed_loop", closed::run)
 }
 
 /// The paper's scenario, closed over `hal_sim`'s world: the firmware's `ControlLoop` with its
@@ -157,16 +148,8 @@ mod closed {
     }
 }
 
-/// Ends QEMU with exit status 0 (`reached`) or 1.
-fn exit(reached: bool) -> ! {
-    debug::exit(if reached { debug::EXIT_SUCCESS } else { debug::EXIT_FAILURE });
-    loop {
-        cortex_m::asm::wfi();
-    }
-}
-
 #[panic_handler]
 fn panic(info: &core::panic::PanicInfo) -> ! {
     hprintln!("panic: {}", info);
-    exit(false)
+    ehpf_qemu::exit(false)
 }

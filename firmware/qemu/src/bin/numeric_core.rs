@@ -8,23 +8,13 @@
 #![no_main]
 
 use cortex_m_rt::entry;
-use cortex_m_semihosting::{debug, hprintln};
-use ehpf_qemu::meter::{self, Meter};
+use cortex_m_semihosting::hprintln;
+use ehpf_qemu::meter::Meter;
 use ehpf_qemu::report::{self, Phase};
-use ehpf_qemu::{logger, stack};
 
 #[entry]
 fn main() -> ! {
-    logger::init(log::LevelFilter::Info);
-    let Some(peripherals) = cortex_m::Peripherals::take() else {
-        hprintln!("closed_loop: core peripherals already taken");
-        exit(false)
-    };
-    let meter = Meter::start(peripherals.SYST);
-    report::calibration(&meter::calibrate(&meter));
-    let reached = run(&meter);
-    report::stack(&stack::report());
-    exit(reached)
+    ehpf_qemu::run_and_exit("numeric_core", run)
 }
 
 /// The measured run: `true` when the streamline arrives.
@@ -126,16 +116,8 @@ mod workload {
     }
 }
 
-/// Ends QEMU with exit status 0 (`reached`) or 1.
-fn exit(reached: bool) -> ! {
-    debug::exit(if reached { debug::EXIT_SUCCESS } else { debug::EXIT_FAILURE });
-    loop {
-        cortex_m::asm::wfi();
-    }
-}
-
 #[panic_handler]
 fn panic(info: &core::panic::PanicInfo) -> ! {
     hprintln!("panic: {}", info);
-    exit(false)
+    ehpf_qemu::exit(false)
 }
