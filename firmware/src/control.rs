@@ -64,7 +64,7 @@ use crate::drivers::motor::{DiffDriveMotors, MotorChannel};
 use crate::drivers::sonar::{Reading, SonarRing};
 use crate::error::Error;
 use crate::field::{self, TraceOutcome};
-use crate::geometry::{Pose, Vec2, angle_of, distance, wrap_angle};
+use crate::geometry::{Pose, Vec2, angle_of, distance, within, wrap_angle};
 use crate::grid::LocalGrid;
 use crate::improve::{self, ImproveReport, Route};
 use crate::memory::{PathMemory, PathPoint};
@@ -1329,12 +1329,6 @@ impl<L: MotorChannel, R: MotorChannel> Drive for MotorDrive<L, R> {
     }
 }
 
-/// `x` limited to [lo, hi] by `max`/`min` (never panics, unlike `clamp`; NaN gives `lo`).
-#[inline]
-fn within(x: f32, lo: f32, hi: f32) -> f32 {
-    x.max(lo).min(hi)
-}
-
 #[cfg(test)]
 mod tests {
     extern crate std;
@@ -1402,7 +1396,7 @@ mod tests {
     }
 
     fn seg_distance(p: Vec2, s: &Seg) -> f32 {
-        crate::planner::point_segment_distance(p, s.0, s.1)
+        crate::geometry::point_segment_distance(p, s.0, s.1)
     }
 
     impl World {

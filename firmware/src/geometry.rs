@@ -1,8 +1,9 @@
-//! Planar geometry shared by every stage: points, poses and angle arithmetic.
+//! Planar geometry shared by every stage: points, poses, angles, distances and clamping.
 //!
-//! World coordinates are metres in the inertial frame of the paper's figures; headings are
-//! radians, counter-clockwise from +x. All maths goes through `libm` so the host and the chip
-//! compute the same bits.
+//! Where it sits: below every box of DESIGN.md's flow (sensing, planner, control, improve all
+//! use it; it uses none of them). World coordinates are metres in the inertial frame of the
+//! paper's figures; headings are radians, counter-clockwise from +x. All maths goes through
+//! `libm` so the host and the chip compute the same bits.
 
 /// A point or vector in the plane, metres.
 pub type Vec2 = nalgebra::Vector2<f32>;
@@ -58,6 +59,27 @@ pub fn distance(a: Vec2, b: Vec2) -> f32 {
     norm(b - a)
 }
 
+/// Distance from `p` to the segment `a`–`b`.
+pub fn point_segment_distance(p: Vec2, a: Vec2, b: Vec2) -> f32 {
+    let ab = b - a;
+    let l2 = ab.dot(&ab);
+    let t = if l2 > 0.0 { within((p - a).dot(&ab) / l2, 0.0, 1.0) } else { 0.0 };
+    distance(p, a + ab * t)
+}
+
+/// `x` limited to [lo, hi] by `max`/`min` (never panics, unlike `clamp`; NaN gives `lo`).
+#[inline]
+pub fn within(x: f32, lo: f32, hi: f32) -> f32 {
+    x.max(lo).min(hi)
+}
+
+/// Steps of `step_m` that cover `len_m` (rounded up), at most `max_steps`; 0 if that is not a
+/// finite number (a zero step, an infinite length).
+pub fn steps_along(len_m: f32, step_m: f32, max_steps: usize) -> usize {
+    let steps = libm::ceilf(len_m / step_m);
+    if steps.is_finite() { (steps as usize).min(max_steps) } else { 0 }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -81,5 +103,22 @@ mod tests {
         assert!((angle_of(unit(a)) - a).abs() < 1e-6);
         assert!((norm(unit(a)) - 1.0).abs() < 1e-6);
         assert!((distance(Vec2::new(0.0, 0.0), Vec2::new(3.0, 4.0)) - 5.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn segment_distance_clamps_to_the_ends() {
+        let (a, b) = (Vec2::new(0.0, 0.0), Vec2::new(2.0, 0.0));
+        assert_eq!(point_segment_distance(Vec2::new(1.0, 0.5), a, b), 0.5);
+        assert_eq!(point_segment_distance(Vec2::new(3.0, 0.0), a, b), 1.0);
+        assert_eq!(point_segment_distance(Vec2::new(0.0, 1.0), a, a), 1.0, "a point segment");
+    }
+
+    #[test]
+    fn within_and_steps_never_panic() {
+        assert_eq!(within(f32::NAN, 0.0, 1.0), 0.0);
+        assert_eq!(within(2.0, 0.0, 1.0), 1.0);
+        assert_eq!(steps_along(1.0, 0.3, 10), 4);
+        assert_eq!(steps_along(100.0, 0.1, 10), 10);
+        assert_eq!(steps_along(1.0, 0.0, 10), 0, "a zero step");
     }
 }

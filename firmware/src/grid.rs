@@ -17,7 +17,9 @@
 //! range-checked, and a cell out of range (from a grid of another size) reads as a wall and
 //! ignores writes.
 
-use crate::geometry::{Vec2, wrap_angle};
+use core::ops::Range;
+
+use crate::geometry::{Vec2, within, wrap_angle};
 
 /// Default cell size, metres: a 64×64 grid then covers a 3 m sonar range in every direction.
 pub const DEFAULT_CELL_M: f32 = 0.1;
@@ -467,19 +469,17 @@ impl<const W: usize, const H: usize> LocalGrid<W, H> {
     }
 
     /// Column and row ranges of the cells a disc of `radius_m` at `p` can touch.
-    fn box_around(
-        &self,
-        p: Vec2,
-        radius_m: f32,
-    ) -> (core::ops::Range<usize>, core::ops::Range<usize>) {
+    fn box_around(&self, p: Vec2, radius_m: f32) -> (Range<usize>, Range<usize>) {
         let (x, y) = self.to_cells(p);
         let r = radius_m / self.cell_m;
-        let span = |lo: f32, hi: f32, n: usize| {
-            let lo = libm::floorf(lo).clamp(0.0, n as f32) as usize;
-            let hi = (libm::floorf(hi) + 1.0).clamp(0.0, n as f32) as usize;
-            lo..hi.max(lo)
-        };
-        (span(x - r, x + r, W), span(y - r, y + r, H))
+        (cell_span(x - r, x + r, W), cell_span(y - r, y + r, H))
+    }
+
+    /// Column and row ranges of the cells the world box from `lo` to `hi` touches, clipped
+    /// to the grid (empty where the box misses it).
+    pub fn box_cells(&self, lo: Vec2, hi: Vec2) -> (Range<usize>, Range<usize>) {
+        let ((lx, ly), (hx, hy)) = (self.to_cells(lo), self.to_cells(hi));
+        (cell_span(lx, hx, W), cell_span(ly, hy, H))
     }
 
     /// Marks the cells a segment crosses (Amanatides–Woo traversal after clipping to the
@@ -545,6 +545,13 @@ impl<const W: usize, const H: usize> LocalGrid<W, H> {
         }
         count
     }
+}
+
+/// The indices of the cells from cell coordinate `lo` to `hi`, clipped to 0..`n`.
+fn cell_span(lo: f32, hi: f32, n: usize) -> Range<usize> {
+    let lo = within(libm::floorf(lo), 0.0, n as f32) as usize;
+    let hi = within(libm::floorf(hi) + 1.0, 0.0, n as f32) as usize;
+    lo..hi.max(lo)
 }
 
 /// Counter-clockwise span from `from_rad` to `to_rad` in [0, 2π] (2π or more stays the whole

@@ -317,7 +317,7 @@ mod tests {
     fn passes_near(route: &Route, p: Vec2, r: f32) -> bool {
         let mut at = route.start;
         route.waypoints.iter().any(|w| {
-            let d = crate::planner::point_segment_distance(p, at, w.position);
+            let d = crate::geometry::point_segment_distance(p, at, w.position);
             at = w.position;
             d < r
         })

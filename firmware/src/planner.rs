@@ -94,10 +94,10 @@
 use core::f32::consts::PI;
 
 use crate::config::Config;
-use crate::geometry::{Vec2, angle_of, distance, norm, unit, wrap_angle};
+use crate::geometry::{
+    Vec2, angle_of, distance, norm, point_segment_distance, steps_along, unit, within, wrap_angle,
+};
 use crate::grid::{Cell, CellKind, LocalGrid};
-#[allow(unused_imports)]
-use crate::sensing::lattice_centre;
 use crate::sensing::{RasterReport, Scan, draw, finish};
 
 /// Most passes (one up, one down the rows each) of the reachability flood fill; a region
@@ -405,18 +405,13 @@ impl<const H: usize> Masks<H> {
             lo = Vec2::new(lo.x.min(p.x), lo.y.min(p.y));
             hi = Vec2::new(hi.x.max(p.x), hi.y.max(p.y));
         }
-        let span = |a: f32, b: f32, n: usize| {
-            let a = within(libm::floorf(a / cell), 0.0, n as f32) as usize;
-            let b = within(libm::floorf(b / cell) + 1.0, 0.0, n as f32) as usize;
-            a..b.max(a)
-        };
-        let (lo, hi) = (lo - grid.origin(), hi - grid.origin());
+        let (cols, rows) = grid.box_cells(lo, hi);
         let cos_half = libm::cosf(half);
         let u = unit(axis);
         if radius > 0.0 {
-            for row in span(lo.y, hi.y, H) {
+            for row in rows {
                 let mut bits = 0u64;
-                for col in span(lo.x, hi.x, W) {
+                for col in cols.clone() {
                     let Some(c) = grid.cell(col, row) else { continue };
                     let d = grid.centre(c) - apex;
                     let d2 = d.dot(&d);
@@ -432,9 +427,7 @@ impl<const H: usize> Masks<H> {
         }
         // The echo arc, sampled every half cell, where not seen free.
         if let Some(r) = echo {
-            let steps = libm::ceilf(2.0 * half * r / (0.5 * cell));
-            let steps =
-                if steps.is_finite() { (steps as usize).clamp(1, MAX_RAY_STEPS) } else { 1 };
+            let steps = steps_along(2.0 * half * r, 0.5 * cell, MAX_RAY_STEPS).max(1);
             for i in 0..=steps {
                 let a = axis - half + 2.0 * half * (i as f32 / steps as f32);
                 let Some(c) = grid.cell_at(o + unit(a) * r) else { continue };
@@ -721,8 +714,7 @@ impl Visited {
     pub fn crossed(&self, from: Vec2, to: Vec2, size_m: f32) -> bool {
         let len = distance(from, to);
         let step = 0.5 * size_m;
-        let steps = libm::ceilf(len / step);
-        let steps = if steps.is_finite() { (steps as usize).min(MAX_RAY_STEPS) } else { 0 };
+        let steps = steps_along(len, step, MAX_RAY_STEPS);
         let home = Self::key(from, size_m);
         let near_home = |k: (i16, i16)| {
             (i32::from(k.0) - i32::from(home.0)).abs() <= 1
@@ -1362,8 +1354,7 @@ fn line_of_sight<const W: usize, const H: usize>(
     let len = distance(q_s, aim);
     let step = 0.5 * grid.cell_m();
     let u = if len > 0.0 { (aim - q_s) / len } else { Vec2::zeros() };
-    let steps = libm::ceilf(len / step);
-    let steps = if steps.is_finite() { (steps as usize).min(MAX_RAY_STEPS) } else { 0 };
+    let steps = steps_along(len, step, MAX_RAY_STEPS);
     let mut ray = Ray { last_interior: None, exit: Exit::Open };
     let mut left_at: Option<f32> = None;
     for i in 0..=steps {
@@ -1584,14 +1575,6 @@ pub fn apply_corridor<const W: usize, const H: usize>(
     free
 }
 
-/// Distance from `p` to the segment `a`–`b`.
-pub fn point_segment_distance(p: Vec2, a: Vec2, b: Vec2) -> f32 {
-    let ab = b - a;
-    let l2 = ab.dot(&ab);
-    let t = if l2 > 0.0 { within((p - a).dot(&ab) / l2, 0.0, 1.0) } else { 0.0 };
-    distance(p, a + ab * t)
-}
-
 /// The far end of the corridor `from`–`to` as seen in `grid`: `to` if it lies two cells
 /// inside the grid, else the last point of the segment that does.
 pub fn corridor_target<const W: usize, const H: usize>(
@@ -1606,17 +1589,10 @@ pub fn corridor_target<const W: usize, const H: usize>(
     let inside = |p: Vec2| p.x >= lo.x && p.y >= lo.y && p.x <= hi.x && p.y <= hi.y;
     let len = distance(from, to);
     let step = 0.5 * grid.cell_m();
-    let steps = libm::ceilf(len / step);
-    let steps = if steps.is_finite() { (steps as usize).min(MAX_RAY_STEPS) } else { 0 };
+    let steps = steps_along(len, step, MAX_RAY_STEPS);
     let u = if len > 0.0 { (to - from) / len } else { Vec2::zeros() };
     // From the far end back, the first point inside the grid.
     (0..=steps).map(|i| to - u * (step * i as f32).min(len)).find(|&p| inside(p))
-}
-
-/// `x` limited to [lo, hi] by `max`/`min` (never panics, unlike `clamp`; NaN gives `lo`).
-#[inline]
-fn within(x: f32, lo: f32, hi: f32) -> f32 {
-    x.max(lo).min(hi)
 }
 
 #[cfg(test)]

@@ -49,7 +49,7 @@
 
 use crate::config::{Config, MAX_SONARS};
 use crate::drivers::sonar::Reading;
-use crate::geometry::{Pose, Vec2, distance, unit, wrap_angle};
+use crate::geometry::{Pose, Vec2, distance, point_segment_distance, unit, wrap_angle};
 use crate::grid::{CellKind, LocalGrid};
 
 /// One transducer's latest reading and where it was taken.
@@ -313,7 +313,7 @@ impl<const N: usize> Scan<N> {
                         break;
                     }
                     hit = match prev {
-                        Some(p) => crate::planner::point_segment_distance(e, p, q) < body_m,
+                        Some(p) => point_segment_distance(e, p, q) < body_m,
                         None => distance(e, q) < body_m,
                     };
                     prev = Some(q);
@@ -452,15 +452,8 @@ fn mark_band<const W: usize, const H: usize>(
     if !(r_out.is_finite() && apex.x.is_finite() && apex.y.is_finite() && r_out > 0.0) {
         return 0;
     }
-    let cell = grid.cell_m();
-    let lo = apex - Vec2::new(r_out, r_out) - grid.origin();
-    let hi = apex + Vec2::new(r_out, r_out) - grid.origin();
-    let span = |a: f32, b: f32, n: usize| {
-        let a = within(libm::floorf(a / cell), 0.0, n as f32) as usize;
-        let b = within(libm::floorf(b / cell) + 1.0, 0.0, n as f32) as usize;
-        a..b.max(a)
-    };
-    let (cols, rows) = (span(lo.x, hi.x, W), span(lo.y, hi.y, H));
+    let reach = Vec2::new(r_out, r_out);
+    let (cols, rows) = grid.box_cells(apex - reach, apex + reach);
     let cos_half = libm::cosf(half_rad);
     let u = unit(axis_rad);
     let (r_in2, r_out2) = (r_in.max(0.0) * r_in.max(0.0), r_out * r_out);
@@ -496,12 +489,6 @@ pub fn finish<const W: usize, const H: usize>(
         grid.set_kind(c, CellKind::Free);
     }
     report.free_cells = grid.count(CellKind::Free);
-}
-
-/// `x` limited to [lo, hi] by `max`/`min` (never panics, unlike `clamp`; NaN gives `lo`).
-#[inline]
-fn within(x: f32, lo: f32, hi: f32) -> f32 {
-    x.max(lo).min(hi)
 }
 
 #[cfg(test)]
