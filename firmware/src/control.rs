@@ -60,7 +60,7 @@
 #![allow(clippy::doc_markdown)]
 
 use crate::config::{Config, MAX_SONARS};
-use crate::drivers::motor::{DiffDriveMotors, MotorChannel};
+use crate::drivers::motor::{DiffDriveMotors, MotorChannel, MotorErrorKind};
 use crate::drivers::sonar::{Reading, SonarRing};
 use crate::error::Error;
 use crate::field::{self, TraceOutcome};
@@ -441,7 +441,7 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
             return Err(Error::Grid(crate::grid::GridError::OutOfGrid));
         }
         let mut memory = PathMemory::new();
-        memory.begin_attempt().map_err(|_| Error::PathFull)?;
+        memory.begin_attempt()?;
         Ok(Self {
             cfg,
             goal,
@@ -489,7 +489,7 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         self.scan = Scan::new(&cfg);
         self.planner.reset();
         self.memory.clear();
-        self.memory.begin_attempt().map_err(|_| Error::PathFull)?;
+        self.memory.begin_attempt()?;
         self.route.clear();
         self.improve_report = ImproveReport::new();
         self.stats = LoopStats::new();
@@ -523,7 +523,8 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
     /// and starts that attempt. Without such an attempt the route is empty (the goal alone).
     ///
     /// # Errors
-    /// [`Error::Busy`] while an attempt is still running.
+    /// [`Error::Busy`] while an attempt is still running; [`Error::PathFull`] if the path
+    /// memory cannot open another attempt.
     pub fn begin_attempt(&mut self, now_us: u64) -> Result<(), Error> {
         if self.status == Status::Running {
             return Err(Error::Busy);
@@ -538,9 +539,7 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
             let path = self.memory.attempt(i).unwrap_or(&[]);
             self.improve_report = improve::improve(path, self.goal, &self.cfg, &mut self.route);
         }
-        if self.memory.begin_attempt().is_err() {
-            return Err(Error::PathFull);
-        }
+        self.memory.begin_attempt()?;
         self.restart(Some(now_us));
         log::info!(
             "attempt {}: route of {} regional goals, {:.2} m",
@@ -1318,14 +1317,18 @@ impl<L: MotorChannel, R: MotorChannel> MotorDrive<L, R> {
     }
 }
 
-impl<L: MotorChannel, R: MotorChannel> Drive for MotorDrive<L, R> {
+/// A motor fault keeps which wheel and part failed, with the HAL's error kind.
+impl<L: MotorChannel, R: MotorChannel> Drive for MotorDrive<L, R>
+where
+    MotorErrorKind: From<L::Error> + From<R::Error>,
+{
     fn set_wheel_speeds(&mut self, left_mps: f32, right_mps: f32) -> Result<(), Error> {
         let (l, r) = (self.fraction(left_mps), self.fraction(right_mps));
-        self.motors.set_wheels(l, r).map_err(|_| Error::Drive)
+        Ok(self.motors.set_wheels(l, r)?)
     }
 
     fn stop(&mut self) -> Result<(), Error> {
-        self.motors.stop().map_err(|_| Error::Drive)
+        Ok(self.motors.stop()?)
     }
 }
 
@@ -1376,7 +1379,7 @@ mod tests {
         fn set_wheel_speeds(&mut self, l: f32, r: f32) -> Result<(), Error> {
             let mut w = self.0.borrow_mut();
             if w.fail_drive {
-                return Err(Error::Drive);
+                return Err(Error::Drive(crate::drivers::motor::DiffDriveErrorKind::InvalidSpeed));
             }
             let max = w.cfg.max_wheel_speed_mps + 1e-4;
             assert!(l.abs() <= max && r.abs() <= max, "wheel speed {l} {r}");
@@ -1938,7 +1941,7 @@ mod tests {
         let mut lp = ControlLoop::<64, 64>::new(cfg, Vec2::new(6.0, 6.0)).unwrap();
         let mut hw =
             Hardware { ranger: Sonar(&world), drive: Wheels(&world), pose: Odometry(&world) };
-        assert_eq!(lp.step(0, &mut hw), Err(Error::Drive));
+        assert!(matches!(lp.step(0, &mut hw), Err(Error::Drive(_))));
         assert_eq!(lp.status(), Status::Fault);
         assert!(lp.begin_attempt(1).is_ok(), "a new attempt may follow a fault");
     }

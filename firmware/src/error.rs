@@ -1,15 +1,21 @@
-//! The planner's error: one small `Copy` enum wrapping every stage's error.
+//! The firmware's error: one small `Copy` enum wrapping every stage's and driver's error.
 //!
 //! Where it sits: every fallible call of DESIGN.md's flow — configuration, grid, solver,
 //! tracer, path memory, sonar and motors — returns its own small error; [`Error`] wraps them
-//! through `From` so [`crate::control::ControlLoop::step`] has one `Result` type (STYLE
-//! habit 6). A bad sensor reading is never an error: it is a `Reading::Invalid` value.
+//! through `From`, keeping each as its [`source`](core::error::Error::source), so
+//! [`crate::control::ControlLoop::step`] has one `Result` type (STYLE habit 6). The drivers'
+//! errors are generic over their bus or pins; [`Error`] keeps their `Copy` summaries
+//! ([`SonarErrorKind`], [`DiffDriveErrorKind`]) with the embedded-hal error kind. A bad
+//! sensor reading is never an error: it is a `Reading::Invalid` value.
 
 use core::fmt;
 
 use crate::config::ConfigError;
+use crate::drivers::motor::{DiffDriveError, DiffDriveErrorKind, MotorErrorKind};
+use crate::drivers::sonar::{self, SonarErrorKind};
 use crate::field::TraceError;
 use crate::grid::GridError;
+use crate::memory::AttemptsFull;
 use crate::solver::SolverError;
 
 /// Anything that can go wrong in the planner and control loop.
@@ -32,12 +38,12 @@ pub enum Error {
     Solver(SolverError),
     /// The streamline trace was refused.
     Trace(TraceError),
-    /// The path memory is full.
-    PathFull,
+    /// The path memory cannot open another attempt.
+    PathFull(AttemptsFull),
     /// The sonar ring faulted as a whole (single readings fault as `Reading::Invalid`).
-    Sonar,
+    Sonar(SonarErrorKind),
     /// The motors refused a command or faulted.
-    Drive,
+    Drive(DiffDriveErrorKind),
     /// The call does not fit the loop's state (e.g. a new attempt while one is running).
     Busy,
 }
@@ -66,6 +72,41 @@ impl From<TraceError> for Error {
     }
 }
 
+impl From<AttemptsFull> for Error {
+    fn from(e: AttemptsFull) -> Self {
+        Error::PathFull(e)
+    }
+}
+
+impl From<SonarErrorKind> for Error {
+    fn from(e: SonarErrorKind) -> Self {
+        Error::Sonar(e)
+    }
+}
+
+/// A sonar driver error over an embedded-hal bus, as its kind.
+impl<E: embedded_hal::i2c::Error> From<sonar::Error<E>> for Error {
+    fn from(e: sonar::Error<E>) -> Self {
+        Error::Sonar(e.into())
+    }
+}
+
+impl From<DiffDriveErrorKind> for Error {
+    fn from(e: DiffDriveErrorKind) -> Self {
+        Error::Drive(e)
+    }
+}
+
+/// A motor driver error over embedded-hal parts, as its kind.
+impl<LE, RE> From<DiffDriveError<LE, RE>> for Error
+where
+    MotorErrorKind: From<LE> + From<RE>,
+{
+    fn from(e: DiffDriveError<LE, RE>) -> Self {
+        Error::Drive(e.into())
+    }
+}
+
 impl fmt::Display for Error {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
@@ -73,9 +114,9 @@ impl fmt::Display for Error {
             Error::Grid(e) => write!(f, "grid: {e}"),
             Error::Solver(e) => write!(f, "solver: {e}"),
             Error::Trace(e) => write!(f, "trace: {e}"),
-            Error::PathFull => f.write_str("path memory is full"),
-            Error::Sonar => f.write_str("sonar ring fault"),
-            Error::Drive => f.write_str("motor drive fault"),
+            Error::PathFull(e) => write!(f, "path memory: {e}"),
+            Error::Sonar(e) => write!(f, "sonar ring fault: {e}"),
+            Error::Drive(e) => write!(f, "motor drive fault: {e}"),
             Error::Busy => f.write_str("not possible in the control loop's current state"),
         }
     }
@@ -88,7 +129,10 @@ impl core::error::Error for Error {
             Error::Grid(e) => Some(e),
             Error::Solver(e) => Some(e),
             Error::Trace(e) => Some(e),
-            Error::PathFull | Error::Sonar | Error::Drive | Error::Busy => None,
+            Error::PathFull(e) => Some(e),
+            Error::Sonar(e) => Some(e),
+            Error::Drive(e) => Some(e),
+            Error::Busy => None,
         }
     }
 }
@@ -97,7 +141,9 @@ impl core::error::Error for Error {
 mod tests {
     extern crate std;
     use super::*;
+    use crate::drivers::motor::MotorError;
     use core::error::Error as _;
+    use embedded_hal::{digital, i2c, pwm};
     use std::string::ToString;
 
     #[test]
@@ -108,6 +154,23 @@ mod tests {
         assert!(e.to_string().starts_with("solver: "));
         assert_eq!(Error::from(GridError::Blocked), Error::Grid(GridError::Blocked));
         assert_eq!(Error::from(TraceError::StartBlocked), Error::Trace(TraceError::StartBlocked));
-        assert!(Error::Drive.source().is_none());
+        assert_eq!(Error::from(AttemptsFull), Error::PathFull(AttemptsFull));
+        assert!(Error::Busy.source().is_none());
+    }
+
+    #[test]
+    fn driver_errors_keep_which_part_failed_and_the_hal_kind() {
+        type Channel = MotorError<pwm::ErrorKind, digital::ErrorKind, digital::ErrorKind>;
+        let motor: DiffDriveError<Channel, Channel> =
+            DiffDriveError::Right(MotorError::Pwm(pwm::ErrorKind::Other));
+        let e = Error::from(motor);
+        let kind = MotorErrorKind::Pwm(pwm::ErrorKind::Other);
+        assert_eq!(e, Error::Drive(DiffDriveErrorKind::Right(kind)));
+        assert_eq!(e.to_string(), "motor drive fault: right motor error");
+        let wheel = e.source().and_then(|s| s.source()).map(|s| s.to_string());
+        assert!(wheel.is_some_and(|w| w.starts_with("motor PWM error: ")), "the channel's error");
+        let sonar = Error::from(sonar::Error::I2c(i2c::ErrorKind::Bus));
+        assert_eq!(sonar, Error::Sonar(SonarErrorKind::I2c(i2c::ErrorKind::Bus)));
+        assert!(sonar.source().is_some());
     }
 }

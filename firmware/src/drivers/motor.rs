@@ -29,8 +29,8 @@
 
 use core::fmt;
 
-use embedded_hal::digital::OutputPin;
-use embedded_hal::pwm::SetDutyCycle;
+use embedded_hal::digital::{self, OutputPin};
+use embedded_hal::pwm::{self, SetDutyCycle};
 
 /// An H-bridge channel's error: which part failed (with its HAL error), or a bad speed.
 ///
@@ -304,6 +304,113 @@ where
             DiffDriveError::Left(e) => Some(e),
             DiffDriveError::Right(e) => Some(e),
             DiffDriveError::InvalidSpeed => None,
+        }
+    }
+}
+
+/// A `Copy` summary of a [`MotorError`] whose parts are embedded-hal devices: which part
+/// failed, with the HAL's kind of error. What the control loop's
+/// [`Error::Drive`](crate::error::Error::Drive) keeps of a motor fault.
+///
+/// ```
+/// use embedded_hal::{digital, pwm};
+/// use firmware::drivers::motor::{MotorError, MotorErrorKind};
+///
+/// let e: MotorError<pwm::ErrorKind, digital::ErrorKind, digital::ErrorKind> =
+///     MotorError::In2(digital::ErrorKind::Other);
+/// assert_eq!(MotorErrorKind::from(e), MotorErrorKind::In2(digital::ErrorKind::Other));
+/// assert_eq!(MotorErrorKind::InvalidSpeed.to_string(), "motor speed fraction not in [-1, 1]");
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MotorErrorKind {
+    /// The PWM output failed.
+    Pwm(pwm::ErrorKind),
+    /// The IN1 direction pin failed.
+    In1(digital::ErrorKind),
+    /// The IN2 direction pin failed.
+    In2(digital::ErrorKind),
+    /// The speed fraction was NaN or outside [-1, 1].
+    InvalidSpeed,
+}
+
+impl<PwmE, In1E, In2E> From<MotorError<PwmE, In1E, In2E>> for MotorErrorKind
+where
+    PwmE: pwm::Error,
+    In1E: digital::Error,
+    In2E: digital::Error,
+{
+    fn from(e: MotorError<PwmE, In1E, In2E>) -> Self {
+        match e {
+            MotorError::Pwm(e) => Self::Pwm(e.kind()),
+            MotorError::In1(e) => Self::In1(e.kind()),
+            MotorError::In2(e) => Self::In2(e.kind()),
+            MotorError::InvalidSpeed => Self::InvalidSpeed,
+        }
+    }
+}
+
+impl fmt::Display for MotorErrorKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::Pwm(k) => write!(f, "motor PWM error: {k}"),
+            Self::In1(k) => write!(f, "motor IN1 pin error: {k}"),
+            Self::In2(k) => write!(f, "motor IN2 pin error: {k}"),
+            Self::InvalidSpeed => f.write_str("motor speed fraction not in [-1, 1]"),
+        }
+    }
+}
+
+impl core::error::Error for MotorErrorKind {}
+
+/// A `Copy` summary of a [`DiffDriveError`]: which wheel failed and how, or a bad speed.
+///
+/// ```
+/// use core::error::Error as _;
+/// use embedded_hal::pwm;
+/// use firmware::drivers::motor::{DiffDriveErrorKind, MotorErrorKind};
+///
+/// let e = DiffDriveErrorKind::Left(MotorErrorKind::Pwm(pwm::ErrorKind::Other));
+/// assert_eq!(e.to_string(), "left motor error");
+/// assert!(e.source().is_some(), "the channel's error is kept");
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DiffDriveErrorKind {
+    /// The left channel failed.
+    Left(MotorErrorKind),
+    /// The right channel failed.
+    Right(MotorErrorKind),
+    /// A wheel fraction was NaN or outside [-1, 1]; neither wheel was changed.
+    InvalidSpeed,
+}
+
+impl<LE, RE> From<DiffDriveError<LE, RE>> for DiffDriveErrorKind
+where
+    MotorErrorKind: From<LE> + From<RE>,
+{
+    fn from(e: DiffDriveError<LE, RE>) -> Self {
+        match e {
+            DiffDriveError::Left(e) => Self::Left(e.into()),
+            DiffDriveError::Right(e) => Self::Right(e.into()),
+            DiffDriveError::InvalidSpeed => Self::InvalidSpeed,
+        }
+    }
+}
+
+impl fmt::Display for DiffDriveErrorKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Self::Left(_) => "left motor error",
+            Self::Right(_) => "right motor error",
+            Self::InvalidSpeed => "wheel speed fraction not in [-1, 1]",
+        })
+    }
+}
+
+impl core::error::Error for DiffDriveErrorKind {
+    fn source(&self) -> Option<&(dyn core::error::Error + 'static)> {
+        match self {
+            Self::Left(k) | Self::Right(k) => Some(k),
+            Self::InvalidSpeed => None,
         }
     }
 }

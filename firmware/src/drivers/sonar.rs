@@ -35,8 +35,9 @@
 //! `log::warn!`, counted in [`SonarRing::fault_count`], and the transducer is configured
 //! again (gain, range) before its next ranging, in case it was reset. A result that cannot be
 //! a range (above the SRF08's 11 m) is also `Invalid`, never an obstacle. The only errors
-//! are [`Error::InvalidInput`] (a bad index, group or config, or polling a transducer that is
-//! not ranging) and [`Error::I2c`] from [`SonarRing::new`] when *no* transducer answers.
+//! are [`Error::InvalidInput`] (a bad index or group, or polling a transducer that is not
+//! ranging), and from [`SonarRing::new`] [`Error::Config`] (the bad field) and [`Error::I2c`]
+//! when *no* transducer answers; [`SonarErrorKind`] is their `Copy` summary.
 //!
 //! # No-panic contract
 //!
@@ -47,7 +48,7 @@ use core::fmt;
 use core::iter::StepBy;
 use core::ops::Range;
 
-use embedded_hal::i2c::{Error as _, I2c};
+use embedded_hal::i2c::{self, Error as _, I2c};
 
 use crate::config::MAX_SONARS;
 
@@ -237,30 +238,33 @@ fn group_indices(count: usize, groups: usize, group: usize) -> StepBy<Range<usiz
 ///
 /// ```
 /// use embedded_hal_mock::eh1::i2c::Mock;
-/// use firmware::drivers::sonar::{Error, SonarConfig, SonarRing};
+/// use firmware::drivers::sonar::{Error, SonarConfig, SonarConfigError, SonarRing};
 ///
 /// let mut bus = Mock::new(&[]);
 /// let bad = SonarConfig { max_gain: 32, ..SonarConfig::default() };
-/// // A bad config is refused before any bus traffic.
+/// // A bad config is refused before any bus traffic, naming the field.
 /// let err = SonarRing::<_, 16>::new(bus.clone(), bad).unwrap_err();
-/// assert_eq!(err, Error::InvalidInput);
-/// assert_eq!(err.to_string(), "invalid input to the sonar driver");
+/// assert_eq!(err, Error::Config(SonarConfigError::MaxGain));
+/// assert_eq!(err.to_string(), "invalid sonar config: sonar max_gain: must be in 0..=31");
 /// bus.done();
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Error<E> {
     /// The bus failed for every transducer at [`SonarRing::new`]: the ring is not there.
     I2c(E),
-    /// A transducer index, group or config out of range, or a poll with nothing started.
+    /// [`SonarRing::new`] refused the configuration (names the field).
+    Config(SonarConfigError),
+    /// A transducer index or group out of range, or a poll with nothing started.
     InvalidInput,
 }
 
 impl<E> fmt::Display for Error<E> {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(match self {
-            Error::I2c(_) => "I2C bus error: no sonar transducer answered",
-            Error::InvalidInput => "invalid input to the sonar driver",
-        })
+        match self {
+            Error::I2c(_) => f.write_str("I2C bus error: no sonar transducer answered"),
+            Error::Config(e) => write!(f, "invalid sonar config: {e}"),
+            Error::InvalidInput => f.write_str("invalid input to the sonar driver"),
+        }
     }
 }
 
@@ -268,7 +272,64 @@ impl<E: core::error::Error + 'static> core::error::Error for Error<E> {
     fn source(&self) -> Option<&(dyn core::error::Error + 'static)> {
         match self {
             Error::I2c(e) => Some(e),
+            Error::Config(e) => Some(e),
             Error::InvalidInput => None,
+        }
+    }
+}
+
+impl<E> From<SonarConfigError> for Error<E> {
+    fn from(e: SonarConfigError) -> Self {
+        Error::Config(e)
+    }
+}
+
+/// A `Copy` summary of an [`Error`] over an embedded-hal bus: the bus error's kind, the bad
+/// config field, or bad input. What the control loop's
+/// [`Error::Sonar`](crate::error::Error::Sonar) keeps of a sonar fault.
+///
+/// ```
+/// use embedded_hal::i2c::ErrorKind;
+/// use firmware::drivers::sonar::{Error, SonarErrorKind};
+///
+/// let e: Error<ErrorKind> = Error::I2c(ErrorKind::Bus);
+/// assert_eq!(SonarErrorKind::from(e), SonarErrorKind::I2c(ErrorKind::Bus));
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SonarErrorKind {
+    /// The bus failed for every transducer: the ring is not there.
+    I2c(i2c::ErrorKind),
+    /// The configuration was refused.
+    Config(SonarConfigError),
+    /// A transducer index or group out of range, or a poll with nothing started.
+    InvalidInput,
+}
+
+impl<E: i2c::Error> From<Error<E>> for SonarErrorKind {
+    fn from(e: Error<E>) -> Self {
+        match e {
+            Error::I2c(e) => Self::I2c(e.kind()),
+            Error::Config(e) => Self::Config(e),
+            Error::InvalidInput => Self::InvalidInput,
+        }
+    }
+}
+
+impl fmt::Display for SonarErrorKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::I2c(k) => write!(f, "I2C bus error ({k}): no sonar transducer answered"),
+            Self::Config(e) => write!(f, "invalid sonar config: {e}"),
+            Self::InvalidInput => f.write_str("invalid input to the sonar driver"),
+        }
+    }
+}
+
+impl core::error::Error for SonarErrorKind {
+    fn source(&self) -> Option<&(dyn core::error::Error + 'static)> {
+        match self {
+            Self::Config(e) => Some(e),
+            Self::I2c(_) | Self::InvalidInput => None,
         }
     }
 }
@@ -389,7 +450,7 @@ impl<I2C: I2c, const N: usize> SonarRing<I2C, N> {
     ///
     /// # Errors
     ///
-    /// [`Error::InvalidInput`] if `config` is invalid for `N` transducers (no bus traffic);
+    /// [`Error::Config`] if `config` is invalid for `N` transducers (no bus traffic);
     /// [`Error::I2c`] with the last bus error if not one transducer answered. In both cases
     /// the bus is dropped with the driver: pass `&mut bus` to keep it.
     pub fn new(i2c: I2C, config: SonarConfig) -> Result<Self, Error<I2C::Error>> {
@@ -399,7 +460,7 @@ impl<I2C: I2c, const N: usize> SonarRing<I2C, N> {
                 "fix: a SonarRing has 1..=MAX_SONARS (16) transducers, one per SRF08 address"
             );
         }
-        config.validate(N).map_err(|_| Error::InvalidInput)?;
+        config.validate(N)?;
         let mut ring = Self {
             i2c,
             config,
@@ -726,7 +787,8 @@ mod tests {
         for config in bad {
             let mut mock = Mock::new(&[]);
             let result = SonarRing::<_, 16>::new(mock.clone(), config);
-            assert_eq!(result.unwrap_err(), Error::InvalidInput, "{config:?}");
+            let want = config.validate(16).unwrap_err();
+            assert_eq!(result.unwrap_err(), Error::Config(want), "{config:?}");
             mock.done();
         }
     }
@@ -1058,6 +1120,12 @@ mod tests {
         assert_eq!(e.to_string(), "I2C bus error: no sonar transducer answered");
         assert_eq!(e.source().map(|s| s.to_string()), Some("bus down".into()));
         assert!(Error::<BusDown>::InvalidInput.source().is_none());
+        let bad = Error::<BusDown>::Config(SonarConfigError::Groups);
+        assert!(bad.source().is_some_and(|s| s.to_string().starts_with("sonar groups")));
+        // The `Copy` summary keeps the bus error's kind.
+        let kind = SonarErrorKind::from(Error::I2c(embedded_hal::i2c::ErrorKind::Overrun));
+        assert_eq!(kind, SonarErrorKind::I2c(embedded_hal::i2c::ErrorKind::Overrun));
+        assert!(kind.to_string().starts_with("I2C bus error"));
     }
 
     proptest! {
