@@ -4,7 +4,8 @@
 //! [`LocalGrid`], the path segment P_i of Eq. 4 is the streamline that descends −∇V from the
 //! source q_s (V = 1) to the projected point q_p (V = 0). [`trace`] follows it in fixed steps,
 //! never enters a wall cell, and ends with a [`TraceOutcome`] — arrival, a stall, the step
-//! bound or a full buffer — so it can never loop.
+//! bound or a full buffer — so it can never loop. [`streamline_exit`] picks where the trace
+//! leaves q_s: the start of the direct streamline rather than the source cell itself.
 
 use crate::geometry::{Vec2, distance, norm};
 use crate::grid::{CellKind, LocalGrid};
@@ -121,14 +122,46 @@ pub struct Streamline<const N: usize> {
     pub outcome: TraceOutcome,
 }
 
-/// ∇V at world point `p`: central differences at the cell centres (a wall or the grid edge
-/// mirrors the cell's own value, so ∂V/∂n = 0 there), bilinearly interpolated between the
-/// open centres around `p`. `None` outside the grid or with no open cell around `p`.
-pub fn gradient_at<const W: usize, const H: usize>(
+/// Where the main streamline leaves the source q_s: the open cell of lowest potential on
+/// the ring two cells around the source cell, reachable in a straight open move from `q_s`.
+///
+/// Near a point source the field is nearly radial, so streamlines leave q_s in every
+/// direction and the sink's pull is a small asymmetry; a trace started at q_s itself can
+/// set off the wrong way and loop around Ω_s. The ring minimum is where the flux toward the
+/// sink is densest: the start of the direct streamline. `None` if no ring cell qualifies.
+pub fn streamline_exit<const W: usize, const H: usize>(
     grid: &LocalGrid<W, H>,
-    p: Vec2,
+    q_s: Vec2,
 ) -> Option<Vec2> {
-    sample(grid, p).map(|(_, g)| g)
+    const RING: isize = 2;
+    let s = grid.cell_at(q_s)?;
+    let (c0, r0) = (s.col() as isize, s.row() as isize);
+    let mut best: Option<(f32, Vec2)> = None;
+    for dr in -RING..=RING {
+        for dc in -RING..=RING {
+            if dr.abs().max(dc.abs()) != RING {
+                continue;
+            }
+            let (Ok(col), Ok(row)) = (usize::try_from(c0 + dc), usize::try_from(r0 + dr)) else {
+                continue;
+            };
+            let Some(c) = grid.cell(col, row) else { continue };
+            if grid.kind(c).is_wall() {
+                continue;
+            }
+            let p = grid.centre(c);
+            // The straight move there must stay in open cells.
+            let open = (1..8).all(|i| {
+                let q = q_s + (p - q_s) * (i as f32 / 8.0);
+                grid.cell_at(q).is_some_and(|x| !grid.kind(x).is_wall())
+            });
+            let v = grid.potential(c);
+            if open && best.is_none_or(|(b, _)| v < b) {
+                best = Some((v, p));
+            }
+        }
+    }
+    best.map(|(_, p)| p)
 }
 
 /// Follows −∇V from `from` (q_s) toward `to` (q_p) in steps of `cfg.step_m` (at most one
@@ -299,8 +332,10 @@ fn move_is_open<const W: usize, const H: usize>(grid: &LocalGrid<W, H>, p: Vec2,
     }
 }
 
-/// Bilinearly interpolated potential and gradient at `p` over the open cell centres around
-/// it (weights renormalised over the open ones).
+/// Potential and ∇V at world point `p`: central differences at the cell centres (a wall or
+/// the grid edge mirrors the cell's own value, so ∂V/∂n = 0 there), bilinearly interpolated
+/// over the open cell centres around `p` (weights renormalised over the open ones). `None`
+/// outside the grid or with no open cell around `p`.
 fn sample<const W: usize, const H: usize>(grid: &LocalGrid<W, H>, p: Vec2) -> Option<(f32, Vec2)> {
     grid.cell_at(p)?;
     let (x, y) = grid.to_cells(p);
@@ -372,6 +407,11 @@ mod tests {
     extern crate std;
     use proptest::prelude::*;
 
+    /// ∇V at `p` (the gradient half of [`sample`]).
+    fn gradient<const W: usize, const H: usize>(g: &LocalGrid<W, H>, p: Vec2) -> Option<Vec2> {
+        sample(g, p).map(|(_, grad)| grad)
+    }
+
     fn wall_problem<const W: usize, const H: usize>() -> LocalGrid<W, H> {
         let mut g = LocalGrid::<W, H>::new(0.1).unwrap();
         for row in 0..H {
@@ -414,27 +454,27 @@ mod tests {
     fn the_gradient_of_a_linear_field_is_exact_and_walls_mirror_it() {
         let mut g = free::<16, 16>(|p| 0.5 + 0.3 * p.x - 0.2 * p.y);
         for p in [Vec2::new(0.0, 0.0), Vec2::new(0.13, -0.27), Vec2::new(-0.41, 0.38)] {
-            let grad = gradient_at(&g, p).unwrap();
+            let grad = gradient(&g, p).unwrap();
             assert!((grad - Vec2::new(0.3, -0.2)).norm() < 1e-4, "{p:?}: {grad:?}");
         }
         // A wall east of a cell: its centre's x-difference mirrors, so it halves.
         let c = g.cell(8, 8).unwrap();
         g.set_kind(g.cell(9, 8).unwrap(), CellKind::Obstacle);
-        let grad = gradient_at(&g, g.centre(c)).unwrap();
+        let grad = gradient(&g, g.centre(c)).unwrap();
         assert!((grad.x - 0.15).abs() < 1e-4 && (grad.y + 0.2).abs() < 1e-4, "{grad:?}");
     }
 
     #[test]
     fn the_gradient_is_none_outside_the_grid_or_inside_walls() {
         let mut g = free::<8, 8>(|_| 0.5);
-        assert_eq!(gradient_at(&g, Vec2::new(5.0, 0.0)), None);
-        assert_eq!(gradient_at(&g, Vec2::new(f32::NAN, 0.0)), None);
+        assert_eq!(gradient(&g, Vec2::new(5.0, 0.0)), None);
+        assert_eq!(gradient(&g, Vec2::new(f32::NAN, 0.0)), None);
         for row in 0..8 {
             for col in 0..8 {
                 g.set_kind(g.cell(col, row).unwrap(), CellKind::Obstacle);
             }
         }
-        assert_eq!(gradient_at(&g, Vec2::zeros()), None);
+        assert_eq!(gradient(&g, Vec2::zeros()), None);
     }
 
     #[test]

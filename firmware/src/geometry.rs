@@ -67,6 +67,17 @@ pub fn point_segment_distance(p: Vec2, a: Vec2, b: Vec2) -> f32 {
     distance(p, a + ab * t)
 }
 
+/// Length of the polyline through `points`, in order; 0 for fewer than two points.
+pub fn polyline_length(points: &[Vec2]) -> f32 {
+    points
+        .windows(2)
+        .map(|w| match w {
+            [a, b] => distance(*a, *b),
+            _ => 0.0,
+        })
+        .sum()
+}
+
 /// `x` limited to [lo, hi] by `max`/`min` (never panics, unlike `clamp`; NaN gives `lo`).
 #[inline]
 pub fn within(x: f32, lo: f32, hi: f32) -> f32 {
@@ -111,6 +122,13 @@ mod tests {
         assert_eq!(point_segment_distance(Vec2::new(1.0, 0.5), a, b), 0.5);
         assert_eq!(point_segment_distance(Vec2::new(3.0, 0.0), a, b), 1.0);
         assert_eq!(point_segment_distance(Vec2::new(0.0, 1.0), a, a), 1.0, "a point segment");
+    }
+
+    #[test]
+    fn polyline_length_sums_its_pieces() {
+        let pts = [Vec2::new(0.0, 0.0), Vec2::new(3.0, 4.0), Vec2::new(3.0, 5.0)];
+        assert_eq!(polyline_length(&pts), 6.0);
+        assert_eq!(polyline_length(&pts[..1]), 0.0);
     }
 
     #[test]

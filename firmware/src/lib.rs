@@ -37,5 +37,7 @@ pub mod memory;
 pub mod planner;
 pub mod sensing;
 pub mod solver;
+#[cfg(test)]
+mod testkit;
 
 pub use geometry::{Pose, Vec2};

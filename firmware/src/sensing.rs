@@ -7,7 +7,7 @@
 //! cycles (one firing group per cycle) are each drawn from where the robot was when it
 //! pinged. [`Scan::flag`] is the paper's S_k: 1 when transducer k has an echo within ε.
 //!
-//! # The sensing model ([`rasterise`])
+//! # The sensing model ([`draw`], then [`finish`])
 //!
 //! Transducer k sits on the body edge at `heading + k·2π/N` and sees a cone of full angle
 //! `beam` (25°). Its first echo at range r says: *nothing* lies in the cone nearer than r
@@ -20,14 +20,17 @@
 //!    free boundary Γ''), *overriding obstacle arcs of other cones*. It is drawn from the
 //!    robot centre, out to the reading plus the mount radius: the cones of one ring then
 //!    overlap from the body outward (from the transducers themselves, neighbouring cones
-//!    only meet 1.8 m out and leave thin unseen wedges that would cut Ω_s apart). A cone's free claim is
-//!    certain, while an arc only says "somewhere on here", so where another beam saw through
-//!    a part of an arc, that part is carved away. `Invalid` draws nothing (stays unknown);
-//!    Behind each echo within ε a shadow [`SHADOW_M`] deep is an obstacle too (unknown cells
+//!    only meet 1.8 m out and leave thin unseen wedges that would cut Ω_s apart). A cone's
+//!    free claim is certain, while an arc only says "somewhere on here", so where another
+//!    beam saw through a part of an arc, that part is carved away. `Invalid` draws nothing
+//!    (stays unknown). Behind each echo within ε a shadow [`SHADOW_M`] deep is an obstacle
+//!    too (unknown cells
 //!    only): what stands there hides what is behind, and without it the unknown notches
 //!    between the arcs of neighbouring cones would look like ways through a solid wall;
 //! 4. the robot's own disk is free (it stands there);
 //! 5. obstacles are inflated by δ + margin (configuration space; unknown stays unknown);
+//!    between 4 and 5 the planner carries its memory of earlier scans over the grid
+//!    ([`crate::planner::Masks::remember`]), which is why the model is two functions;
 //! 6. the cell under q_s is free (the source must be open).
 //!
 //! The arc of a far echo is wide (a 25° cone at 1 m spans 0.44 m), so from a distance a
@@ -39,8 +42,8 @@
 //! a squeeze, where nearer readings open it (see [`crate::planner`]).
 //!
 //! Geometry helpers for the rest of the loop: [`Scan::clearance_m`] (the disk known free
-//! around a point, stored with the path), [`Scan::nearest_echo_m`] (the follower slows near
-//! obstacles) and [`Scan::threat`] (the too-close stop).
+//! around a point, stored with the path) and [`Scan::nearest_echo_m`] (the follower slows
+//! near obstacles). The too-close stop reads the scan in [`crate::control`].
 //!
 //! # No-panic contract
 //!
@@ -49,7 +52,7 @@
 
 use crate::config::{Config, MAX_SONARS};
 use crate::drivers::sonar::Reading;
-use crate::geometry::{Pose, Vec2, distance, point_segment_distance, unit, wrap_angle};
+use crate::geometry::{Pose, Vec2, distance, unit, wrap_angle};
 use crate::grid::{CellKind, LocalGrid};
 
 /// One transducer's latest reading and where it was taken.
@@ -237,97 +240,9 @@ impl<const N: usize> Scan<N> {
             .map(|p| distance(p, at))
             .fold(f32::INFINITY, f32::min)
     }
-
-    /// The too-close test of Step 3's note: whether an echo taken at or after `since_us` lies
-    /// nearer than `radius_m` to the robot centre and in the corridor it sweeps driving
-    /// forward (ahead, within `half_width_m` of its axis). Each echo is tested at the middle
-    /// and both edges of its cone, since it may come from anywhere across it.
-    pub fn too_close(&self, pose: Pose, radius_m: f32, half_width_m: f32, since_us: u64) -> bool {
-        let fwd = unit(pose.heading_rad);
-        let left = Vec2::new(-fwd.y, fwd.x);
-        for k in 0..self.count {
-            let Some(s) = self.sample(k) else { continue };
-            if s.time_us < since_us {
-                continue;
-            }
-            let (Some(r), Some(o), Some(axis)) =
-                (s.reading.range_m(), self.origin(k), self.axis_rad(k))
-            else {
-                continue;
-            };
-            for off in [-self.half_beam_rad, 0.0, self.half_beam_rad] {
-                let d = o + unit(axis + off) * r - pose.position;
-                let ahead = d.dot(&fwd);
-                let side = d.dot(&left);
-                if ahead > 0.0 && side.abs() < half_width_m && d.dot(&d) < radius_m * radius_m {
-                    return true;
-                }
-            }
-        }
-        false
-    }
 }
 
-impl<const N: usize> Scan<N> {
-    /// The too-close test against the path about to be driven: whether an echo taken at or
-    /// after `since_us` lies nearer than `radius_m` to the robot centre and either straight
-    /// ahead within `body_m` of the centre, or within `body_m` of the path `ahead` (its
-    /// points in order, as far as those within `2·radius_m`). Each echo is tested at the middle and both edges of
-    /// its cone. Unlike [`Scan::too_close`] it lets the robot pass close to a corner its path
-    /// curves away from, and never lets it creep into one its path runs into.
-    pub fn threat(
-        &self,
-        pose: Pose,
-        ahead: &[Vec2],
-        radius_m: f32,
-        body_m: f32,
-        since_us: u64,
-    ) -> bool {
-        let fwd = unit(pose.heading_rad);
-        let at = pose.position;
-        let near = |p: Vec2| distance(p, at) <= 2.0 * radius_m;
-        for k in 0..self.count {
-            let Some(s) = self.sample(k) else { continue };
-            if s.time_us < since_us {
-                continue;
-            }
-            let (Some(r), Some(o), Some(axis)) =
-                (s.reading.range_m(), self.origin(k), self.axis_rad(k))
-            else {
-                continue;
-            };
-            for off in [-self.half_beam_rad, 0.0, self.half_beam_rad] {
-                let e = o + unit(axis + off) * r;
-                let d = e - at;
-                if d.dot(&d) >= radius_m * radius_m {
-                    continue;
-                }
-                // Straight ahead of the robot: in the way even before the path bends.
-                let mut hit = d.dot(&fwd) > 0.0 && distance(e, at) < body_m;
-                // Anywhere near: in the way if the path about to be driven passes it closer
-                // than the body (the robot's own position excluded, so an obstacle beside a
-                // path leading away does not freeze it).
-                let mut prev: Option<Vec2> = None;
-                for &q in ahead.iter().take_while(|q| near(**q)) {
-                    if hit {
-                        break;
-                    }
-                    hit = match prev {
-                        Some(p) => point_segment_distance(e, p, q) < body_m,
-                        None => distance(e, q) < body_m,
-                    };
-                    prev = Some(q);
-                }
-                if hit {
-                    return true;
-                }
-            }
-        }
-        false
-    }
-}
-
-/// Cells drawn by one [`rasterise`].
+/// Cells drawn by one rasterisation ([`draw`] then [`finish`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct RasterReport {
     /// Transducers whose cone was drawn (range or no echo).
@@ -338,20 +253,6 @@ pub struct RasterReport {
     pub free_cells: usize,
     /// Cells the inflation turned into obstacles.
     pub inflated_cells: usize,
-}
-
-/// Rasterises `scan` into `grid` recentred at `q_s` (the model in the module docs):
-/// obstacle arcs, free cones carving them, the robot's disk, inflation by `inflation_m`.
-pub fn rasterise<const W: usize, const H: usize, const N: usize>(
-    scan: &Scan<N>,
-    q_s: Vec2,
-    robot_radius_m: f32,
-    inflation_m: f32,
-    grid: &mut LocalGrid<W, H>,
-) -> RasterReport {
-    let mut report = draw(scan, q_s, robot_radius_m, grid);
-    finish(grid, q_s, inflation_m, &mut report);
-    report
 }
 
 /// Steps 1–4 of the model: recentres `grid` on the lattice cell of `q_s` and draws arcs, free cones and the
@@ -492,59 +393,22 @@ pub fn finish<const W: usize, const H: usize>(
 }
 
 #[cfg(test)]
-pub(crate) mod tests {
-    extern crate std;
+mod tests {
     use super::*;
-    use core::f32::consts::{PI, TAU};
-    use std::vec::Vec;
+    use crate::testkit::{Seg, boxed, scan_of};
+    use core::f32::consts::PI;
 
-    /// A wall segment for the synthetic ray-cast world of the tests.
-    #[derive(Clone, Copy, Debug)]
-    pub(crate) struct Seg(pub Vec2, pub Vec2);
-
-    /// First hit of the ray `o + t·u` on `s`, if any.
-    fn hit(o: Vec2, u: Vec2, s: Seg) -> Option<f32> {
-        let d = s.1 - s.0;
-        let den = u.x * d.y - u.y * d.x;
-        if den.abs() < 1e-9 {
-            return None;
-        }
-        let w = s.0 - o;
-        let t = (w.x * d.y - w.y * d.x) / den;
-        let v = (w.x * u.y - w.y * u.x) / den;
-        (t >= 0.0 && (0.0..=1.0).contains(&v)).then_some(t)
-    }
-
-    /// What transducer `k` of a ring at `pose` reads in a world of segments: the nearest hit
-    /// of 7 rays across its cone (as the simulator's sonar does).
-    pub(crate) fn sonar(cfg: &Config, pose: Pose, k: usize, world: &[Seg]) -> Reading {
-        let axis = pose.heading_rad + k as f32 * TAU / cfg.sonar_count as f32;
-        let o = pose.position + unit(axis) * cfg.sonar_mount_radius_m;
-        let mut best = f32::INFINITY;
-        for i in 0..7 {
-            let a = axis - 0.5 * cfg.sonar_beam_rad + cfg.sonar_beam_rad * i as f32 / 6.0;
-            for s in world {
-                if let Some(t) = hit(o, unit(a), *s) {
-                    best = best.min(t);
-                }
-            }
-        }
-        if best <= cfg.sonar_range_m { Reading::Range(best) } else { Reading::NoEcho }
-    }
-
-    /// A full scan of `world` from `pose`.
-    pub(crate) fn scan_of(cfg: &Config, pose: Pose, world: &[Seg]) -> Scan {
-        let mut scan = Scan::new(cfg);
-        for k in 0..cfg.sonar_count {
-            scan.update(k, sonar(cfg, pose, k, world), pose, 0);
-        }
-        scan
-    }
-
-    /// An axis-aligned box of four segments.
-    pub(crate) fn boxed(lo: Vec2, hi: Vec2) -> Vec<Seg> {
-        let (a, b, c, d) = (lo, Vec2::new(hi.x, lo.y), hi, Vec2::new(lo.x, hi.y));
-        std::vec![Seg(a, b), Seg(b, c), Seg(c, d), Seg(d, a)]
+    /// The whole model: draws `scan` and finishes it with `inflation_m`.
+    fn rasterise<const W: usize, const H: usize, const N: usize>(
+        scan: &Scan<N>,
+        q_s: Vec2,
+        robot_radius_m: f32,
+        inflation_m: f32,
+        grid: &mut LocalGrid<W, H>,
+    ) -> RasterReport {
+        let mut report = draw(scan, q_s, robot_radius_m, grid);
+        finish(grid, q_s, inflation_m, &mut report);
+        report
     }
 
     fn kind_at<const W: usize, const H: usize>(g: &LocalGrid<W, H>, p: Vec2) -> CellKind {
@@ -650,37 +514,5 @@ pub(crate) mod tests {
         let mut partial: Scan = Scan::new(&cfg);
         partial.update(0, Reading::NoEcho, pose, 0);
         assert!((partial.clearance_m(pose.position) - 0.2).abs() < 1e-6);
-    }
-
-    #[test]
-    fn threat_follows_the_path_to_be_driven() {
-        let cfg = Config::default();
-        let pose = Pose::new(0.0, 0.0, 0.0);
-        // A post 0.28 m ahead and 0.1 m to the left.
-        let post = boxed(Vec2::new(0.28, 0.05), Vec2::new(0.4, 0.15));
-        let scan = scan_of(&cfg, pose, &post);
-        let straight: std::vec::Vec<Vec2> =
-            (1..10).map(|i| Vec2::new(0.05 * i as f32, 0.0)).collect();
-        assert!(scan.threat(pose, &straight, 0.3, 0.22, 0), "straight on runs into it");
-        let away: std::vec::Vec<Vec2> =
-            (1..10).map(|i| Vec2::new(0.03 * i as f32, -0.05 * i as f32)).collect();
-        assert!(!scan.threat(pose, &away, 0.3, 0.22, 0), "curving away passes it");
-    }
-
-    #[test]
-    fn too_close_sees_only_echoes_ahead_in_the_swept_corridor() {
-        let cfg = Config::default();
-        let pose = Pose::new(0.0, 0.0, 0.0);
-        // A wall 0.28 m ahead of the centre (0.08 m from the body edge).
-        let ahead = scan_of(&cfg, pose, &[Seg(Vec2::new(0.28, -2.0), Vec2::new(0.28, 2.0))]);
-        assert!(ahead.too_close(pose, 0.3, 0.25, 0));
-        // The same wall 0.28 m to the side: the robot drives past it.
-        let side = scan_of(&cfg, pose, &[Seg(Vec2::new(-2.0, 0.28), Vec2::new(2.0, 0.28))]);
-        assert!(!side.too_close(pose, 0.3, 0.25, 0));
-        // The wall ahead but farther than 1.5δ.
-        let far = scan_of(&cfg, pose, &[Seg(Vec2::new(0.35, -2.0), Vec2::new(0.35, 2.0))]);
-        assert!(!far.too_close(pose, 0.3, 0.25, 0));
-        // Stale readings do not count.
-        assert!(!ahead.too_close(pose, 0.3, 0.25, 1));
     }
 }

@@ -1,0 +1,287 @@
+//! The per-cycle work budget and the schedule: what one control cycle may spend on planning,
+//! solving and tracing, and when the next cycle is due.
+//!
+//! Where it sits in DESIGN.md's flow: inside `firmware::control`, between sensing and
+//! driving. Each cycle may spend `max_sweeps_per_cycle` SOR sweeps of Eq. 3 in all
+//! ([`Budget`]); a plan set-up (rasterising the scan, the flood fills, choosing q_p; paper
+//! Steps 1–4) costs [`SETUP_COST_SWEEPS`] and a trace [`TRACE_COST_SWEEPS`]. A plan spans as
+//! many cycles as it needs, `Start::Cold` first and `Start::Warm` after, and a cycle never
+//! does more than its budget. This is the one place the budget is spent.
+//!
+//! Time is an argument: the loop keeps its own deadline (previous deadline + period); a call
+//! more than half a period late is an *overrun*: it is counted and the schedule re-anchored,
+//! never made up by a burst of steps ([`ControlLoop::schedule`]).
+//!
+//! # No-panic contract
+//!
+//! Nothing here panics or allocates; one cycle makes at most [`MAX_TRANSITIONS`] mode
+//! changes and spends at most `max_sweeps_per_cycle` sweeps.
+
+use super::report::{Event, Phase, Profiler, StepReport};
+use super::{ControlLoop, Mode};
+use crate::config::Config;
+use crate::geometry::{Pose, within};
+use crate::solver::Start;
+
+/// Work of setting up one plan (rasterising the scan, the flood fill, choosing q_p), counted
+/// against the cycle's budget in SOR sweep equivalents: measured on the emulated Cortex-M4F
+/// at up to ~6 M instructions, against ~0.23 M for one sweep of the 64 × 64 multigrid. A
+/// set-up costing the whole budget or more gets a cycle of its own.
+pub const SETUP_COST_SWEEPS: u32 = 24;
+
+/// Work of tracing one streamline, in SOR sweep equivalents.
+pub const TRACE_COST_SWEEPS: u32 = 2;
+
+/// Most mode changes in one step (e.g. plan set-up → solve → trace → follow).
+pub const MAX_TRANSITIONS: usize = 6;
+
+/// Longest time step the follower integrates over, in control periods (a late call does not
+/// let the wheels jump).
+const MAX_STEP_PERIODS: f32 = 4.0;
+
+/// The sweeps one cycle may still spend.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) struct Budget {
+    left: u32,
+}
+
+impl Budget {
+    /// A fresh cycle's budget: `max_sweeps_per_cycle`.
+    pub(super) fn new(cfg: &Config) -> Self {
+        Self { left: cfg.max_sweeps_per_cycle }
+    }
+
+    /// Takes `cost` sweeps if that many are left; false (nothing taken) if not.
+    pub(super) fn take(&mut self, cost: u32) -> bool {
+        if self.left < cost {
+            return false;
+        }
+        self.left -= cost;
+        true
+    }
+
+    /// Sweeps left.
+    pub(super) fn left(&self) -> u32 {
+        self.left
+    }
+}
+
+/// Whether a cycle goes on to its next mode or ends.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Flow {
+    /// On to the mode now set.
+    Next,
+    /// Nothing more this cycle.
+    Stop,
+}
+
+impl<const W: usize, const H: usize> ControlLoop<W, H> {
+    /// Advances the schedule: true if this call is an overrun (re-anchored).
+    pub(super) fn schedule(&mut self, now_us: u64) -> bool {
+        let period = self.cfg.period_us();
+        match self.next_due_us {
+            None => {
+                self.next_due_us = Some(now_us.saturating_add(period));
+                false
+            }
+            Some(due) if now_us > due.saturating_add(period / 2) => {
+                self.stats.overruns = self.stats.overruns.saturating_add(1);
+                log::warn!("step {} µs late: overrun, schedule re-anchored", now_us - due);
+                self.next_due_us = Some(now_us.saturating_add(period));
+                true
+            }
+            Some(due) => {
+                self.next_due_us = Some(due.saturating_add(period));
+                false
+            }
+        }
+    }
+
+    /// Seconds since the previous step (one period for the first), at most
+    /// [`MAX_STEP_PERIODS`] periods.
+    pub(super) fn elapsed_s(&mut self, now_us: u64) -> f32 {
+        let period = self.cfg.period_s();
+        let dt = match self.last_now_us {
+            Some(last) => now_us.saturating_sub(last) as f32 * 1e-6,
+            None => period,
+        };
+        self.last_now_us = Some(now_us);
+        within(dt, 0.0, MAX_STEP_PERIODS * period)
+    }
+
+    /// The cycle's work after sensing: plan set-up, SOR sweeps and trace within the budget,
+    /// then one cycle of following (or turning in place). Returns the wheel speed targets.
+    pub(super) fn work<F: Profiler>(
+        &mut self,
+        now_us: u64,
+        pose: Pose,
+        prof: &mut F,
+        report: &mut StepReport,
+    ) -> (f32, f32) {
+        let mut budget = Budget::new(&self.cfg);
+        for _ in 0..MAX_TRANSITIONS {
+            let flow = match self.mode {
+                Mode::Done => Flow::Stop,
+                Mode::Sweep { since_us } => {
+                    // Step 1: every transducer has reported since the sweep began.
+                    if self.scan.is_fresh_since(since_us) {
+                        self.mode = Mode::Plan;
+                        Flow::Next
+                    } else {
+                        Flow::Stop
+                    }
+                }
+                Mode::Plan => self.plan_within(&mut budget, pose, prof, report),
+                Mode::Solve { start } => self.solve_within(&mut budget, start, prof, report),
+                Mode::Trace => self.trace_within(&mut budget, prof, report),
+                Mode::Follow => {
+                    prof.enter(Phase::Follow);
+                    report.phase = Phase::Follow;
+                    let (target, event) = self.follow(pose);
+                    report.note(event);
+                    return target;
+                }
+                Mode::Rotate { heading_rad, cycles } => {
+                    prof.enter(Phase::Follow);
+                    report.phase = Phase::Follow;
+                    return self.rotate(now_us, pose, heading_rad, cycles);
+                }
+            };
+            if flow == Flow::Stop {
+                break;
+            }
+        }
+        (0.0, 0.0)
+    }
+
+    /// Sets up the next plan if the budget has its cost left (at most the whole budget: a
+    /// set-up always fits in a fresh cycle).
+    fn plan_within<F: Profiler>(
+        &mut self,
+        budget: &mut Budget,
+        pose: Pose,
+        prof: &mut F,
+        report: &mut StepReport,
+    ) -> Flow {
+        if !budget.take(SETUP_COST_SWEEPS.min(self.cfg.max_sweeps_per_cycle)) {
+            return Flow::Stop;
+        }
+        prof.enter(Phase::Solve);
+        report.phase = Phase::Solve;
+        let event = self.setup_plan(pose);
+        report.note(event);
+        Flow::Next
+    }
+
+    /// SOR sweeps of Eq. 3 with what is left of the budget, at most `max_sweeps_per_plan` for
+    /// the plan in all (then it is traced anyway, counted as unconverged).
+    fn solve_within<F: Profiler>(
+        &mut self,
+        budget: &mut Budget,
+        start: Start,
+        prof: &mut F,
+        report: &mut StepReport,
+    ) -> Flow {
+        prof.enter(Phase::Solve);
+        report.phase = Phase::Solve;
+        let done = self.view.as_ref().map_or(0, |v| v.sweeps);
+        let n = budget.left().min(self.cfg.max_sweeps_per_plan.saturating_sub(done));
+        if n == 0 {
+            if budget.left() == 0 {
+                return Flow::Stop;
+            }
+            self.stats.unconverged = self.stats.unconverged.saturating_add(1);
+            self.mode = Mode::Trace;
+            return Flow::Next;
+        }
+        let mut scfg = self.cfg.solver;
+        scfg.max_sweeps = n;
+        match self.solver.solve(&mut self.grid, &scfg, start) {
+            Ok(r) => {
+                let used = r.sweeps.min(n);
+                budget.take(used);
+                report.sweeps += used;
+                if let Some(v) = self.view.as_mut() {
+                    v.sweeps += used;
+                    v.converged = r.converged;
+                    v.residual = r.residual;
+                }
+                if r.converged {
+                    self.mode = Mode::Trace;
+                    return Flow::Next;
+                }
+                self.mode = Mode::Solve { start: Start::Warm };
+                if budget.left() == 0 { Flow::Stop } else { Flow::Next }
+            }
+            Err(e) => {
+                log::warn!("solver refused the plan ({e}); planning again");
+                self.fail_plan();
+                Flow::Next
+            }
+        }
+    }
+
+    /// Traces the solved field if the budget has [`TRACE_COST_SWEEPS`] left; otherwise next
+    /// cycle.
+    fn trace_within<F: Profiler>(
+        &mut self,
+        budget: &mut Budget,
+        prof: &mut F,
+        report: &mut StepReport,
+    ) -> Flow {
+        if !budget.take(TRACE_COST_SWEEPS) {
+            return Flow::Stop;
+        }
+        prof.enter(Phase::Trace);
+        report.phase = Phase::Trace;
+        if self.trace() {
+            report.note(Event::SegmentStarted);
+        }
+        Flow::Next
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::control::Status;
+    use crate::geometry::Vec2;
+    use crate::testkit::{World, hardware, room, run};
+
+    #[test]
+    fn the_budget_is_never_overdrawn() {
+        let mut b = Budget::new(&Config { max_sweeps_per_cycle: 7, ..Config::default() });
+        assert!(b.take(5));
+        assert!(!b.take(3), "only 2 left");
+        assert_eq!(b.left(), 2);
+        assert!(b.take(2));
+        assert_eq!(b.left(), 0);
+    }
+
+    #[test]
+    fn overrun_is_counted_and_schedule_reanchored() {
+        let cfg = Config::default();
+        let world = World::new(cfg, room(10.0, 10.0), Pose::new(1.0, 1.0, 0.0));
+        let mut lp = ControlLoop::<64, 64>::new(cfg, Vec2::new(8.0, 7.0)).unwrap();
+        let mut hw = hardware(&world);
+        let p = cfg.period_us();
+        assert!(!lp.step(0, &mut hw).unwrap().overrun);
+        assert!(!lp.step(p, &mut hw).unwrap().overrun);
+        // Called 3 periods late: one overrun, then on time relative to the new anchor.
+        assert!(lp.step(5 * p, &mut hw).unwrap().overrun);
+        assert!(!lp.step(6 * p, &mut hw).unwrap().overrun);
+        assert!(!lp.step(7 * p, &mut hw).unwrap().overrun);
+        assert_eq!(lp.stats().overruns, 1);
+    }
+
+    #[test]
+    fn no_cycle_exceeds_its_sweep_budget_with_a_small_budget() {
+        let cfg = Config { max_sweeps_per_cycle: 7, ..Config::default() };
+        let world = World::new(cfg, room(8.0, 8.0), Pose::new(1.0, 1.0, 0.0));
+        let mut lp = ControlLoop::<64, 64>::new(cfg, Vec2::new(6.0, 6.0)).unwrap();
+        let r = run(&mut lp, &world, 0, 3000);
+        assert!(r.max_sweeps <= 7);
+        assert_eq!(r.collisions, 0);
+        assert_eq!(r.status, Status::Reached);
+    }
+}

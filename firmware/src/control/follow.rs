@@ -1,0 +1,260 @@
+//! Following the traced segment: pure pursuit with a lookahead, turning in place, the speed
+//! and turn-rate limits, each wheel's acceleration limit, and the wheel command.
+//!
+//! Where it sits in DESIGN.md's flow: the "wheel speeds (v, ω → left, right)" box, after the
+//! streamline q_s → q_p is traced ([`crate::field`]) and before the motors. The robot follows
+//! the segment to its end (Eq. 4: the path is the sum of the segments), then the next plan
+//! begins; the goal within `goal_tolerance_m` is Step 5.
+//!
+//! # The follower
+//!
+//! Each cycle it finds the closest streamline point in a window ahead of the last one and
+//! steers at the lookahead point on the line: turning in place while the heading error
+//! exceeds `turn_in_place_rad`, else along the arc through it (curvature 2 sin e / L), at the
+//! lowest of the top speed, the speed that can stop at q_p, a speed falling with the
+//! clearance to the nearest echo and one falling with the heading error. (v, ω) become wheel
+//! speeds v ∓ ω·b/2, scaled down together to the wheel limit, and each wheel's change is
+//! limited to `max_accel_mps2 · dt`. A segment that stops getting nearer its end is given up.
+//!
+//! # No-panic contract
+//!
+//! Nothing here panics or allocates; the closest-point search looks at most
+//! [`FOLLOW_WINDOW`] points, and a turn in place takes at most [`ROTATE_MAX_CYCLES`] cycles.
+
+use super::devices::Drive;
+use super::report::{Event, StepReport};
+use super::{ControlLoop, Mode, Status};
+use crate::error::Error;
+use crate::geometry::{Pose, Vec2, angle_of, distance, norm, polyline_length, within, wrap_angle};
+
+/// Streamline points searched ahead of the last closest one each cycle.
+pub const FOLLOW_WINDOW: usize = 40;
+
+/// Cycles without getting [`PROGRESS_STEP_M`] nearer the end of the segment before it is
+/// given up.
+pub const STALE_CYCLES: u32 = 30;
+
+/// How much nearer the end of the segment counts as getting on, metres.
+pub const PROGRESS_STEP_M: f32 = 0.01;
+
+/// Most cycles a turn in place (to look again) may take.
+pub const ROTATE_MAX_CYCLES: u32 = 60;
+
+/// Heading error at which a turn in place is done, radians.
+pub const ROTATE_DONE_RAD: f32 = 0.05;
+
+/// Gain of the turn-rate command on the heading error, 1/s.
+pub const TURN_GAIN: f32 = 2.5;
+
+/// Slowest forward speed the follower commands while not turning in place, m/s.
+pub const CREEP_MPS: f32 = 0.05;
+
+/// Shortest lookahead, near obstacles, as a fraction of `lookahead_m` (the pursuit then cuts
+/// no corner into them).
+pub const MIN_LOOKAHEAD_FRACTION: f32 = 0.4;
+
+/// Shortest distance to the lookahead point the curvature is taken over, metres (keeps it
+/// finite right at the point).
+pub const MIN_LOOKAHEAD_M: f32 = 0.05;
+
+/// Slowest speed near obstacles, as a fraction of `max_speed_mps`.
+pub const MIN_SPEED_FRACTION: f32 = 0.3;
+
+/// Share of `max_accel_mps2` the follower plans to brake with before q_p: v = √(2·a·d) with
+/// a = this × `max_accel_mps2`.
+pub const BRAKE_ACCEL_FRACTION: f32 = 0.5;
+
+/// Follower state for the current segment.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) struct Follow {
+    /// The streamline point last found closest.
+    index: usize,
+    /// Cycles spent on this segment.
+    cycles: u32,
+    /// Least path left to the end so far, metres.
+    best_remaining_m: f32,
+    /// Cycles since `best_remaining_m` last improved by [`PROGRESS_STEP_M`].
+    stale: u32,
+}
+
+impl Follow {
+    /// A segment not yet followed.
+    pub(super) const fn new() -> Self {
+        Self { index: 0, cycles: 0, best_remaining_m: f32::INFINITY, stale: 0 }
+    }
+
+    /// The streamline point last found closest.
+    pub(super) fn index(&self) -> usize {
+        self.index
+    }
+}
+
+impl<const W: usize, const H: usize> ControlLoop<W, H> {
+    /// One cycle on the segment: Step 5 at the goal, the end of the segment, giving it up,
+    /// or the pursuit command. Returns the wheel speed targets and any event.
+    pub(super) fn follow(&mut self, pose: Pose) -> ((f32, f32), Event) {
+        let p = pose.position;
+        // Step 5 as soon as the goal is within tolerance.
+        if distance(p, self.goal) <= self.cfg.goal_tolerance_m && self.aim().is_goal {
+            log::info!("goal reached at ({:.2}, {:.2}) (Step 5)", p.x, p.y);
+            self.finish(Status::Reached);
+            return ((0.0, 0.0), Event::Reached);
+        }
+        let Some(view) = self.view.as_ref() else {
+            self.mode = Mode::Plan;
+            return ((0.0, 0.0), Event::SegmentDone);
+        };
+        let pts = view.points.as_slice();
+        let last = pts.len().saturating_sub(1);
+        // Closest point, searching a window ahead.
+        let from = self.follow.index.min(last);
+        let mut best = (from, f32::INFINITY);
+        for (i, q) in pts.iter().enumerate().skip(from).take(FOLLOW_WINDOW) {
+            let d = distance(*q, p);
+            if d < best.1 {
+                best = (i, d);
+            }
+        }
+        self.follow.index = best.0;
+        self.follow.cycles += 1;
+        let end = pts.get(last).copied().unwrap_or(view.target);
+        let remaining: f32 = distance(p, pts.get(best.0).copied().unwrap_or(end))
+            + polyline_length(pts.get(best.0..).unwrap_or(&[]));
+        // Arrived within the tracer's tolerance, and at least half a cell.
+        let arrive = self.cfg.trace.arrive_m.max(0.5 * self.cfg.cell_m);
+        if distance(p, end) <= arrive {
+            log::info!("segment {} done at ({:.2}, {:.2})", view.index, p.x, p.y);
+            self.mode = Mode::Plan;
+            return ((0.0, 0.0), Event::SegmentDone);
+        }
+        if remaining < self.follow.best_remaining_m - PROGRESS_STEP_M {
+            self.follow.best_remaining_m = remaining;
+            self.follow.stale = 0;
+        } else {
+            self.follow.stale += 1;
+        }
+        if self.follow.stale >= STALE_CYCLES || self.follow.cycles >= self.cfg.max_follow_cycles {
+            log::warn!("segment {} given up ({:.2} m short)", view.index, remaining);
+            let target = view.target;
+            self.planner.penalise(target, &self.cfg);
+            self.mode = Mode::Plan;
+            return ((0.0, 0.0), Event::SegmentDone);
+        }
+        (self.pursue(pose, pts, best.0, end, remaining), Event::None)
+    }
+
+    /// Pure pursuit from `pose` on the streamline `pts` from its point `closest` on, which
+    /// ends at `end` `remaining_m` along it: the wheel speed targets.
+    fn pursue(
+        &self,
+        pose: Pose,
+        pts: &[Vec2],
+        closest: usize,
+        end: Vec2,
+        remaining_m: f32,
+    ) -> (f32, f32) {
+        let p = pose.position;
+        // Lookahead point along the streamline, nearer when obstacles are near.
+        let clearance = self.scan.nearest_echo_m(p) - self.cfg.robot_radius_m;
+        let lookahead = self.cfg.lookahead_m
+            * within(clearance / self.cfg.slow_clearance_m, MIN_LOOKAHEAD_FRACTION, 1.0);
+        let look = pts
+            .iter()
+            .skip(closest)
+            .find(|q| distance(**q, p) >= lookahead)
+            .copied()
+            .unwrap_or(end);
+        let to_look = look - p;
+        let e = wrap_angle(angle_of(to_look) - pose.heading_rad);
+        let max_w = self.cfg.max_turn_rate_rps;
+        if e.abs() > self.cfg.turn_in_place_rad {
+            return self.turn_in_place(e);
+        }
+        let ld = norm(to_look).max(MIN_LOOKAHEAD_M);
+        let curvature = 2.0 * libm::sinf(e) / ld;
+        // Slow down to stop at q_p, near obstacles, and with a heading error.
+        let v_end = libm::sqrtf(2.0 * BRAKE_ACCEL_FRACTION * self.cfg.max_accel_mps2 * remaining_m);
+        let v_obstacle = self.cfg.max_speed_mps
+            * within(clearance / self.cfg.slow_clearance_m, MIN_SPEED_FRACTION, 1.0);
+        let v_heading = self.cfg.max_speed_mps * libm::cosf(e).max(0.0);
+        let mut v = self.cfg.max_speed_mps.min(v_end).min(v_obstacle).min(v_heading).max(CREEP_MPS);
+        let mut w = v * curvature;
+        if w.abs() > max_w {
+            w = within(w, -max_w, max_w);
+            v = (w / curvature).abs().min(v);
+        }
+        self.wheel_speeds(v, w)
+    }
+
+    /// One cycle of a turn in place to `heading_rad` (to look again), `cycles` into it: the
+    /// wheel speed targets; once within [`ROTATE_DONE_RAD`] (or after
+    /// [`ROTATE_MAX_CYCLES`]) a new sweep begins at `now_us`.
+    pub(super) fn rotate(
+        &mut self,
+        now_us: u64,
+        pose: Pose,
+        heading_rad: f32,
+        cycles: u32,
+    ) -> (f32, f32) {
+        let e = wrap_angle(heading_rad - pose.heading_rad);
+        if e.abs() < ROTATE_DONE_RAD || cycles >= ROTATE_MAX_CYCLES {
+            self.mode = Mode::Sweep { since_us: now_us };
+            return (0.0, 0.0);
+        }
+        let target = self.turn_in_place(e);
+        self.mode = Mode::Rotate { heading_rad, cycles: cycles + 1 };
+        target
+    }
+
+    /// Wheel speeds turning in place toward a heading error of `e_rad`, within the turn-rate
+    /// limit.
+    fn turn_in_place(&self, e_rad: f32) -> (f32, f32) {
+        let max_w = self.cfg.max_turn_rate_rps;
+        let w = within(TURN_GAIN * e_rad, -max_w, max_w);
+        self.wheel_speeds(0.0, w)
+    }
+
+    /// Wheel speeds for (v, ω), scaled down together to the wheel limit.
+    fn wheel_speeds(&self, v_mps: f32, w_rps: f32) -> (f32, f32) {
+        let half = 0.5 * w_rps * self.cfg.wheel_base_m;
+        let (l, r) = (v_mps - half, v_mps + half);
+        let top = l.abs().max(r.abs());
+        let max = self.cfg.max_wheel_speed_mps;
+        if top > max && top > 0.0 { (l * max / top, r * max / top) } else { (l, r) }
+    }
+
+    /// Limits each wheel's change to `max_accel_mps2 · dt`.
+    fn limit(&self, target: (f32, f32), dt_s: f32) -> (f32, f32) {
+        let step = self.cfg.max_accel_mps2 * dt_s;
+        let approach = |from: f32, to: f32| {
+            let to = if to.is_finite() { to } else { 0.0 };
+            from + within(to - from, -step, step)
+        };
+        (approach(self.wheels.0, target.0), approach(self.wheels.1, target.1))
+    }
+
+    /// Commands the wheels: a stop at the end of the attempt, else `target` within the
+    /// acceleration limit over `dt_s`; the speeds commanded go into `report`.
+    ///
+    /// # Errors
+    /// [`Error::Drive`] if the motors fault (the status is then [`Status::Fault`]).
+    pub(super) fn drive<D: Drive>(
+        &mut self,
+        target: (f32, f32),
+        dt_s: f32,
+        drive: &mut D,
+        report: &mut StepReport,
+    ) -> Result<(), Error> {
+        if matches!(report.event, Event::Reached | Event::Unreachable) {
+            self.wheels = (0.0, 0.0);
+            self.drive_result(drive.stop())?;
+        } else {
+            let limited = self.limit(target, dt_s);
+            self.wheels = limited;
+            self.drive_result(drive.set_wheel_speeds(limited.0, limited.1))?;
+        }
+        report.left_mps = self.wheels.0;
+        report.right_mps = self.wheels.1;
+        Ok(())
+    }
+}

@@ -1,0 +1,334 @@
+//! Setting up one local problem and tracing its segment: the aim (goal or regional goal),
+//! the planner's decision, q_s and q_p on the grid, and the streamline q_s → q_p.
+//!
+//! Where it sits in DESIGN.md's flow: inside `firmware::control`, the part that hands the
+//! sensed scan to [`crate::planner`] (Steps 1–4) and, once [`crate::solver`] has solved
+//! Eq. 3, traces the segment with [`crate::field`]. In an improved attempt the aim walks the
+//! route of regional goals q_r ([`crate::improve`], §2.3): passed goals are skipped, a later
+//! one already reachable in view is taken at once, and a corridor leg is planned as §2.3
+//! case 4. The budget these cost is spent in [`super::budget`].
+//!
+//! # No-panic contract
+//!
+//! Nothing here panics or allocates; loops are bounded by the route's capacity and the
+//! streamline's.
+
+use super::follow::Follow;
+use super::report::{Event, PlanView, STREAMLINE_POINTS};
+use super::{ControlLoop, Mode, Status};
+use crate::config::Config;
+use crate::field::{self, TraceOutcome};
+use crate::geometry::{Pose, Vec2, distance, polyline_length, wrap_angle};
+use crate::grid::GridError;
+use crate::planner::{Choice, Decision, Leg, PlanInput, Planner};
+use crate::sensing::{RasterReport, Scan};
+use crate::solver::Start;
+
+/// Travel behind the robot that does not count as an earlier pass, metres.
+pub const RECENT_PATH_M: f32 = 2.0;
+
+/// What the next plan works toward.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) struct Aim {
+    /// The goal or the current regional goal q_r, world metres.
+    pub(super) position: Vec2,
+    /// How near counts as arrived (passed, for a regional goal), metres.
+    pub(super) tolerance_m: f32,
+    /// Whether it is the goal itself (Step 5 on arrival).
+    pub(super) is_goal: bool,
+}
+
+/// The planner's input for a plan from `q_s` toward `aim` with `extra_m` more inflation.
+fn plan_input<'a>(
+    scan: &'a Scan,
+    cfg: &'a Config,
+    q_s: Vec2,
+    aim: Aim,
+    extra_m: f32,
+) -> PlanInput<'a> {
+    PlanInput {
+        scan,
+        cfg,
+        start: q_s,
+        aim: aim.position,
+        aim_tolerance_m: aim.tolerance_m,
+        extra_inflation_m: extra_m,
+    }
+}
+
+impl<const W: usize, const H: usize> ControlLoop<W, H> {
+    /// The aim of the next plan: the current regional goal, or the goal.
+    pub(super) fn aim(&self) -> Aim {
+        match self.route.waypoints.get(self.route_index) {
+            Some(w) if self.route_index + 1 < self.route.waypoints.len() => Aim {
+                position: w.position,
+                tolerance_m: self.cfg.waypoint_tolerance_m,
+                is_goal: false,
+            },
+            _ => Aim { position: self.goal, tolerance_m: self.cfg.goal_tolerance_m, is_goal: true },
+        }
+    }
+
+    /// Sets up the next local problem from `pose` (Steps 1–4); returns what happened.
+    pub(super) fn setup_plan(&mut self, pose: Pose) -> Event {
+        let q_s = pose.position;
+        self.stats.plans = self.stats.plans.saturating_add(1);
+        let mut event = self.pass_reached_waypoints(q_s);
+        // Step 1 into Ω_s (after a too-close stop the next segment keeps its distance).
+        let extra = self.extra_inflation_m();
+        let aim = self.aim();
+        let input = plan_input(&self.scan, &self.cfg, q_s, aim, extra);
+        let raster = Planner::prepare(&mut self.grid, &mut self.masks, &input);
+        if self.skip_waypoints_in_view() {
+            event = Event::WaypointPassed;
+        }
+        // Steps 2–4 (or §2.3 case 4 on a corridor leg).
+        let aim = self.aim();
+        if self.returned_to(q_s) {
+            self.planner.note_return();
+        }
+        let leg = self.corridor_leg();
+        let input = plan_input(&self.scan, &self.cfg, q_s, aim, extra);
+        let mut decision = None;
+        if let Some(leg) = leg {
+            decision = self.planner.decide_corridor(&mut self.grid, &mut self.masks, &input, leg);
+            if decision.is_none() {
+                Planner::prepare(&mut self.grid, &mut self.masks, &input);
+            }
+        }
+        let decision = match decision {
+            Some(d) => d,
+            None => self.planner.decide(&self.grid, &self.masks, &input),
+        };
+        match decision {
+            Decision::Arrived if aim.is_goal => {
+                log::info!("goal reached at ({:.2}, {:.2}) (Step 5)", q_s.x, q_s.y);
+                self.finish(Status::Reached);
+                Event::Reached
+            }
+            Decision::Arrived => {
+                self.pass_waypoint();
+                Event::WaypointPassed
+            }
+            Decision::Unreachable => {
+                log::info!("goal ({:.2}, {:.2}) unreachable", self.goal.x, self.goal.y);
+                self.finish(Status::Unreachable);
+                Event::Unreachable
+            }
+            Decision::Rotate(a) => {
+                log::info!("no exit in view: turning {:.2} rad to look again", a);
+                self.mode =
+                    Mode::Rotate { heading_rad: wrap_angle(pose.heading_rad + a), cycles: 0 };
+                Event::Rotating
+            }
+            Decision::Plan(c) => self.start_plan(c, q_s, aim.position, raster).unwrap_or(event),
+        }
+    }
+
+    /// Passes the regional goals already within their tolerance of `q_s` (bounded by the
+    /// route's length); returns [`Event::WaypointPassed`] if any.
+    fn pass_reached_waypoints(&mut self, q_s: Vec2) -> Event {
+        let mut event = Event::None;
+        for _ in 0..self.route.waypoints.len() {
+            let aim = self.aim();
+            if aim.is_goal || distance(q_s, aim.position) > aim.tolerance_m {
+                break;
+            }
+            self.pass_waypoint();
+            event = Event::WaypointPassed;
+        }
+        event
+    }
+
+    /// On a prepared grid: a later regional goal already reachable in this view is aimed at
+    /// instead (the ones before it are passed). True if any was passed.
+    fn skip_waypoints_in_view(&mut self) -> bool {
+        let mut passed = false;
+        for _ in 0..self.route.waypoints.len() {
+            if self.route_index + 1 >= self.route.waypoints.len() {
+                break;
+            }
+            let next = self.route.waypoints.get(self.route_index + 1).map(|w| w.position);
+            match next.and_then(|p| self.grid.cell_at(p)) {
+                Some(c) if self.masks.is_reachable(c) => {
+                    self.pass_waypoint();
+                    passed = true;
+                }
+                _ => break,
+            }
+        }
+        passed
+    }
+
+    /// The current route leg, if it is an extension corridor (§2.3 case 4).
+    fn corridor_leg(&self) -> Option<Leg> {
+        let w = self.route.waypoints.get(self.route_index).filter(|w| w.corridor)?;
+        let from = self
+            .route_index
+            .checked_sub(1)
+            .and_then(|i| self.route.waypoints.get(i))
+            .map_or(self.route.start, |p| p.position);
+        Some(Leg { from, to: w.position })
+    }
+
+    /// Places q_s and q_p of choice `c` on the grid and opens the plan's view toward `aim`;
+    /// `None` (q_p penalised, plan again) if they cannot be placed.
+    fn start_plan(
+        &mut self,
+        c: Choice,
+        q_s: Vec2,
+        aim: Vec2,
+        raster: RasterReport,
+    ) -> Option<Event> {
+        let placed = self.grid.cell_at(q_s).ok_or(GridError::OutOfGrid).and_then(|s| {
+            if s == c.cell {
+                return Err(GridError::Blocked);
+            }
+            self.grid.place_source(s)?;
+            self.grid.place_sink(c.cell)
+        });
+        if let Err(e) = placed {
+            log::warn!("cannot place q_s/q_p ({e}); planning again");
+            self.planner.penalise(c.target, &self.cfg);
+            self.mode = Mode::Plan;
+            return None;
+        }
+        log::info!(
+            "plan {}: {:?} from ({:.2}, {:.2}) to q_p ({:.2}, {:.2}), side {:?}",
+            self.planner.plans(),
+            c.case,
+            q_s.x,
+            q_s.y,
+            c.target.x,
+            c.target.y,
+            c.side
+        );
+        self.view = Some(PlanView {
+            index: self.planner.plans(),
+            start: q_s,
+            target: c.target,
+            aim,
+            case: c.case,
+            side: c.side,
+            after_too_close: self.after_too_close,
+            points: heapless::Vec::new(),
+            outcome: None,
+            sweeps: 0,
+            converged: false,
+            residual: f32::INFINITY,
+            raster,
+        });
+        self.after_too_close = false;
+        self.mode = Mode::Solve { start: Start::Cold };
+        Some(Event::PlanStarted(c.case))
+    }
+
+    /// Whether `p` lies within `visit_cell_m` of a point stored earlier in this attempt than
+    /// the last [`RECENT_PATH_M`] of travel: the robot came back here.
+    pub(super) fn returned_to(&self, p: Vec2) -> bool {
+        let path = self.memory.current();
+        let recent = libm::ceilf(RECENT_PATH_M / self.cfg.path_spacing_m);
+        let recent = if recent.is_finite() { recent as usize } else { path.len() };
+        let older = path.len().saturating_sub(recent);
+        path.iter().take(older).any(|q| distance(q.position, p) < self.cfg.visit_cell_m)
+    }
+
+    /// Moves on to the next regional goal.
+    fn pass_waypoint(&mut self) {
+        if self.route_index < self.route.waypoints.len() {
+            self.route_index += 1;
+            self.planner.reset_progress();
+            log::info!("regional goal {} passed", self.route_index);
+        }
+        self.mode = Mode::Plan;
+    }
+
+    /// A plan that cannot be driven: penalise its q_p and plan again.
+    pub(super) fn fail_plan(&mut self) {
+        if let Some(v) = self.view.as_ref() {
+            self.planner.penalise(v.target, &self.cfg);
+        }
+        self.mode = Mode::Plan;
+    }
+
+    /// Traces the solved field; true if a segment is ready to follow.
+    pub(super) fn trace(&mut self) -> bool {
+        let Some(view) = self.view.as_mut() else {
+            self.mode = Mode::Plan;
+            return false;
+        };
+        // Start on the direct streamline (see `streamline_exit`), unless the sink is nearer.
+        let exit = field::streamline_exit(&self.grid, view.start)
+            .filter(|p| distance(*p, view.target) < distance(view.start, view.target));
+        let from = exit.unwrap_or(view.start);
+        let line = match field::trace::<W, H, STREAMLINE_POINTS>(
+            &self.grid,
+            from,
+            view.target,
+            &self.cfg.trace,
+        ) {
+            Ok(line) => line,
+            Err(e) => {
+                log::warn!("trace refused ({e}); planning again");
+                self.fail_plan();
+                return false;
+            }
+        };
+        view.points.clear();
+        if exit.is_some() {
+            let _ = view.points.push(view.start);
+        }
+        for p in &line.points {
+            if view.points.push(*p).is_err() {
+                break;
+            }
+        }
+        view.outcome = Some(line.outcome);
+        let length = polyline_length(&view.points);
+        let wanted = 0.5 * self.cfg.min_segment_m.min(distance(view.start, view.target));
+        if view.points.len() < 2 || length < wanted {
+            log::warn!(
+                "plan {}: streamline {:?} after {:.2} m; planning again",
+                view.index,
+                line.outcome,
+                length
+            );
+            self.fail_plan();
+            return false;
+        }
+        if line.outcome != TraceOutcome::Arrived {
+            log::info!(
+                "plan {}: streamline {:?}, following its {:.2} m",
+                view.index,
+                line.outcome,
+                length
+            );
+        }
+        self.stats.segments = self.stats.segments.saturating_add(1);
+        self.follow = Follow::new();
+        self.mode = Mode::Follow;
+        true
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::config::Config;
+    use crate::control::ControlLoop;
+    use crate::geometry::Vec2;
+    use crate::memory::PathPoint;
+
+    #[test]
+    fn a_return_to_an_earlier_place_is_recognised_from_the_stored_path() {
+        let cfg = Config::default();
+        let mut lp = ControlLoop::<64, 64>::new(cfg, Vec2::new(8.0, 0.0)).unwrap();
+        for i in 0..40 {
+            let p = PathPoint { position: Vec2::new(0.15 * i as f32, 0.0), clearance_m: 1.0 };
+            lp.memory.push(p).unwrap();
+        }
+        // Near the start, 6 m of path ago: a return. Near the last point: just the trail.
+        assert!(lp.returned_to(Vec2::new(0.3, 0.2)));
+        assert!(!lp.returned_to(Vec2::new(5.8, 0.2)));
+        assert!(!lp.returned_to(Vec2::new(3.0, 3.0)));
+    }
+}

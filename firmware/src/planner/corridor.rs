@@ -1,0 +1,148 @@
+//! §2.3 case 4, the extension corridor: a known-free stretch of the stored route solved as
+//! one local problem whose Ω_s is the corridor itself.
+//!
+//! Where it sits in DESIGN.md's flow: part of `firmware::planner`, used in improved attempts
+//! only. [`crate::improve`] marks a route leg as a corridor where the stored path proves it
+//! free with room on both sides; when the robot plans on such a leg,
+//! [`Planner::decide_corridor`] makes the corridor the whole of Ω_s ([`apply_corridor`]) and
+//! takes its far end ([`corridor_target`]) as q_p, so the solve gives a straight segment
+//! (Fig. 7). A newly sensed obstacle stays an obstacle in the corridor; if it blocks the way
+//! the caller plans normally instead.
+//!
+//! # No-panic contract
+//!
+//! Nothing here panics or allocates; loops are bounded by W·H and [`MAX_RAY_STEPS`].
+#![allow(clippy::doc_markdown)]
+
+use super::reach::Masks;
+use super::{Choice, Decision, MAX_RAY_STEPS, PlanCase, PlanInput, Planner};
+use crate::geometry::{Vec2, distance, point_segment_distance, steps_along};
+use crate::grid::{CellKind, LocalGrid};
+
+/// A leg of an improved attempt's route, from the previous regional goal (or the start) to
+/// the next regional goal q_r.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Leg {
+    /// Where the leg starts, world metres.
+    pub from: Vec2,
+    /// q_r, where it ends, world metres.
+    pub to: Vec2,
+}
+
+impl Planner {
+    /// §2.3 case 4: on a grid already [`prepare`](Planner::prepare)d, makes the corridor
+    /// along `leg` the whole of Ω_s and plans from q_s (`input.start`) to its far end,
+    /// arrived within `input.aim_tolerance_m` of `leg.to`. `None` (nothing counted) if q_s
+    /// is off the corridor or its end is not reachable in it (say, a newly sensed obstacle
+    /// blocks it): the caller then prepares again and [`decide`](Planner::decide)s.
+    pub fn decide_corridor<const W: usize, const H: usize, const N: usize>(
+        &mut self,
+        grid: &mut LocalGrid<W, H>,
+        masks: &mut Masks<H>,
+        input: &PlanInput<'_, N>,
+        leg: Leg,
+    ) -> Option<Decision> {
+        let (cfg, q_s, Leg { from, to }) = (input.cfg, input.start, leg);
+        let d_aim = distance(q_s, to);
+        if d_aim <= input.aim_tolerance_m {
+            return Some(Decision::Arrived);
+        }
+        let half = cfg.corridor_half_width_m;
+        if point_segment_distance(q_s, from, to) > half {
+            return None;
+        }
+        apply_corridor(grid, from, to, half);
+        let seed = grid.cell_at(q_s)?;
+        grid.set_kind(seed, CellKind::Free);
+        masks.build(grid, seed, 0);
+        let target = corridor_target(grid, from, to)?;
+        let cell = grid.cell_at(target)?;
+        if !masks.is_reachable(cell) || distance(target, q_s) < cfg.min_segment_m.min(d_aim) {
+            return None;
+        }
+        if let Err(verdict) = self.account(cfg, d_aim, q_s) {
+            return Some(verdict);
+        }
+        self.visited.visit(q_s, cfg.visit_cell_m);
+        self.enclosed = 0;
+        self.wall_side = None;
+        let case = PlanCase::Corridor;
+        Some(Decision::Plan(Choice { target, cell, case, side: None }))
+    }
+}
+
+/// §2.3 case 4: makes the corridor of `half_width_m` around segment `from`–`to` the whole of
+/// Ω_s: its cells free unless sensed as obstacles, every other cell unknown. Returns the free
+/// cells.
+pub fn apply_corridor<const W: usize, const H: usize>(
+    grid: &mut LocalGrid<W, H>,
+    from: Vec2,
+    to: Vec2,
+    half_width_m: f32,
+) -> usize {
+    let mut free = 0;
+    for row in 0..H {
+        for col in 0..W {
+            let Some(c) = grid.cell(col, row) else { continue };
+            let inside = point_segment_distance(grid.centre(c), from, to) <= half_width_m;
+            let k = grid.kind(c);
+            if inside && k != CellKind::Obstacle {
+                grid.set_kind(c, CellKind::Free);
+                free += 1;
+            } else if !inside {
+                grid.set_kind(c, CellKind::Unknown);
+            }
+        }
+    }
+    free
+}
+
+/// The far end of the corridor `from`–`to` as seen in `grid`: `to` if it lies two cells
+/// inside the grid, else the last point of the segment that does.
+pub fn corridor_target<const W: usize, const H: usize>(
+    grid: &LocalGrid<W, H>,
+    from: Vec2,
+    to: Vec2,
+) -> Option<Vec2> {
+    let margin = 2.0 * grid.cell_m();
+    let lo = grid.origin() + Vec2::new(margin, margin);
+    let hi =
+        grid.origin() + Vec2::new(W as f32, H as f32) * grid.cell_m() - Vec2::new(margin, margin);
+    let inside = |p: Vec2| p.x >= lo.x && p.y >= lo.y && p.x <= hi.x && p.y <= hi.y;
+    let len = distance(from, to);
+    let step = 0.5 * grid.cell_m();
+    let steps = steps_along(len, step, MAX_RAY_STEPS);
+    let u = if len > 0.0 { (to - from) / len } else { Vec2::zeros() };
+    // From the far end back, the first point inside the grid.
+    (0..=steps).map(|i| to - u * (step * i as f32).min(len)).find(|&p| inside(p))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::testkit::Grid;
+
+    #[test]
+    fn corridor_is_the_whole_domain() {
+        let mut grid = Grid::new(0.1).unwrap();
+        grid.recentre(Vec2::zeros());
+        for row in 0..64 {
+            for col in 0..64 {
+                let c = grid.cell(col, row).unwrap();
+                grid.set_kind(c, CellKind::Free);
+            }
+        }
+        let obstacle = grid.cell_at(Vec2::new(1.0, 0.0)).unwrap();
+        grid.set_kind(obstacle, CellKind::Obstacle);
+        let free = apply_corridor(&mut grid, Vec2::zeros(), Vec2::new(2.0, 0.0), 0.15);
+        assert!(free > 40 && free < 100, "{free}");
+        assert_eq!(grid.kind(obstacle), CellKind::Obstacle, "sensed obstacles stay");
+        assert_eq!(grid.kind(grid.cell_at(Vec2::new(1.0, 0.5)).unwrap()), CellKind::Unknown);
+        assert_eq!(
+            corridor_target(&grid, Vec2::zeros(), Vec2::new(2.0, 0.0)),
+            Some(Vec2::new(2.0, 0.0))
+        );
+        let far = corridor_target(&grid, Vec2::zeros(), Vec2::new(9.0, 0.0)).unwrap();
+        assert!(far.x < 3.2 && far.x > 2.8, "{far:?}");
+    }
+}
