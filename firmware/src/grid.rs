@@ -283,27 +283,6 @@ impl<const W: usize, const H: usize> LocalGrid<W, H> {
         Ok(())
     }
 
-    /// The up-to-four edge neighbours of `c` inside the grid (east, west, north, south).
-    pub fn neighbours4(&self, c: Cell) -> impl Iterator<Item = Cell> + use<W, H> {
-        let (col, row) = (c.col(), c.row());
-        let east = self.cell(col + 1, row);
-        let west = col.checked_sub(1).and_then(|w| self.cell(w, row));
-        let north = self.cell(col, row + 1);
-        let south = row.checked_sub(1).and_then(|s| self.cell(col, s));
-        [east, west, north, south].into_iter().flatten()
-    }
-
-    /// Sets the cell containing `p` to `k`; false if `p` is outside the grid.
-    pub fn mark_point(&mut self, p: Vec2, k: CellKind) -> bool {
-        match self.cell_at(p) {
-            Some(c) => {
-                self.set_kind(c, k);
-                true
-            }
-            None => false,
-        }
-    }
-
     /// Sets every cell the segment `a`–`b` crosses to `k` (clipped to the grid) and returns
     /// how many cells that was; at most W + H.
     pub fn mark_segment(&mut self, a: Vec2, b: Vec2, k: CellKind) -> usize {
@@ -728,16 +707,6 @@ mod tests {
         assert_eq!(g.cell_at(o + Vec2::new(2.5, 0.1)), None);
         assert_eq!(g.cell_at(Vec2::new(f32::NAN, 0.0)), None);
         assert_eq!(g.cell_at(o), g.cell(0, 0));
-    }
-
-    #[test]
-    fn neighbours_stay_inside_the_grid() {
-        let g = LocalGrid::<5, 4>::new(0.1).unwrap();
-        let n = |c: usize, r: usize| g.neighbours4(g.cell(c, r).unwrap()).count();
-        assert_eq!((n(0, 0), n(4, 3), n(2, 0), n(0, 2), n(2, 2)), (2, 2, 3, 3, 4));
-        let around: Vec<_> =
-            g.neighbours4(g.cell(2, 2).unwrap()).map(|c| (c.col(), c.row())).collect();
-        assert_eq!(around, [(3, 2), (1, 2), (2, 3), (2, 1)]);
     }
 
     #[test]

@@ -201,11 +201,6 @@ impl PathMemory {
         self.spans.get(i).is_some_and(|s| s.reached)
     }
 
-    /// The newest attempt that reached the goal, if any.
-    pub fn last_reached(&self) -> Option<usize> {
-        (0..self.spans.len()).rev().find(|&i| self.reached(i))
-    }
-
     /// Points of the newest attempt (empty if none).
     pub fn current(&self) -> &[PathPoint] {
         self.spans.len().checked_sub(1).and_then(|i| self.attempt(i)).unwrap_or(&[])
@@ -278,7 +273,6 @@ mod tests {
         assert_eq!(m.attempt(0).unwrap().len(), 2);
         assert_eq!(m.attempt(1).unwrap(), &[pt(5.0)]);
         assert!(m.reached(0) && !m.reached(1));
-        assert_eq!(m.last_reached(), Some(0));
         assert!((m.path_length_m(0) - 1.0).abs() < 1e-6);
     }
 
