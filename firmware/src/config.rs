@@ -11,6 +11,7 @@ use core::f32::consts::PI;
 use crate::field::{TraceConfig, TraceError};
 use crate::grid::MAX_INFLATE_CELLS;
 use crate::solver::{SolverConfig, SolverError};
+use crate::validate::{non_negative, positive, require};
 
 /// Most sonar transducers the firmware supports on one ring: the 16 addresses an SRF08-class
 /// ranger can take on one I2C bus (0x70..=0x7F, 7-bit).
@@ -86,10 +87,11 @@ pub struct Config {
     /// SOR settings of the Eq. 3 solve; its `max_sweeps` is replaced per call by the
     /// cycle's budget.
     pub solver: SolverConfig,
-    /// Work budget of one control cycle, in SOR sweeps (24: a cycle of the paper run stays
-    /// under ~7 M instructions on the emulated Cortex-M4F, inside its 11.2 M budget; the
-    /// multigrid needs at least 7); a plan spans cycles, its set-up
-    /// ([`SETUP_COST_SWEEPS`](crate::control::SETUP_COST_SWEEPS)) one of its own.
+    /// Work budget of one control cycle, in SOR sweeps (40; `cargo xtask qemu` checks the
+    /// worst cycle of the paper run at this budget against the chip's instruction budget,
+    /// and the multigrid needs at least 7). A plan spans cycles; its set-up costs
+    /// [`SETUP_COST_SWEEPS`](crate::control::SETUP_COST_SWEEPS) of them, at most the whole
+    /// budget (a cycle of its own). Spent in one place, `control::budget`.
     pub max_sweeps_per_cycle: u32,
     /// Most sweeps one plan may take before its field is traced anyway (800).
     pub max_sweeps_per_plan: u32,
@@ -337,21 +339,6 @@ impl core::error::Error for ConfigError {
     }
 }
 
-/// Finite and above zero.
-fn positive(x: f32) -> bool {
-    x.is_finite() && x > 0.0
-}
-
-/// Finite and at least zero.
-fn non_negative(x: f32) -> bool {
-    x.is_finite() && x >= 0.0
-}
-
-/// `Err(e)` unless `ok`.
-fn check(ok: bool, e: ConfigError) -> Result<(), ConfigError> {
-    if ok { Ok(()) } else { Err(e) }
-}
-
 impl Config {
     /// Checks every field, in declaration order; the error names the first bad one.
     ///
@@ -359,58 +346,58 @@ impl Config {
     /// The [`ConfigError`] of the first field out of range.
     pub fn validate(&self) -> Result<(), ConfigError> {
         use ConfigError as E;
-        check(positive(self.robot_radius_m), E::RobotRadius)?;
-        check((1..=MAX_SONARS).contains(&self.sonar_count), E::SonarCount)?;
-        check(non_negative(self.sonar_mount_radius_m), E::SonarMountRadius)?;
-        check(positive(self.sonar_beam_rad) && self.sonar_beam_rad < PI, E::SonarBeam)?;
-        check(
+        require(positive(self.robot_radius_m), E::RobotRadius)?;
+        require((1..=MAX_SONARS).contains(&self.sonar_count), E::SonarCount)?;
+        require(non_negative(self.sonar_mount_radius_m), E::SonarMountRadius)?;
+        require(positive(self.sonar_beam_rad) && self.sonar_beam_rad < PI, E::SonarBeam)?;
+        require(
             positive(self.sonar_range_m) && self.sonar_range_m > self.robot_radius_m,
             E::SonarRange,
         )?;
-        check((1..=self.sonar_count).contains(&self.sonar_groups), E::SonarGroups)?;
-        check(
+        require((1..=self.sonar_count).contains(&self.sonar_groups), E::SonarGroups)?;
+        require(
             positive(self.cell_m)
                 && (self.robot_radius_m + self.clearance_margin_m.max(0.0)) / self.cell_m
                     <= MAX_INFLATE_CELLS as f32,
             E::CellSize,
         )?;
-        check((1..=1000).contains(&self.rate_hz), E::Rate)?;
-        check(positive(self.max_speed_mps), E::MaxSpeed)?;
-        check(positive(self.max_turn_rate_rps), E::MaxTurnRate)?;
-        check(positive(self.max_accel_mps2), E::MaxAccel)?;
-        check(positive(self.wheel_base_m), E::WheelBase)?;
-        check(positive(self.max_wheel_speed_mps), E::MaxWheelSpeed)?;
-        check(positive(self.goal_tolerance_m), E::GoalTolerance)?;
-        check(positive(self.waypoint_tolerance_m), E::WaypointTolerance)?;
-        check(positive(self.too_close_factor), E::TooCloseFactor)?;
-        check(non_negative(self.wall_offset_factor), E::WallOffsetFactor)?;
-        check(non_negative(self.los_to_obstacle_m), E::LosToObstacle)?;
-        check(non_negative(self.wall_step_m), E::WallStep)?;
-        check(
+        require((1..=1000).contains(&self.rate_hz), E::Rate)?;
+        require(positive(self.max_speed_mps), E::MaxSpeed)?;
+        require(positive(self.max_turn_rate_rps), E::MaxTurnRate)?;
+        require(positive(self.max_accel_mps2), E::MaxAccel)?;
+        require(positive(self.wheel_base_m), E::WheelBase)?;
+        require(positive(self.max_wheel_speed_mps), E::MaxWheelSpeed)?;
+        require(positive(self.goal_tolerance_m), E::GoalTolerance)?;
+        require(positive(self.waypoint_tolerance_m), E::WaypointTolerance)?;
+        require(positive(self.too_close_factor), E::TooCloseFactor)?;
+        require(non_negative(self.wall_offset_factor), E::WallOffsetFactor)?;
+        require(non_negative(self.los_to_obstacle_m), E::LosToObstacle)?;
+        require(non_negative(self.wall_step_m), E::WallStep)?;
+        require(
             positive(self.wall_half_angle_rad) && self.wall_half_angle_rad <= PI,
             E::WallHalfAngle,
         )?;
-        check(positive(self.sharp_turn_rad) && self.sharp_turn_rad < PI, E::SharpTurn)?;
-        check(positive(self.loop_lambda_m), E::LoopLambda)?;
-        check(non_negative(self.clearance_margin_m), E::ClearanceMargin)?;
+        require(positive(self.sharp_turn_rad) && self.sharp_turn_rad < PI, E::SharpTurn)?;
+        require(positive(self.loop_lambda_m), E::LoopLambda)?;
+        require(non_negative(self.clearance_margin_m), E::ClearanceMargin)?;
         self.solver.validate().map_err(E::Solver)?;
-        check(self.max_sweeps_per_cycle >= 1, E::MaxSweepsPerCycle)?;
-        check(self.max_sweeps_per_plan >= self.max_sweeps_per_cycle, E::MaxSweepsPerPlan)?;
+        require(self.max_sweeps_per_cycle >= 1, E::MaxSweepsPerCycle)?;
+        require(self.max_sweeps_per_plan >= self.max_sweeps_per_cycle, E::MaxSweepsPerPlan)?;
         self.trace.validate().map_err(E::Trace)?;
-        check(positive(self.lookahead_m), E::Lookahead)?;
-        check(positive(self.turn_in_place_rad) && self.turn_in_place_rad <= PI, E::TurnInPlace)?;
-        check(positive(self.slow_clearance_m), E::SlowClearance)?;
-        check(positive(self.min_segment_m), E::MinSegment)?;
-        check(positive(self.path_spacing_m), E::PathSpacing)?;
-        check(positive(self.corridor_half_width_m), E::CorridorHalfWidth)?;
-        check(self.no_progress_plans >= 1, E::NoProgressPlans)?;
-        check(self.give_up_plans >= self.no_progress_plans, E::GiveUpPlans)?;
-        check(self.max_plans >= 1, E::MaxPlans)?;
-        check(positive(self.progress_m), E::Progress)?;
-        check(positive(self.visit_cell_m), E::VisitCell)?;
-        check(non_negative(self.visit_penalty_m), E::VisitPenalty)?;
-        check(non_negative(self.dead_end_radius_m), E::DeadEndRadius)?;
-        check(self.max_follow_cycles >= 1, E::MaxFollowCycles)?;
+        require(positive(self.lookahead_m), E::Lookahead)?;
+        require(positive(self.turn_in_place_rad) && self.turn_in_place_rad <= PI, E::TurnInPlace)?;
+        require(positive(self.slow_clearance_m), E::SlowClearance)?;
+        require(positive(self.min_segment_m), E::MinSegment)?;
+        require(positive(self.path_spacing_m), E::PathSpacing)?;
+        require(positive(self.corridor_half_width_m), E::CorridorHalfWidth)?;
+        require(self.no_progress_plans >= 1, E::NoProgressPlans)?;
+        require(self.give_up_plans >= self.no_progress_plans, E::GiveUpPlans)?;
+        require(self.max_plans >= 1, E::MaxPlans)?;
+        require(positive(self.progress_m), E::Progress)?;
+        require(positive(self.visit_cell_m), E::VisitCell)?;
+        require(non_negative(self.visit_penalty_m), E::VisitPenalty)?;
+        require(non_negative(self.dead_end_radius_m), E::DeadEndRadius)?;
+        require(self.max_follow_cycles >= 1, E::MaxFollowCycles)?;
         Ok(())
     }
 

@@ -9,6 +9,7 @@
 
 use crate::geometry::{Vec2, distance, norm};
 use crate::grid::{CellKind, LocalGrid};
+use crate::validate::{positive, require};
 
 /// Most times a blocked step is halved before the tracer tries sliding along the wall.
 pub const MAX_STEP_HALVINGS: usize = 3;
@@ -43,24 +44,17 @@ impl TraceConfig {
     pub const DEFAULT: Self =
         Self { step_m: 0.05, max_steps: 400, min_gradient: 1e-4, arrive_m: 0.1 };
 
-    /// Checks every field; the error names the first bad one.
+    /// Checks every field, in declaration order; the error names the first bad one.
     ///
     /// # Errors
     /// [`TraceError::BadStep`], [`TraceError::BadMaxSteps`], [`TraceError::BadMinGradient`]
     /// or [`TraceError::BadArrive`] for a value that is not finite and above zero.
     pub fn validate(&self) -> Result<(), TraceError> {
-        if !(self.step_m.is_finite() && self.step_m > 0.0) {
-            return Err(TraceError::BadStep);
-        }
-        if self.max_steps == 0 {
-            return Err(TraceError::BadMaxSteps);
-        }
-        if !(self.min_gradient.is_finite() && self.min_gradient > 0.0) {
-            return Err(TraceError::BadMinGradient);
-        }
-        if !(self.arrive_m.is_finite() && self.arrive_m > 0.0) {
-            return Err(TraceError::BadArrive);
-        }
+        use TraceError as E;
+        require(positive(self.step_m), E::BadStep)?;
+        require(self.max_steps >= 1, E::BadMaxSteps)?;
+        require(positive(self.min_gradient), E::BadMinGradient)?;
+        require(positive(self.arrive_m), E::BadArrive)?;
         Ok(())
     }
 }

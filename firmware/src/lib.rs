@@ -39,5 +39,6 @@ pub mod sensing;
 pub mod solver;
 #[cfg(test)]
 mod testkit;
+pub mod validate;
 
 pub use geometry::{Pose, Vec2};

@@ -51,6 +51,7 @@ use core::ops::Range;
 use embedded_hal::i2c::{self, Error as _, I2c};
 
 use crate::config::MAX_SONARS;
+use crate::validate::{positive, require};
 
 /// Longest time one ranging can take on an SRF08, in microseconds; collect no sooner.
 pub const MAX_RANGING_TIME_US: u32 = 65_000;
@@ -180,7 +181,8 @@ impl fmt::Display for SonarConfigError {
 impl core::error::Error for SonarConfigError {}
 
 impl SonarConfig {
-    /// Checks every field for a ring of `count` transducers, naming the first bad one.
+    /// Checks the ring size `count`, then every field in declaration order; the error names
+    /// the first bad one.
     ///
     /// # Errors
     ///
@@ -188,21 +190,14 @@ impl SonarConfig {
     /// [`SonarConfigError::MaxRange`], [`SonarConfigError::MaxGain`] or
     /// [`SonarConfigError::Groups`] for that field (see each variant).
     pub fn validate(&self, count: usize) -> Result<(), SonarConfigError> {
-        if count == 0 || count > MAX_SONARS {
-            return Err(SonarConfigError::Count);
-        }
-        if !(self.max_range_m.is_finite()
-            && self.max_range_m > 0.0
-            && self.max_range_m <= MAX_CONFIGURABLE_RANGE_M)
-        {
-            return Err(SonarConfigError::MaxRange);
-        }
-        if self.max_gain > register::MAX_GAIN_VALUE {
-            return Err(SonarConfigError::MaxGain);
-        }
-        if !groups_separate_neighbours(count, self.groups) {
-            return Err(SonarConfigError::Groups);
-        }
+        use SonarConfigError as E;
+        require((1..=MAX_SONARS).contains(&count), E::Count)?;
+        require(
+            positive(self.max_range_m) && self.max_range_m <= MAX_CONFIGURABLE_RANGE_M,
+            E::MaxRange,
+        )?;
+        require(self.max_gain <= register::MAX_GAIN_VALUE, E::MaxGain)?;
+        require(groups_separate_neighbours(count, self.groups), E::Groups)?;
         Ok(())
     }
 
