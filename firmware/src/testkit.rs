@@ -47,6 +47,13 @@ pub(crate) fn open_room() -> Vec<Seg> {
     boxed(Vec2::new(-20.0, -20.0), Vec2::new(20.0, 20.0))
 }
 
+/// An open room with a 0.4 m post 1.2 m ahead of the origin (+x): a detour, not a wall.
+pub(crate) fn post_ahead() -> Vec<Seg> {
+    let mut world = open_room();
+    world.extend(boxed(Vec2::new(1.2, -0.2), Vec2::new(1.6, 0.2)));
+    world
+}
+
 /// Distance from `p` to the wall `s`.
 pub(crate) fn seg_distance(p: Vec2, s: &Seg) -> f32 {
     point_segment_distance(p, s.0, s.1)

@@ -123,3 +123,37 @@ where
         Ok(self.motors.stop()?)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::drivers::motor::{DiffDriveErrorKind, MotorError};
+    use core::error::Error as _;
+    use embedded_hal::{digital, pwm};
+
+    /// A channel whose PWM always fails.
+    struct Broken;
+    impl MotorChannel for Broken {
+        type Error = MotorError<pwm::ErrorKind, digital::ErrorKind, digital::ErrorKind>;
+        fn set_speed(&mut self, _: f32) -> Result<(), Self::Error> {
+            Err(MotorError::Pwm(pwm::ErrorKind::Other))
+        }
+        fn brake(&mut self) -> Result<(), Self::Error> {
+            Err(MotorError::In1(digital::ErrorKind::Other))
+        }
+        fn coast(&mut self) -> Result<(), Self::Error> {
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn a_motor_fault_keeps_the_wheel_and_the_part_that_failed() {
+        let mut drive = MotorDrive::new(DiffDriveMotors::new(Broken, Broken), 0.5);
+        let kind = MotorErrorKind::Pwm(pwm::ErrorKind::Other);
+        let e = drive.set_wheel_speeds(0.25, 0.25);
+        assert_eq!(e, Err(Error::Drive(DiffDriveErrorKind::Left(kind))));
+        assert!(e.is_err_and(|e| e.source().and_then(|s| s.source()).is_some()));
+        let stop = MotorErrorKind::In1(digital::ErrorKind::Other);
+        assert_eq!(drive.stop(), Err(Error::Drive(DiffDriveErrorKind::Left(stop))));
+    }
+}

@@ -258,3 +258,27 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use crate::config::Config;
+    use crate::control::ControlLoop;
+    use crate::geometry::Vec2;
+
+    #[test]
+    fn wheel_speeds_scale_down_together_and_ramp() {
+        let cfg = Config::default();
+        let lp = ControlLoop::<16, 16>::new(cfg, Vec2::new(2.0, 0.0)).unwrap();
+        // Full speed while turning would overdrive the outer wheel: both scale down.
+        let half = 0.5 * 1.0 * cfg.wheel_base_m;
+        let (l, r) = lp.wheel_speeds(cfg.max_speed_mps, 1.0);
+        assert!((r - cfg.max_wheel_speed_mps).abs() < 1e-6, "{r}");
+        let ratio = (cfg.max_speed_mps - half) / (cfg.max_speed_mps + half);
+        assert!((l / r - ratio).abs() < 1e-6, "the turn keeps its shape: {l} {r}");
+        // From standstill, one period moves each wheel by at most max_accel · dt.
+        let (l, r) = lp.limit((0.5, -0.5), cfg.period_s());
+        let step = cfg.max_accel_mps2 * cfg.period_s();
+        assert!((l - step).abs() < 1e-6 && (r + step).abs() < 1e-6, "{l} {r}");
+        assert_eq!(lp.limit((f32::NAN, 0.0), cfg.period_s()), (0.0, 0.0));
+    }
+}

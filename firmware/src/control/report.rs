@@ -211,3 +211,51 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         );
     }
 }
+
+#[cfg(test)]
+mod tests {
+    extern crate std;
+    use super::*;
+    use crate::config::Config;
+    use crate::geometry::Pose;
+    use crate::testkit::{World, hardware, room};
+    use std::vec::Vec;
+
+    #[test]
+    fn a_cycle_reports_its_most_telling_event() {
+        let mut r = StepReport::new(1, Status::Running, false);
+        r.note(Event::SegmentDone);
+        r.note(Event::PlanStarted(PlanCase::Goal));
+        r.note(Event::WaypointPassed);
+        assert_eq!(r.event, Event::PlanStarted(PlanCase::Goal));
+        r.note(Event::Reached);
+        r.note(Event::TooClose);
+        assert_eq!(r.event, Event::Reached);
+    }
+
+    #[test]
+    fn profiler_sees_every_phase_in_order() {
+        struct Log(Vec<Phase>);
+        impl Profiler for Log {
+            fn enter(&mut self, p: Phase) {
+                self.0.push(p);
+            }
+        }
+        let cfg = Config::default();
+        let world = World::new(cfg, room(8.0, 8.0), Pose::new(1.0, 1.0, 0.0));
+        let mut lp = ControlLoop::<64, 64>::new(cfg, Vec2::new(6.0, 6.0)).unwrap();
+        let mut hw = hardware(&world);
+        let mut log = Log(Vec::new());
+        for i in 0..200u64 {
+            lp.step_profiled(i * cfg.period_us(), &mut hw, &mut log).unwrap();
+            world.borrow_mut().advance(cfg.period_s());
+        }
+        for p in [Phase::Sense, Phase::Solve, Phase::Trace, Phase::Follow, Phase::Idle] {
+            assert!(log.0.contains(&p), "{p:?} never entered");
+        }
+        assert_eq!(log.0.first(), Some(&Phase::Sense));
+        assert_eq!(log.0.last(), Some(&Phase::Idle));
+        assert_eq!(lp.stats().cycles, 200);
+        assert!(lp.stats().max_cycle_sweeps <= cfg.max_sweeps_per_cycle);
+    }
+}

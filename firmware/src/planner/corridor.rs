@@ -120,7 +120,33 @@ pub fn corridor_target<const W: usize, const H: usize>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::testkit::Grid;
+    use crate::geometry::Pose;
+    use crate::testkit::{Grid, open_room, prepared};
+
+    #[test]
+    fn a_corridor_leg_is_planned_to_its_far_end() {
+        let mut at = prepared(&open_room(), Pose::new(0.0, 0.0, 0.0));
+        let leg = Leg { from: Vec2::new(-1.0, 0.0), to: Vec2::new(2.0, 0.0) };
+        let input = PlanInput {
+            scan: &at.scan,
+            cfg: &at.cfg,
+            start: Vec2::zeros(),
+            aim: leg.to,
+            aim_tolerance_m: at.cfg.waypoint_tolerance_m,
+            extra_inflation_m: 0.0,
+        };
+        let mut p = Planner::new();
+        // Off the corridor: nothing decided, nothing counted.
+        let off = PlanInput { start: Vec2::new(0.0, 1.0), ..input };
+        assert_eq!(p.decide_corridor(&mut at.grid, &mut at.masks, &off, leg), None);
+        assert_eq!(p.plans(), 0);
+        let Some(Decision::Plan(c)) = p.decide_corridor(&mut at.grid, &mut at.masks, &input, leg)
+        else {
+            panic!("no corridor plan");
+        };
+        assert_eq!((c.case, c.target), (PlanCase::Corridor, leg.to));
+        assert_eq!(p.plans(), 1);
+    }
 
     #[test]
     fn corridor_is_the_whole_domain() {

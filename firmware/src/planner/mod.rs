@@ -325,7 +325,7 @@ impl Planner {
 mod tests {
     use super::*;
     use crate::geometry::Pose;
-    use crate::testkit::{boxed, decide, open_room, plan};
+    use crate::testkit::{decide, open_room, plan, post_ahead};
 
     #[test]
     fn goal_in_the_sensed_free_region_is_the_target() {
@@ -341,8 +341,7 @@ mod tests {
 
     #[test]
     fn a_post_in_the_way_is_a_detour_not_a_wall() {
-        let mut world = open_room();
-        world.extend(boxed(Vec2::new(1.2, -0.2), Vec2::new(1.6, 0.2)));
+        let world = post_ahead();
         let goal = Vec2::new(8.0, 0.0);
         let mut p = Planner::new();
         let (d, at) = decide(&mut p, &world, Pose::new(0.0, 0.0, 0.0), goal);

@@ -313,7 +313,7 @@ mod tests {
     use super::*;
     use crate::geometry::Pose;
     use crate::planner::PlanCase;
-    use crate::testkit::{boxed, decide, open_room, plan, prepared};
+    use crate::testkit::{Prepared, boxed, decide, open_room, plan, post_ahead, prepared};
 
     #[test]
     fn unreachable_is_reached_in_bounded_plans_when_boxed_in() {
@@ -358,34 +358,34 @@ mod tests {
         assert_eq!(verdict, Some(cfg.give_up_plans));
     }
 
+    /// Behind the post, 8 m ahead: the grid and a fresh planner's first choice, a detour.
+    const BEHIND_POST: Vec2 = Vec2::new(8.0, 0.0);
+
+    fn first_detour() -> (Prepared, Planner, Choice) {
+        let at = prepared(&post_ahead(), Pose::new(0.0, 0.0, 0.0));
+        let mut p = Planner::new();
+        let first = plan(at.decide(&mut p, Vec2::zeros(), BEHIND_POST));
+        assert_eq!(first.case, PlanCase::Detour);
+        (at, p, first)
+    }
+
     #[test]
     fn visited_penalty_moves_detours_elsewhere() {
-        let mut world = open_room();
-        world.extend(boxed(Vec2::new(1.2, -0.2), Vec2::new(1.6, 0.2)));
-        let goal = Vec2::new(8.0, 0.0);
-        let at = prepared(&world, Pose::new(0.0, 0.0, 0.0));
-        let mut p = Planner::new();
-        let first = plan(at.decide(&mut p, Vec2::zeros(), goal));
+        let (at, mut p, first) = first_detour();
         for _ in 0..3 {
             p.penalise(first.target, &at.cfg);
         }
-        let second = plan(at.decide(&mut p, Vec2::zeros(), goal));
+        let second = plan(at.decide(&mut p, Vec2::zeros(), BEHIND_POST));
         assert!(distance(first.target, second.target) > at.cfg.visit_cell_m * 0.5);
     }
 
     #[test]
     fn dead_ends_steer_detours_away() {
-        let mut world = open_room();
-        world.extend(boxed(Vec2::new(1.2, -0.2), Vec2::new(1.6, 0.2)));
-        let goal = Vec2::new(8.0, 0.0);
-        let at = prepared(&world, Pose::new(0.0, 0.0, 0.0));
-        let mut p = Planner::new();
-        let first = plan(at.decide(&mut p, Vec2::zeros(), goal));
-        assert_eq!(first.case, PlanCase::Detour);
+        let (at, _, first) = first_detour();
         // Something walled the way there before: the next detour goes elsewhere.
         let mut q = Planner::new();
         q.note_dead_end(first.target);
-        let second = plan(at.decide(&mut q, Vec2::zeros(), goal));
+        let second = plan(at.decide(&mut q, Vec2::zeros(), BEHIND_POST));
         assert!(distance(second.target, first.target) > at.cfg.dead_end_radius_m, "{second:?}");
         assert_eq!(q.dead_ends.len(), 1);
     }

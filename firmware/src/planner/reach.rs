@@ -373,35 +373,36 @@ fn flood<const H: usize>(free: &[u64; H], out: &mut [u64; H], seed: Cell) {
         *r = spread(1u64 << (seed.col() % 64), word(free, seed.row()));
     }
     for _ in 0..MAX_FILL_PASSES {
-        let mut changed = false;
-        for row in 1..H {
-            let below = word(out, row - 1);
-            let f = word(free, row);
-            let old = word(out, row);
-            let new = spread(old | (below & f), f);
-            if new != old {
-                changed = true;
-                if let Some(r) = out.get_mut(row) {
-                    *r = new;
-                }
-            }
-        }
-        for row in (0..H.saturating_sub(1)).rev() {
-            let above = word(out, row + 1);
-            let f = word(free, row);
-            let old = word(out, row);
-            let new = spread(old | (above & f), f);
-            if new != old {
-                changed = true;
-                if let Some(r) = out.get_mut(row) {
-                    *r = new;
-                }
-            }
-        }
-        if !changed {
+        let up = fill_pass(free, out, 1..H, |row| row - 1);
+        let down = fill_pass(free, out, (0..H.saturating_sub(1)).rev(), |row| row + 1);
+        if !(up || down) {
             break;
         }
     }
+}
+
+/// One pass of [`flood`] over `rows` in order, each row growing from the row `from(row)`
+/// (the one just done) into its free cells; whether anything changed.
+fn fill_pass<const H: usize>(
+    free: &[u64; H],
+    out: &mut [u64; H],
+    rows: impl Iterator<Item = usize>,
+    from: impl Fn(usize) -> usize,
+) -> bool {
+    let mut changed = false;
+    for row in rows {
+        let done = word(out, from(row));
+        let f = word(free, row);
+        let old = word(out, row);
+        let new = spread(old | (done & f), f);
+        if new != old {
+            changed = true;
+            if let Some(r) = out.get_mut(row) {
+                *r = new;
+            }
+        }
+    }
+    changed
 }
 
 /// Grows the set bits of `m` by one cell in all eight directions (nothing from outside).
