@@ -295,6 +295,22 @@ impl World {
     }
 }
 
+/// A loop for `cfg` toward `goal`, and a `w` × `h` room with the robot standing at `start`.
+pub(crate) fn in_room(
+    cfg: Config,
+    (w, h): (f32, f32),
+    start: Pose,
+    goal: Vec2,
+) -> (ControlLoop, RefCell<World>) {
+    (ControlLoop::new(cfg, goal).unwrap(), World::new(cfg, room(w, h), start))
+}
+
+/// A loop for `cfg` toward the paper's goal, and the paper's world with the robot at its
+/// start.
+pub(crate) fn in_paper_world(cfg: Config) -> (ControlLoop, RefCell<World>) {
+    (ControlLoop::new(cfg, PAPER_GOAL).unwrap(), World::paper(cfg))
+}
+
 /// The devices of `world`, for [`ControlLoop::step`].
 pub(crate) fn hardware(world: &RefCell<World>) -> TestHardware<'_> {
     Hardware { ranger: Sonar(world), drive: Wheels(world), pose: Odometry(world) }

@@ -246,7 +246,7 @@ mod tests {
     use super::*;
     use crate::control::Status;
     use crate::geometry::Vec2;
-    use crate::testkit::{World, hardware, room, run};
+    use crate::testkit::{hardware, in_room, run};
 
     #[test]
     fn the_budget_is_never_overdrawn() {
@@ -261,8 +261,8 @@ mod tests {
     #[test]
     fn overrun_is_counted_and_schedule_reanchored() {
         let cfg = Config::default();
-        let world = World::new(cfg, room(10.0, 10.0), Pose::new(1.0, 1.0, 0.0));
-        let mut lp = ControlLoop::<64, 64>::new(cfg, Vec2::new(8.0, 7.0)).unwrap();
+        let (mut lp, world) =
+            in_room(cfg, (10.0, 10.0), Pose::new(1.0, 1.0, 0.0), Vec2::new(8.0, 7.0));
         let mut hw = hardware(&world);
         let p = cfg.period_us();
         assert!(!lp.step(0, &mut hw).unwrap().overrun);
@@ -277,8 +277,8 @@ mod tests {
     #[test]
     fn no_cycle_exceeds_its_sweep_budget_with_a_small_budget() {
         let cfg = Config { max_sweeps_per_cycle: 7, ..Config::default() };
-        let world = World::new(cfg, room(8.0, 8.0), Pose::new(1.0, 1.0, 0.0));
-        let mut lp = ControlLoop::<64, 64>::new(cfg, Vec2::new(6.0, 6.0)).unwrap();
+        let (mut lp, world) =
+            in_room(cfg, (8.0, 8.0), Pose::new(1.0, 1.0, 0.0), Vec2::new(6.0, 6.0));
         let r = run(&mut lp, &world, 0, 3000);
         assert!(r.max_sweeps <= 7);
         assert_eq!(r.collisions, 0);

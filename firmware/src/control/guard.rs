@@ -173,7 +173,7 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
 mod tests {
     use super::*;
     extern crate std;
-    use crate::testkit::{Seg, World, boxed, hardware, room, scan_of, seg_distance};
+    use crate::testkit::{Seg, boxed, hardware, in_room, scan_of, seg_distance};
 
     #[test]
     fn threat_follows_the_path_to_be_driven() {
@@ -198,8 +198,8 @@ mod tests {
     fn too_close_stop_fires_below_1_5_delta() {
         // Drive straight at a wall the plan does not know about: appear it after planning.
         let cfg = Config::default();
-        let world = World::new(cfg, room(10.0, 10.0), Pose::new(1.0, 5.0, 0.0));
-        let mut lp = ControlLoop::<64, 64>::new(cfg, Vec2::new(8.0, 5.0)).unwrap();
+        let (mut lp, world) =
+            in_room(cfg, (10.0, 10.0), Pose::new(1.0, 5.0, 0.0), Vec2::new(8.0, 5.0));
         let period = cfg.period_us();
         let mut hw = hardware(&world);
         let mut fired = false;

@@ -502,7 +502,7 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
 mod tests {
     extern crate std;
     use super::*;
-    use crate::testkit::{PAPER_GOAL, PAPER_START, World, hardware, room, run};
+    use crate::testkit::{PAPER_START, hardware, in_paper_world, in_room, run};
 
     #[test]
     fn new_is_an_empty_loop_reset() {
@@ -521,8 +521,8 @@ mod tests {
     #[test]
     fn reaches_a_goal_in_open_space_within_the_sweep_budget() {
         let cfg = Config::default();
-        let world = World::new(cfg, room(10.0, 10.0), Pose::new(1.0, 1.0, 0.0));
-        let mut lp = ControlLoop::<64, 64>::new(cfg, Vec2::new(8.0, 7.0)).unwrap();
+        let (mut lp, world) =
+            in_room(cfg, (10.0, 10.0), Pose::new(1.0, 1.0, 0.0), Vec2::new(8.0, 7.0));
         let r = run(&mut lp, &world, 0, 3000);
         assert_eq!(r.status, Status::Reached);
         assert!(r.max_sweeps <= cfg.max_sweeps_per_cycle);
@@ -538,8 +538,7 @@ mod tests {
     fn goes_around_the_paper_obstacle_without_collision() {
         // The paper's Section III layout: a 6 m × 0.5 m bar between start and goal.
         let cfg = Config::default();
-        let world = World::paper(cfg);
-        let mut lp = ControlLoop::<64, 64>::new(cfg, PAPER_GOAL).unwrap();
+        let (mut lp, world) = in_paper_world(cfg);
         let r = run(&mut lp, &world, 0, 6000);
         assert_eq!(r.status, Status::Reached, "cases {:?}", r.cases);
         assert_eq!(r.collisions, 0, "min clearance {}", r.min_clearance);
@@ -550,8 +549,7 @@ mod tests {
     #[test]
     fn second_attempt_is_not_longer() {
         let cfg = Config::default();
-        let world = World::paper(cfg);
-        let mut lp = ControlLoop::<64, 64>::new(cfg, PAPER_GOAL).unwrap();
+        let (mut lp, world) = in_paper_world(cfg);
         let first = run(&mut lp, &world, 0, 6000);
         assert_eq!(first.status, Status::Reached);
         lp.begin_attempt(1).unwrap();
@@ -573,8 +571,8 @@ mod tests {
     #[test]
     fn boxed_in_ends_unreachable() {
         let cfg = Config::default();
-        let world = World::new(cfg, room(2.0, 2.0), Pose::new(1.0, 1.0, 0.0));
-        let mut lp = ControlLoop::<64, 64>::new(cfg, Vec2::new(6.0, 1.0)).unwrap();
+        let (mut lp, world) =
+            in_room(cfg, (2.0, 2.0), Pose::new(1.0, 1.0, 0.0), Vec2::new(6.0, 1.0));
         let r = run(&mut lp, &world, 0, 6000);
         assert_eq!(r.status, Status::Unreachable);
         assert_eq!(r.collisions, 0);
@@ -583,9 +581,9 @@ mod tests {
     #[test]
     fn drive_fault_is_an_error_and_a_fault_status() {
         let cfg = Config::default();
-        let world = World::new(cfg, room(8.0, 8.0), Pose::new(1.0, 1.0, 0.0));
+        let (mut lp, world) =
+            in_room(cfg, (8.0, 8.0), Pose::new(1.0, 1.0, 0.0), Vec2::new(6.0, 6.0));
         world.borrow_mut().fail_drive = true;
-        let mut lp = ControlLoop::<64, 64>::new(cfg, Vec2::new(6.0, 6.0)).unwrap();
         let mut hw = hardware(&world);
         assert!(matches!(lp.step(0, &mut hw), Err(Error::Drive(_))));
         assert_eq!(lp.status(), Status::Fault);

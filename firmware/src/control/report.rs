@@ -218,7 +218,7 @@ mod tests {
     use super::*;
     use crate::config::Config;
     use crate::geometry::Pose;
-    use crate::testkit::{World, hardware, room};
+    use crate::testkit::{hardware, in_room};
     use std::vec::Vec;
 
     #[test]
@@ -242,8 +242,8 @@ mod tests {
             }
         }
         let cfg = Config::default();
-        let world = World::new(cfg, room(8.0, 8.0), Pose::new(1.0, 1.0, 0.0));
-        let mut lp = ControlLoop::<64, 64>::new(cfg, Vec2::new(6.0, 6.0)).unwrap();
+        let (mut lp, world) =
+            in_room(cfg, (8.0, 8.0), Pose::new(1.0, 1.0, 0.0), Vec2::new(6.0, 6.0));
         let mut hw = hardware(&world);
         let mut log = Log(Vec::new());
         for i in 0..200u64 {
