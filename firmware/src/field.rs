@@ -401,11 +401,6 @@ mod tests {
     extern crate std;
     use proptest::prelude::*;
 
-    /// ∇V at `p` (the gradient half of [`sample`]).
-    fn gradient<const W: usize, const H: usize>(g: &LocalGrid<W, H>, p: Vec2) -> Option<Vec2> {
-        sample(g, p).map(|(_, grad)| grad)
-    }
-
     fn wall_problem<const W: usize, const H: usize>() -> LocalGrid<W, H> {
         let mut g = LocalGrid::<W, H>::new(0.1).unwrap();
         for row in 0..H {
@@ -442,6 +437,11 @@ mod tests {
         line.points
             .windows(2)
             .all(|w| (0..=20).all(|i| open(w[0] + (w[1] - w[0]) * (i as f32 / 20.0))))
+    }
+
+    /// ∇V at `p` (the gradient half of [`sample`]).
+    fn gradient<const W: usize, const H: usize>(g: &LocalGrid<W, H>, p: Vec2) -> Option<Vec2> {
+        sample(g, p).map(|(_, grad)| grad)
     }
 
     #[test]

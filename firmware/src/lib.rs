@@ -9,6 +9,12 @@
 //! ([`improve`], §2.3). [`control`] runs that loop at a fixed rate against the
 //! `embedded-hal` [`drivers`].
 //!
+//! The planner and the control loop are each split by concern, one file per part of the
+//! method: `planner/{reach, sight, squeeze, wall, progress, corridor}` beside the decision in
+//! `planner/mod.rs`, and `control/{devices, budget, guard, plan, follow, report}` beside the
+//! loop in `control/mod.rs`. Shared pieces sit below them all: [`geometry`], [`config`] (with
+//! its checks in the one shape of [`validate`]) and [`error`].
+//!
 //! The crate is `no_std` and allocation-free: every buffer is sized at compile time (const
 //! generics, `heapless`), every loop in a control cycle has a named bound, and nothing in it
 //! can panic — fallible things return `Result`, and a faulty sensor reading is a value.

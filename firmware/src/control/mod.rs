@@ -4,26 +4,26 @@
 //! all the others. The loop talks to the robot only through three small traits —
 //! [`Ranger`] (the sonar ring), [`Drive`] (the wheels) and [`PoseSource`] (odometry or
 //! localisation; the simulator gives the true pose) — gathered in a [`Hardware`]
-//! ([`devices`]).
+//! (`devices.rs`).
 //!
 //! # One cycle
 //!
 //! Time is an argument: the caller calls [`ControlLoop::step`] once per period with its own
 //! clock. Each step, in this order:
 //!
-//! 1. **Schedule** ([`budget`]): the deadline is the previous one + period; a call more than
+//! 1. **Schedule** (`budget.rs`): the deadline is the previous one + period; a call more than
 //!    half a period late is an overrun, counted and re-anchored, never made up by a burst.
 //! 2. **Sense** ([`Phase::Sense`], paper Step 1): collect the firing group fired last cycle
 //!    (an SRF08 needs up to 65 ms, so one group per 100 ms cycle) into the scan — each
 //!    reading with the pose it was fired from — and into the planner's memory of what was
 //!    seen, fire the next group, and record the path (Eq. 4).
-//! 3. **Guard** ([`guard`], Step 3's note): the too-close stop.
-//! 4. **Plan, solve, trace within the budget** ([`budget`], [`plan`]): at the start of a plan
+//! 3. **Guard** (`guard.rs`, Step 3's note): the too-close stop.
+//! 4. **Plan, solve, trace within the budget** (`budget.rs`, `plan.rs`): at the start of a plan
 //!    the scan is rasterised and q_p chosen ([`crate::planner`], Steps 1–4); then SOR sweeps
 //!    of Eq. 3 ([`Phase::Solve`]); once converged (or after `max_sweeps_per_plan`) the
 //!    streamline q_s → q_p ([`Phase::Trace`]). A plan spans cycles; a cycle never spends
 //!    more than `max_sweeps_per_cycle` sweeps.
-//! 5. **Drive** ([`follow`], [`Phase::Follow`]): pure pursuit on the streamline, or a turn in
+//! 5. **Drive** (`follow.rs`, [`Phase::Follow`]): pure pursuit on the streamline, or a turn in
 //!    place, within the speed, turn-rate and wheel-acceleration limits.
 //!
 //! The robot stands (decelerating) while a plan is set up and solved, and follows the

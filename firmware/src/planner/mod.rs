@@ -10,31 +10,31 @@
 //! # One plan, top to bottom
 //!
 //! [`Planner::prepare`] draws the scan into the grid and builds the [`Masks`] of what the
-//! robot can reach ([`reach`]); [`Planner::decide`] then reads, from one [`PlanInput`], which
+//! robot can reach (`reach.rs`); [`Planner::decide`] then reads, from one [`PlanInput`], which
 //! case applies and where q_p goes. The cases, tried in this order ([`PlanCase`]), each in its
 //! own file:
 //!
 //! - **Goal (Step 3, last segment)**: the goal (or the current regional goal q_r) lies in a
 //!   reachable cell: q_p = the goal. After that segment comes Step 5. (Here.)
 //! - **Line of sight (Step 3)**: q_p on the line of sight where it leaves the reachable region
-//!   into unknown space (Γ''), or before a far obstacle ([`sight`]).
+//!   into unknown space (Γ''), or before a far obstacle (`sight.rs`).
 //! - **Squeeze (Step 3, a passage too tight to trust)**: q_p the reachable cell nearest the
-//!   passage, or a turn in place to look again ([`squeeze`]).
+//!   passage, or a turn in place to look again (`squeeze.rs`).
 //! - **Wall (Step 4)**: the line of sight hits a sensed obstacle and every goal-side
 //!   transducer has S_k = 1: the α/β rule, q_p 2δ beyond an end of the wall, wall following
-//!   ([`wall`]).
+//!   (`wall.rs`).
 //! - **Detour (Step 3, blocked line of sight)**: q_p = the band cell nearest the point ε
 //!   along the line of sight (the projection of §2.1 onto the reachable Γ''). (Here.)
 //! - **Corridor (§2.3 case 4)**: in an improved attempt, on a known-free corridor from the
-//!   stored path, Ω_s is that corridor and q_p its far end ([`corridor`]).
+//!   stored path, Ω_s is that corridor and q_p its far end (`corridor.rs`).
 //!
 //! Every candidate q_p pays the visit and dead-end penalties, and each plan is counted
-//! against the give-up bounds, so an attempt always ends ([`progress`]).
+//! against the give-up bounds, so an attempt always ends (`progress.rs`).
 //!
 //! # No-panic contract
 //!
 //! No function here panics or allocates. Loops are bounded by W, H,
-//! [`reach::MAX_FILL_PASSES`], [`MAX_RAY_STEPS`], the ring size, [`MAX_VISITED`] and
+//! [`MAX_FILL_PASSES`], [`MAX_RAY_STEPS`], the ring size, [`MAX_VISITED`] and
 //! [`MAX_DEAD_ENDS`]. The row masks hold one `u64` per grid row, so the planner needs W ≤ 64
 //! (checked at compile time).
 #![allow(clippy::doc_markdown)]
@@ -149,9 +149,9 @@ enum Pick {
 /// The planner's state across plans of one attempt (Steps 2–4 and the progress watch).
 #[derive(Clone, Debug)]
 pub struct Planner {
-    /// The wall end kept (the Step 4 note, [`wall`]).
+    /// The wall end kept (the Step 4 note, `wall.rs`).
     wall_side: Option<Side>,
-    /// Coarse cells driven through ([`progress`]).
+    /// Coarse cells driven through (`progress.rs`).
     visited: Visited,
     /// Plans made in this attempt.
     plans: u32,
@@ -167,7 +167,7 @@ pub struct Planner {
     enclosed: u32,
     /// Where Step 4 met a wall across the way, oldest first.
     dead_ends: heapless::Deque<Vec2, MAX_DEAD_ENDS>,
-    /// Where the robot last turned in place to look again ([`squeeze`]).
+    /// Where the robot last turned in place to look again (`squeeze.rs`).
     looked_at: Option<Vec2>,
     /// Looks taken at `looked_at`.
     looks: u8,
@@ -286,7 +286,7 @@ impl Planner {
     }
 
     /// The cell of `set` at least `min_segment_m` from q_s that minimises distance to
-    /// `toward` plus the penalties ([`progress`]); with `side = Some((s, u))` cells off side
+    /// `toward` plus the penalties (`progress.rs`); with `side = Some((s, u))` cells off side
     /// `s` of direction `u` from q_s pay one visit penalty more.
     fn best_cell<const W: usize, const H: usize, const N: usize>(
         &self,
