@@ -28,41 +28,41 @@ use crate::error::Error;
 use crate::geometry::{Pose, Vec2, angle_of, distance, norm, polyline_length, within, wrap_angle};
 
 /// Streamline points searched ahead of the last closest one each cycle.
-pub const FOLLOW_WINDOW: usize = 40;
+const FOLLOW_WINDOW: usize = 40;
 
 /// Cycles without getting [`PROGRESS_STEP_M`] nearer the end of the segment before it is
 /// given up.
-pub const STALE_CYCLES: u32 = 30;
+const STALE_CYCLES: u32 = 30;
 
 /// How much nearer the end of the segment counts as getting on, metres.
-pub const PROGRESS_STEP_M: f32 = 0.01;
+const PROGRESS_STEP_M: f32 = 0.01;
 
 /// Most cycles a turn in place (to look again) may take.
-pub const ROTATE_MAX_CYCLES: u32 = 60;
+const ROTATE_MAX_CYCLES: u32 = 60;
 
 /// Heading error at which a turn in place is done, radians.
-pub const ROTATE_DONE_RAD: f32 = 0.05;
+const ROTATE_DONE_RAD: f32 = 0.05;
 
 /// Gain of the turn-rate command on the heading error, 1/s.
-pub const TURN_GAIN: f32 = 2.5;
+const TURN_GAIN: f32 = 2.5;
 
 /// Slowest forward speed the follower commands while not turning in place, m/s.
-pub const CREEP_MPS: f32 = 0.05;
+const CREEP_MPS: f32 = 0.05;
 
 /// Shortest lookahead, near obstacles, as a fraction of `lookahead_m` (the pursuit then cuts
 /// no corner into them).
-pub const MIN_LOOKAHEAD_FRACTION: f32 = 0.4;
+const MIN_LOOKAHEAD_FRACTION: f32 = 0.4;
 
 /// Shortest distance to the lookahead point the curvature is taken over, metres (keeps it
 /// finite right at the point).
-pub const MIN_LOOKAHEAD_M: f32 = 0.05;
+const MIN_LOOKAHEAD_M: f32 = 0.05;
 
 /// Slowest speed near obstacles, as a fraction of `max_speed_mps`.
-pub const MIN_SPEED_FRACTION: f32 = 0.3;
+const MIN_SPEED_FRACTION: f32 = 0.3;
 
 /// Share of `max_accel_mps2` the follower plans to brake with before q_p: v = √(2·a·d) with
 /// a = this × `max_accel_mps2`.
-pub const BRAKE_ACCEL_FRACTION: f32 = 0.5;
+const BRAKE_ACCEL_FRACTION: f32 = 0.5;
 
 /// Follower state for the current segment.
 #[derive(Clone, Copy, Debug, PartialEq)]

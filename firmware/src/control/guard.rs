@@ -33,29 +33,29 @@ use crate::geometry::{Pose, Vec2, distance, point_segment_distance, unit};
 use crate::sensing::Scan;
 
 /// Commanded forward speed above which the robot counts as moving, m/s.
-pub const MOVING_MPS: f32 = 0.02;
+const MOVING_MPS: f32 = 0.02;
 
 /// Echoes from this many sweeps of the ring back count for the stop (older ones may be from
 /// somewhere else).
-pub const FRESH_SWEEPS: u64 = 2;
+const FRESH_SWEEPS: u64 = 2;
 
 /// The body the stop keeps clear: δ plus this share of `clearance_margin_m`.
-pub const BODY_MARGIN_FRACTION: f32 = 0.5;
+const BODY_MARGIN_FRACTION: f32 = 0.5;
 
 /// What the too-close stop watches in one cycle.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Zone {
+pub(super) struct Zone {
     /// Echoes nearer than this to the robot centre count, metres (`too_close_factor` · δ).
-    pub radius_m: f32,
+    radius_m: f32,
     /// The body kept clear, metres.
-    pub body_m: f32,
+    body_m: f32,
     /// Echoes taken before this time do not count, microseconds.
-    pub since_us: u64,
+    since_us: u64,
 }
 
 impl Zone {
     /// The zone of `cfg` at `now_us` for a ring fired in `groups` groups.
-    pub fn of(cfg: &Config, now_us: u64, groups: usize) -> Self {
+    fn of(cfg: &Config, now_us: u64, groups: usize) -> Self {
         Self {
             radius_m: cfg.too_close_factor * cfg.robot_radius_m,
             body_m: cfg.robot_radius_m + BODY_MARGIN_FRACTION * cfg.clearance_margin_m,
@@ -66,7 +66,7 @@ impl Zone {
     /// Whether an echo of `scan` in the zone is in the way of the robot at `pose` about to
     /// drive the path `ahead` (its points in order; those within 2 · `radius_m` count):
     /// straight ahead within `body_m` of the centre, or within `body_m` of that path.
-    pub fn threat<const N: usize>(&self, scan: &Scan<N>, pose: Pose, ahead: &[Vec2]) -> bool {
+    fn threat<const N: usize>(&self, scan: &Scan<N>, pose: Pose, ahead: &[Vec2]) -> bool {
         let (radius_m, body_m) = (self.radius_m, self.body_m);
         let fwd = unit(pose.heading_rad);
         let at = pose.position;

@@ -58,13 +58,6 @@ mod report;
 
 pub use budget::{MAX_TRANSITIONS, SETUP_COST_SWEEPS, TRACE_COST_SWEEPS};
 pub use devices::{Drive, Hardware, MotorDrive, PoseSource, Ranger};
-pub use follow::{
-    BRAKE_ACCEL_FRACTION, CREEP_MPS, FOLLOW_WINDOW, MIN_LOOKAHEAD_FRACTION, MIN_LOOKAHEAD_M,
-    MIN_SPEED_FRACTION, PROGRESS_STEP_M, ROTATE_DONE_RAD, ROTATE_MAX_CYCLES, STALE_CYCLES,
-    TURN_GAIN,
-};
-pub use guard::{BODY_MARGIN_FRACTION, FRESH_SWEEPS, MOVING_MPS, Zone};
-pub use plan::RECENT_PATH_M;
 pub use report::{
     Event, LoopStats, Phase, PlanView, Profiler, STREAMLINE_POINTS, Status, StepReport,
 };

@@ -25,7 +25,7 @@ use crate::sensing::{RasterReport, Scan};
 use crate::solver::Start;
 
 /// Travel behind the robot that does not count as an earlier pass, metres.
-pub const RECENT_PATH_M: f32 = 2.0;
+const RECENT_PATH_M: f32 = 2.0;
 
 /// What the next plan works toward.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -47,9 +47,8 @@ mod squeeze;
 mod wall;
 
 pub use corridor::{Leg, apply_corridor, corridor_target};
-pub use progress::{MAX_DEAD_ENDS, MAX_ENCLOSED_PLANS, MAX_VISITED, STUCK_PENALTY_GAIN, Visited};
+pub use progress::{MAX_DEAD_ENDS, MAX_ENCLOSED_PLANS, MAX_VISITED, Visited};
 pub use reach::{MAX_FILL_PASSES, Masks};
-pub use squeeze::{MAX_LOOKS, look_turn_rad};
 pub use wall::{Side, WallEnds, is_wall, wall_ends};
 
 use crate::config::{Config, MAX_SONARS};
@@ -58,6 +57,7 @@ use crate::grid::{Cell, LocalGrid};
 use crate::sensing::Scan;
 use reach::Set;
 use sight::{Exit, line_of_sight};
+use squeeze::look_turn_rad;
 
 /// Most samples along a line the planner walks (half-cell steps): the line of sight, a
 /// corridor, a sector's echo arc.

@@ -49,7 +49,7 @@ pub const MAX_DEAD_ENDS: usize = 24;
 pub const MAX_ENCLOSED_PLANS: u32 = 3;
 
 /// How much more the visit and dead-end penalties weigh once the planner is stuck.
-pub const STUCK_PENALTY_GAIN: f32 = 3.0;
+const STUCK_PENALTY_GAIN: f32 = 3.0;
 
 /// A small set of coarse world cells with visit counts, to penalise explored places.
 ///

@@ -31,7 +31,7 @@ use crate::grid::Cell;
 use crate::sensing::Scan;
 
 /// Turns in place to look again at one place, at most.
-pub const MAX_LOOKS: u8 = 2;
+const MAX_LOOKS: u8 = 2;
 
 /// A free edge beyond a passage too tight to trust, and where to see it from.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -44,7 +44,7 @@ pub(super) struct Probe {
 
 /// Half the transducer spacing of `scan`'s ring, radians: a turn in place by this puts the
 /// next view's beams between this view's.
-pub fn look_turn_rad<const N: usize>(scan: &Scan<N>) -> f32 {
+pub(super) fn look_turn_rad<const N: usize>(scan: &Scan<N>) -> f32 {
     PI / scan.len().max(1) as f32
 }
 
