@@ -261,12 +261,10 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         let exit = field::streamline_exit(&self.grid, view.start)
             .filter(|p| distance(*p, view.target) < distance(view.start, view.target));
         let from = exit.unwrap_or(view.start);
-        let line = match field::trace::<W, H, STREAMLINE_POINTS>(
-            &self.grid,
-            from,
-            view.target,
-            &self.cfg.trace,
-        ) {
+        // Read in place (a streamline is a large value; no copy of it on the stack).
+        let traced =
+            field::trace::<W, H, STREAMLINE_POINTS>(&self.grid, from, view.target, &self.cfg.trace);
+        let line = match &traced {
             Ok(line) => line,
             Err(e) => {
                 log::warn!("trace refused ({e}); planning again");
