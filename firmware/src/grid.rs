@@ -17,7 +17,9 @@
 //! range-checked, and a cell out of range (from a grid of another size) reads as a wall and
 //! ignores writes.
 
-use crate::geometry::{Vec2, wrap_angle};
+use core::ops::Range;
+
+use crate::geometry::{Vec2, within, wrap_angle};
 
 /// Default cell size, metres: a 64×64 grid then covers a 3 m sonar range in every direction.
 pub const DEFAULT_CELL_M: f32 = 0.1;
@@ -281,27 +283,6 @@ impl<const W: usize, const H: usize> LocalGrid<W, H> {
         Ok(())
     }
 
-    /// The up-to-four edge neighbours of `c` inside the grid (east, west, north, south).
-    pub fn neighbours4(&self, c: Cell) -> impl Iterator<Item = Cell> + use<W, H> {
-        let (col, row) = (c.col(), c.row());
-        let east = self.cell(col + 1, row);
-        let west = col.checked_sub(1).and_then(|w| self.cell(w, row));
-        let north = self.cell(col, row + 1);
-        let south = row.checked_sub(1).and_then(|s| self.cell(col, s));
-        [east, west, north, south].into_iter().flatten()
-    }
-
-    /// Sets the cell containing `p` to `k`; false if `p` is outside the grid.
-    pub fn mark_point(&mut self, p: Vec2, k: CellKind) -> bool {
-        match self.cell_at(p) {
-            Some(c) => {
-                self.set_kind(c, k);
-                true
-            }
-            None => false,
-        }
-    }
-
     /// Sets every cell the segment `a`–`b` crosses to `k` (clipped to the grid) and returns
     /// how many cells that was; at most W + H.
     pub fn mark_segment(&mut self, a: Vec2, b: Vec2, k: CellKind) -> usize {
@@ -467,19 +448,17 @@ impl<const W: usize, const H: usize> LocalGrid<W, H> {
     }
 
     /// Column and row ranges of the cells a disc of `radius_m` at `p` can touch.
-    fn box_around(
-        &self,
-        p: Vec2,
-        radius_m: f32,
-    ) -> (core::ops::Range<usize>, core::ops::Range<usize>) {
+    fn box_around(&self, p: Vec2, radius_m: f32) -> (Range<usize>, Range<usize>) {
         let (x, y) = self.to_cells(p);
         let r = radius_m / self.cell_m;
-        let span = |lo: f32, hi: f32, n: usize| {
-            let lo = libm::floorf(lo).clamp(0.0, n as f32) as usize;
-            let hi = (libm::floorf(hi) + 1.0).clamp(0.0, n as f32) as usize;
-            lo..hi.max(lo)
-        };
-        (span(x - r, x + r, W), span(y - r, y + r, H))
+        (cell_span(x - r, x + r, W), cell_span(y - r, y + r, H))
+    }
+
+    /// Column and row ranges of the cells the world box from `lo` to `hi` touches, clipped
+    /// to the grid (empty where the box misses it).
+    pub fn box_cells(&self, lo: Vec2, hi: Vec2) -> (Range<usize>, Range<usize>) {
+        let ((lx, ly), (hx, hy)) = (self.to_cells(lo), self.to_cells(hi));
+        (cell_span(lx, hx, W), cell_span(ly, hy, H))
     }
 
     /// Marks the cells a segment crosses (Amanatides–Woo traversal after clipping to the
@@ -545,6 +524,13 @@ impl<const W: usize, const H: usize> LocalGrid<W, H> {
         }
         count
     }
+}
+
+/// The indices of the cells from cell coordinate `lo` to `hi`, clipped to 0..`n`.
+fn cell_span(lo: f32, hi: f32, n: usize) -> Range<usize> {
+    let lo = within(libm::floorf(lo), 0.0, n as f32) as usize;
+    let hi = within(libm::floorf(hi) + 1.0, 0.0, n as f32) as usize;
+    lo..hi.max(lo)
 }
 
 /// Counter-clockwise span from `from_rad` to `to_rad` in [0, 2π] (2π or more stays the whole
@@ -721,16 +707,6 @@ mod tests {
         assert_eq!(g.cell_at(o + Vec2::new(2.5, 0.1)), None);
         assert_eq!(g.cell_at(Vec2::new(f32::NAN, 0.0)), None);
         assert_eq!(g.cell_at(o), g.cell(0, 0));
-    }
-
-    #[test]
-    fn neighbours_stay_inside_the_grid() {
-        let g = LocalGrid::<5, 4>::new(0.1).unwrap();
-        let n = |c: usize, r: usize| g.neighbours4(g.cell(c, r).unwrap()).count();
-        assert_eq!((n(0, 0), n(4, 3), n(2, 0), n(0, 2), n(2, 2)), (2, 2, 3, 3, 4));
-        let around: Vec<_> =
-            g.neighbours4(g.cell(2, 2).unwrap()).map(|c| (c.col(), c.row())).collect();
-        assert_eq!(around, [(3, 2), (1, 2), (2, 3), (2, 1)]);
     }
 
     #[test]
