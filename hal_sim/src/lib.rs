@@ -25,6 +25,8 @@ pub mod bench;
 #[cfg(feature = "std")]
 pub mod dstar;
 #[cfg(feature = "std")]
+pub mod pairs;
+#[cfg(feature = "std")]
 pub mod report;
 #[cfg(feature = "std")]
 pub mod scenario;
