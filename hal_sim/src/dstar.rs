@@ -9,15 +9,20 @@
 //! with the right-hand sides recomputed from the successors).
 //!
 //! - **Graph.** The cells of the δ-inflated [`Raster`] (a cell is blocked when a disk of
-//!   radius δ at its centre touches an obstacle), 8-connected, a step costing its length
-//!   (`cell`, `√2·cell`), a diagonal step only when both side cells are passable (no corner
-//!   cutting, as Theta* in [`crate::baseline::theta_star`]). Cells the robot has not seen
+//!   radius δ at its centre touches an obstacle), 8-connected, a step costing its length in
+//!   integer units (1000 straight, 1414 diagonal: exact sums, so equal keys compare equal), a
+//!   diagonal step only when both side cells are passable (no corner cutting, as Theta* in
+//!   [`crate::baseline::theta_star`]). Cells the robot has not seen
 //!   blocked are assumed free (optimistic); the start and goal cells always count as free.
 //! - **Sensing.** From the centre of its cell the robot casts [`DStarConfig::rays`] rays,
-//!   evenly spaced, through the TRUE inflated raster out to [`DStarConfig::sensor_range_m`];
-//!   each ray stops at the first blocked cell, which becomes known. A cell of the inflated
-//!   raster at distance d is blocked by an obstacle within d + δ, so a 3 m ray range is the
-//!   sonar's 3 m measured from a ring of radius δ.
+//!   evenly spaced, through the real world out to [`DStarConfig::sensor_range_m`] beyond a
+//!   ring of radius δ (where the sonar sits); each ray stops at the first obstacle, and every
+//!   cell within δ of that echo is learnt blocked — the echo inflated by the robot's radius,
+//!   as a costmap inflates its obstacles. (Marking only the one inflated cell a ray reaches
+//!   first leaves holes where a wall is seen at a grazing angle, and the robot then probes
+//!   them one by one.) Only cells the true raster blocks are learnt, so what the robot knows
+//!   is always true; a neighbour it would step into unsensed would be learnt as a bump
+//!   instead (counted in the note; the tests check it never enters a blocked cell).
 //! - **Search from the goal.** g and rhs are costs-to-goal; the heuristic is the octile
 //!   distance to the robot's cell, so moves of the robot do not restart the search, only
 //!   raise the key modifier `k_m` by the heuristic distance moved.
@@ -42,6 +47,7 @@ use firmware::Vec2;
 
 use crate::baseline::{BaselineRun, Raster};
 use crate::report::Outcome;
+use crate::world::World;
 
 /// Name of the baseline in reports.
 pub const NAME: &str = "dstar_lite";
@@ -49,7 +55,9 @@ pub const NAME: &str = "dstar_lite";
 /// Parameters of the D* Lite baseline, with documented defaults.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct DStarConfig {
-    /// Range of the sensing rays from the robot's centre, metres (the sonar's ε).
+    /// Robot radius δ, metres: the inflation of the raster and of every echo.
+    pub radius_m: f32,
+    /// Range of the sensing rays from a ring of radius δ, metres (the sonar's ε).
     pub sensor_range_m: f32,
     /// Rays per scan, evenly spaced over the full circle.
     pub rays: u32,
@@ -60,17 +68,30 @@ pub struct DStarConfig {
 }
 
 impl Default for DStarConfig {
-    /// 3 m, 720 rays (0.5° apart), a million moves, a billion expansions: bounds no pair of the
-    /// map benchmark comes near (a million moves of 0.05 m are 50 km).
+    /// δ = 0.2 m, 3 m, 720 rays (0.5° apart), a million moves, a billion expansions: bounds no
+    /// pair of the map benchmark comes near (a million moves of 0.05 m are 50 km).
     fn default() -> Self {
-        Self { sensor_range_m: 3.0, rays: 720, max_moves: 1_000_000, max_expansions: 1_000_000_000 }
+        Self {
+            radius_m: 0.2,
+            sensor_range_m: 3.0,
+            rays: 720,
+            max_moves: 1_000_000,
+            max_expansions: 1_000_000_000,
+        }
     }
 }
 
-/// The run of D* Lite from `start` to `goal` over `truth` (the δ-inflated raster of the real
-/// world, which the robot only senses), as a [`BaselineRun`] named [`NAME`]; `steps` counts
-/// vertex expansions.
-pub fn dstar_lite(truth: &Raster, start: Vec2, goal: Vec2, cfg: &DStarConfig) -> BaselineRun {
+/// The run of D* Lite from `start` to `goal` in `world`, planning on `truth` (the world's
+/// raster inflated by [`DStarConfig::radius_m`], e.g. [`Raster::of_world`]) of which it knows
+/// only what it has sensed, as a [`BaselineRun`] named [`NAME`]; `steps` counts vertex
+/// expansions.
+pub fn dstar_lite(
+    world: &World<'_>,
+    truth: &Raster,
+    start: Vec2,
+    goal: Vec2,
+    cfg: &DStarConfig,
+) -> BaselineRun {
     let (w, h) = truth.size();
     let inside = |c: (i64, i64)| c.0 >= 0 && c.1 >= 0 && c.0 < w as i64 && c.1 < h as i64;
     let (s_cell, g_cell) = (truth.cell_of(start), truth.cell_of(goal));
@@ -84,7 +105,7 @@ pub fn dstar_lite(truth: &Raster, start: Vec2, goal: Vec2, cfg: &DStarConfig) ->
             note: "start or goal outside the world".to_string(),
         };
     }
-    let mut d = DStarLite::new(truth, s_cell, g_cell, cfg);
+    let mut d = DStarLite::new(world, truth, s_cell, g_cell, cfg);
     let mut path = vec![start];
     let outcome = d.drive(&mut path);
     if outcome == Outcome::Reached {
@@ -109,20 +130,20 @@ pub fn dstar_lite(truth: &Raster, start: Vec2, goal: Vec2, cfg: &DStarConfig) ->
     BaselineRun { name: NAME, outcome, path, steps: d.expansions, sweeps: 0, note }
 }
 
+/// Cost of a straight step, in the integer cost unit (one cell = 1000).
+const STRAIGHT: u64 = 1000;
+/// Cost of a diagonal step: √2 rounded down to the unit, so the octile heuristic computed with
+/// the same two numbers is exactly a path cost, hence consistent.
+const DIAGONAL: u64 = 1414;
+/// An infinite cost (sums saturate at it).
+const INF: u64 = u64::MAX;
+
 /// A D* Lite priority: `[min(g, rhs) + h(s_start, s) + k_m; min(g, rhs)]`, compared
-/// lexicographically.
-#[derive(Clone, Copy, Debug, PartialEq)]
-struct Key(f64, f64);
-
-impl Key {
-    fn cmp(self, other: Self) -> Ordering {
-        self.0.total_cmp(&other.0).then(self.1.total_cmp(&other.1))
-    }
-
-    fn less(self, other: Self) -> bool {
-        self.cmp(other) == Ordering::Less
-    }
-}
+/// lexicographically. Costs are integers: with floating-point costs the many equal keys of a
+/// grid differ in their last bit, the search stops one vertex early, and the robot follows g
+/// values that are too low — into a dead end, over and over.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+struct Key(u64, u64);
 
 /// An entry of the open list; stale when its version is not the cell's current one (lazy
 /// deletion keeps the heap a plain binary heap).
@@ -138,7 +159,7 @@ impl Eq for Entry {}
 impl Ord for Entry {
     fn cmp(&self, other: &Self) -> Ordering {
         // Min-heap on the key, then on the cell index for a deterministic order.
-        other.key.cmp(self.key).then_with(|| other.cell.cmp(&self.cell))
+        other.key.cmp(&self.key).then_with(|| other.cell.cmp(&self.cell))
     }
 }
 
@@ -153,6 +174,7 @@ const NEIGHBOURS8: [(i64, i64); 8] =
 
 /// The search state over the raster.
 struct DStarLite<'r> {
+    world: &'r World<'r>,
     truth: &'r Raster,
     cfg: DStarConfig,
     w: usize,
@@ -161,13 +183,15 @@ struct DStarLite<'r> {
     cell: f64,
     /// Cells sensed blocked.
     known: Vec<bool>,
-    g: Vec<f64>,
-    rhs: Vec<f64>,
+    /// Cost to the goal (integer units, [`INF`] unknown).
+    g: Vec<u64>,
+    /// One-step lookahead of g.
+    rhs: Vec<u64>,
     /// Current version of each cell's open-list entry; `open[i]` whether it is in the list.
     version: Vec<u32>,
     open: Vec<bool>,
     heap: BinaryHeap<Entry>,
-    k_m: f64,
+    k_m: u64,
     /// The robot's cell (s_start of the paper) and the cell k_m was last updated at.
     s_start: usize,
     s_last: usize,
@@ -184,23 +208,30 @@ struct DStarLite<'r> {
 
 impl<'r> DStarLite<'r> {
     /// Initialize() of the paper: all g = rhs = ∞, rhs(goal) = 0, the goal in the open list.
-    fn new(truth: &'r Raster, s: (i64, i64), g: (i64, i64), cfg: &DStarConfig) -> Self {
+    fn new(
+        world: &'r World<'r>,
+        truth: &'r Raster,
+        s: (i64, i64),
+        g: (i64, i64),
+        cfg: &DStarConfig,
+    ) -> Self {
         let (w, h) = truth.size();
         let n = w * h;
         let idx = |c: (i64, i64)| c.1 as usize * w + c.0 as usize;
         let mut d = Self {
+            world,
             truth,
             cfg: *cfg,
             w,
             h,
             cell: truth.cell_m(),
             known: vec![false; n],
-            g: vec![f64::INFINITY; n],
-            rhs: vec![f64::INFINITY; n],
+            g: vec![INF; n],
+            rhs: vec![INF; n],
             version: vec![0; n],
             open: vec![false; n],
             heap: BinaryHeap::new(),
-            k_m: 0.0,
+            k_m: 0,
             s_start: idx(s),
             s_last: idx(s),
             s_goal: idx(g),
@@ -211,7 +242,7 @@ impl<'r> DStarLite<'r> {
             learned: 0,
             bumps: 0,
         };
-        d.rhs[d.s_goal] = 0.0;
+        d.rhs[d.s_goal] = 0;
         let key = d.key(d.s_goal);
         d.push(d.s_goal, key);
         d
@@ -231,22 +262,23 @@ impl<'r> DStarLite<'r> {
         !self.known[i]
     }
 
-    /// Octile distance between two cells, metres: consistent with the step costs.
-    fn heuristic(&self, a: usize, b: usize) -> f64 {
+    /// Octile distance between two cells in cost units: the cost of a free path, so
+    /// consistent with the step costs.
+    fn heuristic(&self, a: usize, b: usize) -> u64 {
         let ((ac, ar), (bc, br)) = (self.col_row(a), self.col_row(b));
-        let (dx, dy) = ((ac - bc).abs() as f64, (ar - br).abs() as f64);
-        (dx.max(dy) - dx.min(dy) + core::f64::consts::SQRT_2 * dx.min(dy)) * self.cell
+        let (dx, dy) = (ac.abs_diff(bc), ar.abs_diff(br));
+        (dx.max(dy) - dx.min(dy)) * STRAIGHT + dx.min(dy) * DIAGONAL
     }
 
     /// CalculateKey(s).
     fn key(&self, i: usize) -> Key {
         let m = self.g[i].min(self.rhs[i]);
-        Key(m + self.heuristic(self.s_start, i) + self.k_m, m)
+        Key(m.saturating_add(self.heuristic(self.s_start, i)).saturating_add(self.k_m), m)
     }
 
     /// The neighbours of `i` with the cost of the step to each (∞ when the robot believes the
     /// step blocked: either end sensed blocked, or a diagonal past a sensed blocked side cell).
-    fn steps(&self, i: usize) -> impl Iterator<Item = (usize, f64)> + '_ {
+    fn steps(&self, i: usize) -> impl Iterator<Item = (usize, u64)> + '_ {
         let (c, r) = self.col_row(i);
         NEIGHBOURS8.iter().filter_map(move |&(dx, dy)| {
             let j = self.index(c + dx, r + dy)?;
@@ -257,11 +289,11 @@ impl<'r> DStarLite<'r> {
                     && (self.index(c + dx, r).is_none_or(|k| !self.passable(k))
                         || self.index(c, r + dy).is_none_or(|k| !self.passable(k))));
             let cost = if blocked {
-                f64::INFINITY
+                INF
             } else if diagonal {
-                core::f64::consts::SQRT_2 * self.cell
+                DIAGONAL
             } else {
-                self.cell
+                STRAIGHT
             };
             Some((j, cost))
         })
@@ -272,7 +304,7 @@ impl<'r> DStarLite<'r> {
         if u == self.s_goal {
             return;
         }
-        let best = self.steps(u).map(|(j, c)| c + self.g[j]).fold(f64::INFINITY, f64::min);
+        let best = self.steps(u).map(|(j, c)| c.saturating_add(self.g[j])).min().unwrap_or(INF);
         self.rhs[u] = best;
     }
 
@@ -314,7 +346,7 @@ impl<'r> DStarLite<'r> {
         loop {
             let start_key = self.key(self.s_start);
             let top = self.top();
-            let behind = top.is_some_and(|e| e.key.less(start_key));
+            let behind = top.is_some_and(|e| e.key < start_key);
             if !behind && self.rhs[self.s_start] == self.g[self.s_start] {
                 return true;
             }
@@ -328,7 +360,7 @@ impl<'r> DStarLite<'r> {
             self.expansions += 1;
             let u = e.cell;
             let k_new = self.key(u);
-            if e.key.less(k_new) {
+            if e.key < k_new {
                 self.push(u, k_new);
             } else if self.g[u] > self.rhs[u] {
                 // Overconsistent: settle g and tell the predecessors.
@@ -337,7 +369,7 @@ impl<'r> DStarLite<'r> {
                 self.neighbours_changed(u);
             } else {
                 // Underconsistent: raise g to ∞ and re-evaluate u and its predecessors.
-                self.g[u] = f64::INFINITY;
+                self.g[u] = INF;
                 self.recompute_rhs(u);
                 self.update_vertex(u);
                 self.neighbours_changed(u);
@@ -380,54 +412,43 @@ impl<'r> DStarLite<'r> {
         (0..self.w * self.h).filter(|&i| self.truly_blocked(i)).count() as u64
     }
 
-    /// One scan from the centre of the robot's cell: every ray through the true raster until
-    /// its first blocked cell (learnt) or its range.
+    /// One scan from the centre of the robot's cell: every ray through the real world to its
+    /// first obstacle within range, and every cell of the true raster within δ of that echo
+    /// learnt blocked (the echo inflated by the robot's radius, as a costmap does).
     fn sense(&mut self) {
         self.scans += 1;
-        let range = f64::from(self.cfg.sensor_range_m) / self.cell;
-        let (c0, r0) = self.col_row(self.s_start);
+        let range = self.cfg.sensor_range_m + self.cfg.radius_m;
+        let (c, r) = self.col_row(self.s_start);
+        let origin = self.truth.centre(c as usize, r as usize);
         let rays = self.cfg.rays.max(1);
         for k in 0..rays {
-            let angle = core::f64::consts::TAU * f64::from(k) / f64::from(rays);
-            if let Some(hit) = self.cast(c0, r0, angle.cos(), angle.sin(), range) {
-                self.learn_blocked(hit);
+            let angle = core::f32::consts::TAU * k as f32 / rays as f32;
+            if let Some(t) = self.world.ray_cast(origin, angle, range) {
+                let echo = origin + Vec2::new(libm::cosf(angle), libm::sinf(angle)) * t;
+                self.learn_around(echo);
             }
         }
     }
 
-    /// Amanatides–Woo traversal in cell units from the centre of (c, r) along (dx, dy): the
-    /// first truly blocked cell within `range` cells, if any (leaving the raster ends the ray).
-    fn cast(&self, c: i64, r: i64, dx: f64, dy: f64, range: f64) -> Option<usize> {
-        let (mut col, mut row) = (c, r);
-        let step = |v: f64| if v > 0.0 { 1 } else { -1 };
-        let (sx, sy) = (step(dx), step(dy));
-        let first = |v: f64| if v == 0.0 { f64::INFINITY } else { 0.5 / v.abs() };
-        let delta = |v: f64| if v == 0.0 { f64::INFINITY } else { 1.0 / v.abs() };
-        let (mut tx, mut ty) = (first(dx), first(dy));
-        let (dtx, dty) = (delta(dx), delta(dy));
-        // Each step crosses one cell edge; a ray of `range` cells crosses at most 2·range + 2.
-        let bound = (2.0 * range).ceil() as usize + 2;
-        for _ in 0..bound {
-            let t = if tx < ty {
-                col += sx;
-                let t = tx;
-                tx += dtx;
-                t
-            } else {
-                row += sy;
-                let t = ty;
-                ty += dty;
-                t
-            };
-            if t > range {
-                return None;
-            }
-            let i = self.index(col, row)?;
-            if self.truly_blocked(i) {
-                return Some(i);
+    /// Learns every cell whose centre lies within δ of `echo` and that the true raster blocks
+    /// (so what is learnt is always true: the raster blocks exactly the cells whose δ-disk
+    /// touches an obstacle).
+    fn learn_around(&mut self, echo: Vec2) {
+        let reach = f64::from(self.cfg.radius_m);
+        let (c, r) = self.truth.cell_of(echo);
+        let k = (reach / self.cell).ceil() as i64 + 1;
+        for row in (r - k)..=(r + k) {
+            for col in (c - k)..=(c + k) {
+                let Some(i) = self.index(col, row) else { continue };
+                if self.known[i] || !self.truly_blocked(i) {
+                    continue;
+                }
+                let centre = self.truth.centre(col as usize, row as usize);
+                if f64::from((centre - echo).norm()) <= reach + 1e-6 {
+                    self.learn_blocked(i);
+                }
             }
         }
-        None
     }
 
     /// The neighbour to move to: least `c(s, s') + g(s')`, ties to the one nearer the goal.
@@ -437,16 +458,16 @@ impl<'r> DStarLite<'r> {
             let (c, r) = self.col_row(j);
             ((c - gc) as f64).hypot((r - gr) as f64)
         };
-        let mut best: Option<(f64, f64, usize)> = None;
+        let mut best: Option<(u64, f64, usize)> = None;
         for (j, c) in self.steps(self.s_start) {
-            let v = c + self.g[j];
-            if !v.is_finite() {
+            let v = c.saturating_add(self.g[j]);
+            if v == INF {
                 continue;
             }
             let d = dist_goal(j);
             let better = match best {
                 None => true,
-                Some((bv, bd, _)) => v < bv - 1e-9 || ((v - bv).abs() <= 1e-9 && d < bd),
+                Some((bv, bd, _)) => v < bv || (v == bv && d < bd),
             };
             if better {
                 best = Some((v, d, j));
@@ -463,37 +484,69 @@ impl<'r> DStarLite<'r> {
             return Outcome::Timeout;
         }
         loop {
-            if self.s_start == self.s_goal {
-                return Outcome::Reached;
-            }
-            if !self.rhs[self.s_start].is_finite() {
-                return Outcome::Unreachable;
-            }
-            if self.moves >= self.cfg.max_moves {
-                return Outcome::Timeout;
-            }
-            let Some(next) = self.next_cell() else {
-                return Outcome::Unreachable;
-            };
-            if self.truly_blocked(next) {
-                // Cannot happen with rays through every neighbour; if it did, the robot would
-                // bump, learn the cell and replan without entering it.
-                self.bumps += 1;
-                self.learn_blocked(next);
-            } else {
-                self.s_start = next;
-                self.moves += 1;
-                let (c, r) = self.col_row(next);
-                path.push(self.truth.centre(c as usize, r as usize));
-            }
-            // Every move: k_m, the scan's changes, and the repair of the robot's own cell.
-            self.k_m += self.heuristic(self.s_last, self.s_start);
-            self.s_last = self.s_start;
-            self.sense();
-            if !self.compute_shortest_path() {
-                return Outcome::Timeout;
+            if let Some(end) = self.step(path) {
+                return end;
             }
         }
+    }
+
+    /// One pass of Main()'s loop: the end if there is one, else one move (or bump), the scan
+    /// from the new cell and the repair.
+    fn step(&mut self, path: &mut Vec<Vec2>) -> Option<Outcome> {
+        if self.s_start == self.s_goal {
+            return Some(Outcome::Reached);
+        }
+        if self.rhs[self.s_start] == INF {
+            return Some(Outcome::Unreachable);
+        }
+        if self.moves >= self.cfg.max_moves {
+            return Some(Outcome::Timeout);
+        }
+        let Some(next) = self.next_cell() else {
+            return Some(Outcome::Unreachable);
+        };
+        if self.truly_blocked(next) {
+            // A blocked neighbour no echo revealed (a corner between two rays): the robot
+            // bumps, learns the cell and replans without entering it.
+            self.bumps += 1;
+            self.learn_blocked(next);
+        } else {
+            self.s_start = next;
+            self.moves += 1;
+            let (c, r) = self.col_row(next);
+            path.push(self.truth.centre(c as usize, r as usize));
+        }
+        // Every move: k_m, the scan's changes, and the repair of the robot's own cell.
+        self.k_m = self.k_m.saturating_add(self.heuristic(self.s_last, self.s_start));
+        self.s_last = self.s_start;
+        self.sense();
+        (!self.compute_shortest_path()).then_some(Outcome::Timeout)
+    }
+
+    /// Dijkstra from the goal over what the robot knows: the cost D* Lite's g must equal at
+    /// the robot's cell after every repair.
+    #[cfg(test)]
+    fn fresh_cost_to_goal(&self) -> u64 {
+        let mut dist = vec![INF; self.w * self.h];
+        let mut heap = BinaryHeap::new();
+        dist[self.s_goal] = 0;
+        heap.push(Entry { key: Key(0, 0), cell: self.s_goal, version: 0 });
+        while let Some(e) = heap.pop() {
+            if e.key.0 > dist[e.cell] {
+                continue;
+            }
+            if e.cell == self.s_start {
+                return e.key.0;
+            }
+            for (j, c) in self.steps(e.cell) {
+                let d = e.key.0.saturating_add(c);
+                if d < dist[j] {
+                    dist[j] = d;
+                    heap.push(Entry { key: Key(d, 0), cell: j, version: 0 });
+                }
+            }
+        }
+        INF
     }
 }
 
@@ -549,16 +602,38 @@ mod tests {
         let world = room();
         let raster = Raster::of_world(&world, RADIUS_M, RASTER_M);
         let (s, g) = (Vec2::new(1.0, 6.0), Vec2::new(11.0, 6.0));
-        let run = dstar_lite(&raster, s, g, &DStarConfig::default());
+        let run = dstar_lite(&world, &raster, s, g, &DStarConfig::default());
         assert_eq!(run.outcome, Outcome::Reached, "{}", run.note);
         let len = path_length_m(&run.path);
         assert!((len - 10.0).abs() < 0.1, "{len}");
         assert!(run.path.iter().all(|p| (p.y - 6.0).abs() < 0.05), "{:?}", run.path);
         assert_never_enters_blocked(&raster, &run);
         // A diagonal is a diagonal too.
-        let run = dstar_lite(&raster, s, Vec2::new(6.0, 11.0), &DStarConfig::default());
+        let run = dstar_lite(&world, &raster, s, Vec2::new(6.0, 11.0), &DStarConfig::default());
         let len = path_length_m(&run.path);
         assert!((len - 50f64.sqrt()).abs() < 0.1, "{len}");
+    }
+
+    #[test]
+    fn g_at_the_robot_is_the_true_cost_on_what_it_knows_after_every_move() {
+        // The room map at 0.1 m, where floating-point keys once stopped the repair early.
+        let path = std::path::Path::new(MAPS).join("movingai/mapf/room-64-64-8.map");
+        let map = crate::map::load_movingai(&path, 1.0).unwrap_or_else(|e| panic!("{e}"));
+        let world = World::from_map(map.as_map());
+        let raster = Raster::of_world(&world, RADIUS_M, 0.1);
+        let (s, g) = (raster.cell_of(Vec2::new(22.5, 56.5)), raster.cell_of(Vec2::new(19.5, 42.5)));
+        let mut d = DStarLite::new(&world, &raster, s, g, &DStarConfig::default());
+        d.sense();
+        assert!(d.compute_shortest_path());
+        let mut path = Vec::new();
+        for _ in 0..150 {
+            assert_eq!(d.g[d.s_start], d.fresh_cost_to_goal(), "after {} moves", d.moves);
+            assert_eq!(d.g[d.s_start], d.rhs[d.s_start]);
+            if d.step(&mut path).is_some() {
+                break;
+            }
+        }
+        assert!(d.moves >= 150, "{}", d.moves);
     }
 
     #[test]
@@ -572,7 +647,7 @@ mod tests {
         ]);
         let raster = Raster::of_world(&world, RADIUS_M, RASTER_M);
         let (s, g) = (Vec2::new(6.5, 6.0), Vec2::new(10.5, 6.0));
-        let run = dstar_lite(&raster, s, g, &DStarConfig::default());
+        let run = dstar_lite(&world, &raster, s, g, &DStarConfig::default());
         assert_eq!(run.outcome, Outcome::Reached, "{}", run.note);
         assert_never_enters_blocked(&raster, &run);
         let optimal = path_length_m(&theta_star(&raster, s, g).path);
@@ -592,7 +667,7 @@ mod tests {
         // The first problem of maze-32-32-2-random-1.scen: (15, 2) → (1, 27), 64.31 cells.
         let cell = |x: f32, y: f32| Vec2::new(x + 0.5, 32.0 - y - 0.5);
         let (s, g) = (cell(15.0, 2.0), cell(1.0, 27.0));
-        let run = dstar_lite(&raster, s, g, &DStarConfig::default());
+        let run = dstar_lite(&world, &raster, s, g, &DStarConfig::default());
         assert_eq!(run.outcome, Outcome::Reached, "{}", run.note);
         assert_never_enters_blocked(&raster, &run);
         let optimal = path_length_m(&theta_star(&raster, s, g).path);
@@ -615,7 +690,7 @@ mod tests {
         ]);
         let raster = Raster::of_world(&world, RADIUS_M, RASTER_M);
         let cfg = DStarConfig::default();
-        let run = dstar_lite(&raster, Vec2::new(8.0, 8.0), Vec2::new(2.5, 2.5), &cfg);
+        let run = dstar_lite(&world, &raster, Vec2::new(8.0, 8.0), Vec2::new(2.5, 2.5), &cfg);
         assert_eq!(run.outcome, Outcome::Unreachable, "{}", run.note);
         assert_never_enters_blocked(&raster, &run);
         // It goes to the box (5 m) and round it (18 m) until every side is seen: tens of metres.
@@ -630,10 +705,10 @@ mod tests {
         let world = room();
         let raster = Raster::of_world(&world, RADIUS_M, RASTER_M);
         let cfg = DStarConfig { max_moves: 10, ..DStarConfig::default() };
-        let run = dstar_lite(&raster, Vec2::new(1.0, 6.0), Vec2::new(11.0, 6.0), &cfg);
+        let run = dstar_lite(&world, &raster, Vec2::new(1.0, 6.0), Vec2::new(11.0, 6.0), &cfg);
         assert_eq!(run.outcome, Outcome::Timeout);
         assert_eq!(run.path.len(), 11);
-        let outside = dstar_lite(&raster, Vec2::new(1.0, 6.0), Vec2::new(13.0, 6.0), &cfg);
+        let outside = dstar_lite(&world, &raster, Vec2::new(1.0, 6.0), Vec2::new(13.0, 6.0), &cfg);
         assert_eq!(outside.outcome, Outcome::Unreachable);
     }
 }
