@@ -23,6 +23,8 @@ pub mod baseline;
 #[cfg(feature = "std")]
 pub mod bench;
 #[cfg(feature = "std")]
+pub mod bench_maps;
+#[cfg(feature = "std")]
 pub mod dstar;
 #[cfg(feature = "std")]
 pub mod pairs;

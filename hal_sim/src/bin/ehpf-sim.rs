@@ -83,6 +83,8 @@ enum BenchSuite {
     Solver,
     /// Every scenario in the scenarios folder, closed loop, against the baselines.
     Scenarios,
+    /// Seeded start/goal pairs from the real maps: EHPF, D* Lite, optimal, whole-map field.
+    Maps,
 }
 
 #[derive(Debug, clap::Args)]
@@ -95,6 +97,24 @@ struct BenchArgs {
     /// Write the results as JSON here.
     #[arg(long, value_name = "FILE")]
     json: Option<PathBuf>,
+    /// `maps`: a few pairs per map set (the CI sample) instead of the full benchmark.
+    #[arg(long)]
+    quick: bool,
+    /// `maps`: the shared maps folder.
+    #[arg(long, value_name = "DIR", default_value = hal_sim::bench_maps::DEFAULT_MAPS_DIR)]
+    maps: PathBuf,
+    /// `maps`: write one SVG per pair into this folder.
+    #[arg(long, value_name = "DIR")]
+    svg_dir: Option<PathBuf>,
+    /// `maps`: pairs per map set (overrides the default of --quick or the full run).
+    #[arg(long, value_name = "N", hide = true)]
+    pairs: Option<usize>,
+    /// `maps`: only these map sets, comma-separated.
+    #[arg(long, value_name = "NAMES", value_delimiter = ',', hide = true)]
+    sets: Option<Vec<String>>,
+    /// `maps`: seed of the pair draws.
+    #[arg(long, value_name = "SEED", hide = true)]
+    seed: Option<u64>,
 }
 
 #[derive(Debug, clap::Args)]
@@ -294,11 +314,15 @@ fn compare(args: &CompareArgs) -> Result<ExitCode, Failure> {
     Ok(reached_code(comparison.report.run.reached))
 }
 
-/// `bench [solver|scenarios] [--dir DIR] [--json FILE]`: the benchmark suites.
+/// `bench [solver|scenarios|maps] [--dir DIR] [--json FILE]`: the benchmark suites (`maps`
+/// only when named: it runs for minutes).
 ///
 /// With one suite named, the JSON file is that suite's array, one object per problem (the
 /// contract `bench solver --json` keeps); with none, an object holding both arrays.
 fn bench(args: &BenchArgs) -> Result<ExitCode, Failure> {
+    if args.suite == Some(BenchSuite::Maps) {
+        return bench_maps(args);
+    }
     let mut json = serde_json::Map::new();
     if matches!(args.suite, None | Some(BenchSuite::Scenarios)) {
         let mut paths: Vec<PathBuf> = std::fs::read_dir(&args.dir)
@@ -350,10 +374,31 @@ fn bench(args: &BenchArgs) -> Result<ExitCode, Failure> {
         let value = match args.suite {
             Some(BenchSuite::Solver) => json.remove("solver").unwrap_or_default(),
             Some(BenchSuite::Scenarios) => json.remove("scenarios").unwrap_or_default(),
-            None => serde_json::Value::Object(json),
+            None | Some(BenchSuite::Maps) => serde_json::Value::Object(json),
         };
         let text = serde_json::to_string_pretty(&value).unwrap_or_default();
         write_output(path, text.as_bytes())?;
+        outln!("wrote {}", path.display());
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `bench maps [--quick] [--json FILE] [--svg-dir DIR] [--maps DIR]`: the real-map pairs; the
+/// output path is checked before the (long) run.
+fn bench_maps(args: &BenchArgs) -> Result<ExitCode, Failure> {
+    use hal_sim::bench_maps as maps;
+    if let Some(path) = &args.json {
+        maps::check_output_path(path).map_err(Failure::bad_input)?;
+    }
+    let mut cfg = maps::MapsBenchConfig::new(args.maps.clone(), args.quick);
+    cfg.pairs_per_set = args.pairs.unwrap_or(cfg.pairs_per_set);
+    cfg.seed = args.seed.unwrap_or(cfg.seed);
+    cfg.sets.clone_from(&args.sets);
+    cfg.svg_dir.clone_from(&args.svg_dir);
+    let result = maps::run(&cfg).map_err(Failure::bad_input)?;
+    out!("{}", maps::table(&result));
+    if let Some(path) = &args.json {
+        write_output(path, result.to_json().as_bytes())?;
         outln!("wrote {}", path.display());
     }
     Ok(ExitCode::SUCCESS)
