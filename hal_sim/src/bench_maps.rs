@@ -22,6 +22,25 @@
 //! an earlier one, simulated time and host time per control cycle (the closed loop's wall time
 //! over its cycles: firmware step, simulated devices and recording); a table for stdout
 //! ([`table`]) and a JSON object ([`MapsBench::to_json`]).
+//!
+//! # The JSON (`--json FILE`)
+//!
+//! One object: `suite` (`"maps"`), `quick`, `seed`, `pairs_per_set`, `rules` (δ, raster cell,
+//! separation, margin, D* Lite's range and rays), `host_s`, then
+//!
+//! - `sets`: one object per map set ([`SetRow`]): `name`, `map`, `resolution_m`, `pairs`,
+//!   `ehpf_reached`, `dstar_reached`, `field_reached`, `optimal_reached`, `ehpf_success`,
+//!   `dstar_success`, `ehpf_status` (final statuses counted), `ehpf_collisions`,
+//!   `dstar_collisions`, the ratios `first_over_optimal`, `final_over_optimal`,
+//!   `dstar_over_optimal`, `first_over_dstar`, `field_over_optimal` (each `{n, mean, median,
+//!   worst}`, `null` where no pair has it), `final_longer_than_earlier`, `ehpf_sim_time_s`,
+//!   `dstar_sim_time_s`, `ehpf_cycles`, `host_us_per_cycle`, `host_s`;
+//! - `all`: the same over every set;
+//! - `pairs`: one object per pair ([`PairRow`]): where it is (`set`, `index`, `seed`, `start`,
+//!   `heading_deg`, `goal`, `separation_m`, `start_clearance_m`, `origin`, `scen_optimal_m`,
+//!   `command` to run it alone), `optimal_length_m`, then `ehpf` ([`EhpfRow`]: final and first
+//!   status and length, `best_attempt`, collisions, clearance, times, every attempt),
+//!   `dstar_lite`, `optimal` and `field` ([`BaselineRow`]), `ratios` and `svg`.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};

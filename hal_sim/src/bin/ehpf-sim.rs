@@ -89,7 +89,7 @@ enum BenchSuite {
 
 #[derive(Debug, clap::Args)]
 struct BenchArgs {
-    /// Which suite (both without it).
+    /// Which suite (solver and scenarios without it; maps only when named).
     suite: Option<BenchSuite>,
     /// Folder of scenario files for the `scenarios` suite.
     #[arg(long, value_name = "DIR", default_value = "scenarios")]
