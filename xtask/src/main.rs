@@ -1,8 +1,9 @@
 //! `cargo xtask`: the project's one entry point for checks.
 //!
 //! - `cargo xtask ci`: everything CI runs — format check, clippy with `-D warnings`, all
-//!   host tests, the `no_std` builds, then the chip: `cross`, the QEMU run with its timing and
-//!   memory budgets, and the no-panic check. Prints how long each step took.
+//!   host tests, the `no_std` builds, `ehpf-sim bench maps --quick`, then the chip: `cross`,
+//!   the QEMU run with its timing and memory budgets, and the no-panic check. Prints how long
+//!   each step took.
 //! - `cargo xtask cross`: `firmware` for thumbv7em-none-eabihf, thumbv6m-none-eabi and
 //!   riscv32imac-unknown-none-elf (release, no std, no alloc), and the `hal_sim` core for
 //!   thumbv7em. Adds missing rustup targets, or falls back to Debian's Rust (see `setup`).
@@ -168,6 +169,13 @@ fn ci_steps(s: &mut Steps) -> Result<(), String> {
     })?;
     s.run("tests", || cargo(&["test", "--workspace", "--all-targets"]))?;
     s.run("doctests", || cargo(&["test", "--workspace", "--doc"]))?;
+    // The real-map benchmark's CI sample, on the dev build the tests just made (no extra
+    // compile; about a minute on two cores), with the maps read in place from ../shared/maps.
+    s.run("bench maps --quick", || {
+        cargo(&[
+            "run", "-q", "-p", "hal_sim", "--bin", "ehpf-sim", "--", "bench", "maps", "--quick",
+        ])
+    })?;
 
     // The chip. Every check below runs and reports, so one run shows every budget.
     let route = s.run("set-up", setup::ensure_toolchain)?;
