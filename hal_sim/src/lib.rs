@@ -23,6 +23,12 @@ pub mod baseline;
 #[cfg(feature = "std")]
 pub mod bench;
 #[cfg(feature = "std")]
+pub mod bench_maps;
+#[cfg(feature = "std")]
+pub mod dstar;
+#[cfg(feature = "std")]
+pub mod pairs;
+#[cfg(feature = "std")]
 pub mod report;
 #[cfg(feature = "std")]
 pub mod scenario;
