@@ -126,6 +126,22 @@ pub struct Config {
     pub dead_end_radius_m: f32,
     /// Most control cycles spent following one segment before replanning (300).
     pub max_follow_cycles: u32,
+    /// How Step 3 places q_p ([`PlannerMode::Guided`]).
+    pub mode: PlannerMode,
+    /// Size of a cell of the occupancy memory and its route field, metres (0.3: three grid
+    /// cells; 112 of them span 33.6 m).
+    pub memory_cell_m: f32,
+}
+
+/// How Step 3 places q_p.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PlannerMode {
+    /// Where the route field over the occupancy memory is shortest on the reachable part of
+    /// ∂Ω_s; improved attempts route through cells seen free (`planner/guided`).
+    Guided,
+    /// The paper's Steps 2–4 as written: the line of sight, the wall case, and §2.3 on the
+    /// stored path — the memory of earlier scans reaches only as far as the local grid.
+    Paper,
 }
 
 impl Config {
@@ -173,6 +189,8 @@ impl Config {
         visit_penalty_m: 1.5,
         dead_end_radius_m: 0.6,
         max_follow_cycles: 300,
+        mode: PlannerMode::Guided,
+        memory_cell_m: crate::occupancy::DEFAULT_MEMORY_CELL_M,
     };
 }
 
@@ -268,6 +286,8 @@ pub enum ConfigError {
     DeadEndRadius,
     /// `max_follow_cycles` is 0.
     MaxFollowCycles,
+    /// `memory_cell_m` is not finite and at least `cell_m`.
+    MemoryCell,
 }
 
 impl ConfigError {
@@ -315,6 +335,7 @@ impl ConfigError {
             Self::VisitPenalty => "visit_penalty_m",
             Self::DeadEndRadius => "dead_end_radius_m",
             Self::MaxFollowCycles => "max_follow_cycles",
+            Self::MemoryCell => "memory_cell_m",
         }
     }
 }
@@ -398,6 +419,10 @@ impl Config {
         require(non_negative(self.visit_penalty_m), E::VisitPenalty)?;
         require(non_negative(self.dead_end_radius_m), E::DeadEndRadius)?;
         require(self.max_follow_cycles >= 1, E::MaxFollowCycles)?;
+        require(
+            positive(self.memory_cell_m) && self.memory_cell_m >= self.cell_m,
+            E::MemoryCell,
+        )?;
         Ok(())
     }
 
@@ -478,6 +503,7 @@ mod tests {
             (|c| c.visit_penalty_m = -1.0, ConfigError::VisitPenalty),
             (|c| c.dead_end_radius_m = f32::NAN, ConfigError::DeadEndRadius),
             (|c| c.max_follow_cycles = 0, ConfigError::MaxFollowCycles),
+            (|c| c.memory_cell_m = 0.05, ConfigError::MemoryCell),
         ];
         for (edit, want) in cases {
             let mut cfg = Config::default();

@@ -12,7 +12,9 @@
 //! The planner and the control loop are each split by concern, one file per part of the
 //! method: `planner/{reach, sight, squeeze, wall, progress, corridor}` beside the decision in
 //! `planner/mod.rs`, and `control/{devices, budget, guard, plan, follow, report}` beside the
-//! loop in `control/mod.rs`. Shared pieces sit below them all: [`geometry`], [`config`] (with
+//! loop in `control/mod.rs`. What the robot has sensed is kept in the [`occupancy`] memory,
+//! and the [`route`] field over it guides Step 3 toward the goal (`planner/guided`; the
+//! paper's own line of sight stays as `mode = Paper`). Shared pieces sit below them all: [`geometry`], [`config`] (with
 //! its checks in the one shape of [`validate`]) and [`error`].
 //!
 //! The crate is `no_std` and allocation-free: every buffer is sized at compile time (const
@@ -40,7 +42,9 @@ pub mod geometry;
 pub mod grid;
 pub mod improve;
 pub mod memory;
+pub mod occupancy;
 pub mod planner;
+pub mod route;
 pub mod sensing;
 pub mod solver;
 #[cfg(test)]

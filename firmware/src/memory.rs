@@ -221,6 +221,13 @@ impl PathMemory {
         self.points.is_full()
     }
 
+    /// The shortest attempt that reached the goal, if any.
+    pub fn best_attempt(&self) -> Option<usize> {
+        (0..self.attempts())
+            .filter(|&i| self.reached(i))
+            .min_by(|&a, &b| self.path_length_m(a).total_cmp(&self.path_length_m(b)))
+    }
+
     /// Length of attempt `i`'s path, metres.
     pub fn path_length_m(&self, i: usize) -> f32 {
         self.attempt(i).map_or(0.0, |pts| {

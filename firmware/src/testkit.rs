@@ -159,6 +159,9 @@ pub(crate) fn prepared(world: &[Seg], pose: Pose) -> Prepared {
         aim: pose.position,
         aim_tolerance_m: at.cfg.goal_tolerance_m,
         extra_inflation_m: 0.0,
+        tight: false,
+        memory: None,
+        route: None,
     };
     Planner::prepare(&mut at.grid, &mut at.masks, &input);
     at

@@ -21,6 +21,7 @@ use super::report::{Event, Phase, Profiler, StepReport};
 use super::{ControlLoop, Mode};
 use crate::config::Config;
 use crate::geometry::{Pose, within};
+use crate::route::RouteStatus;
 use crate::solver::Start;
 
 /// Work of setting up one plan (rasterising the scan, the flood fill, choosing q_p), counted
@@ -28,6 +29,10 @@ use crate::solver::Start;
 /// at up to ~6 M instructions, against ~0.23 M for one sweep of the 64 × 64 multigrid. A
 /// set-up costing the whole budget or more gets a cycle of its own.
 pub const SETUP_COST_SWEEPS: u32 = 24;
+
+/// Route-field work (cells settled or rows searched, [`crate::route::RouteField::step`])
+/// counted as one SOR sweep of the cycle's budget.
+pub const ROUTE_WORK_PER_SWEEP: u32 = 400;
 
 /// Work of tracing one streamline, in SOR sweep equivalents.
 pub const TRACE_COST_SWEEPS: u32 = 2;
@@ -58,6 +63,11 @@ impl Budget {
         }
         self.left -= cost;
         true
+    }
+
+    /// Spends `cost` sweeps of work already done, at most what is left.
+    pub(super) fn spend(&mut self, cost: u32) {
+        self.left = self.left.saturating_sub(cost);
     }
 
     /// Sweeps left.
@@ -163,6 +173,22 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         prof: &mut F,
         report: &mut StepReport,
     ) -> Flow {
+        // Guided: the route field the plan is made by comes first (`guide.rs`).
+        if let Some(need) = self.wave_needed(pose) {
+            prof.enter(Phase::Solve);
+            report.phase = Phase::Solve;
+            self.begin_wave(need, pose);
+            let g = &mut self.guidance;
+            let work = budget.left().saturating_mul(ROUTE_WORK_PER_SWEEP);
+            let before = g.route.work();
+            let status = g.route.step(&g.occupancy, work);
+            budget.spend(g.route.work().saturating_sub(before).div_ceil(ROUTE_WORK_PER_SWEEP));
+            if status == RouteStatus::Running {
+                return Flow::Stop;
+            }
+            self.wave_done(pose);
+            return Flow::Next;
+        }
         if !budget.take(SETUP_COST_SWEEPS.min(self.cfg.max_sweeps_per_cycle)) {
             return Flow::Stop;
         }

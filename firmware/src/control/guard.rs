@@ -148,6 +148,7 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
             self.planner.penalise(v.target, &self.cfg);
         }
         self.after_too_close = true;
+        self.guidance.last_stop = Some(pose.position);
         self.mode = Mode::Plan;
         report.event = Event::TooClose;
         Ok(())

@@ -53,6 +53,7 @@ mod budget;
 mod devices;
 mod follow;
 mod guard;
+mod guide;
 mod plan;
 mod report;
 
@@ -72,7 +73,10 @@ use crate::memory::{PathMemory, PathPoint};
 use crate::planner::{Masks, Planner};
 use crate::sensing::Scan;
 use crate::solver::{Solver, Start};
+use crate::occupancy::Occupancy;
+use crate::route::RouteField;
 use follow::Follow;
+use guide::Guidance;
 
 /// The loop's mode between steps.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -159,6 +163,8 @@ pub struct ControlLoop<const W: usize = 64, const H: usize = 64> {
     record_warned: bool,
     /// Counters over the loop's life.
     stats: LoopStats,
+    /// The occupancy memory, the route field and learning through them (`guide.rs`).
+    guidance: Guidance,
 }
 
 impl<const W: usize, const H: usize> ControlLoop<W, H> {
@@ -224,6 +230,7 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
             last_recorded: None,
             record_warned: false,
             stats: LoopStats::new(),
+            guidance: Guidance::new(),
         }
     }
 
@@ -262,6 +269,7 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         self.route.clear();
         self.improve_report = ImproveReport::new();
         self.stats = LoopStats::new();
+        self.guidance.reset();
         self.restart(None);
         Ok(())
     }
@@ -284,6 +292,7 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         self.scan.clear();
         self.masks.forget();
         self.planner.reset();
+        self.guidance.restart();
     }
 
     /// After an attempt (normally [`Status::Reached`]), with the robot back at its start:
@@ -300,16 +309,17 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         }
         self.route.clear();
         self.improve_report = ImproveReport::default();
-        // The agent learns from its best attempt so far: the shortest that reached the goal.
-        let best = (0..self.memory.attempts())
-            .filter(|&i| self.memory.reached(i))
-            .min_by(|&a, &b| self.memory.path_length_m(a).total_cmp(&self.memory.path_length_m(b)));
-        if let Some(i) = best {
+        // The agent learns from its best attempt so far: the shortest that reached the goal
+        // (guided: through the memory, at the attempt's first plan, `guide.rs`).
+        let best = self.memory.best_attempt();
+        let best_m = best.map(|i| self.memory.path_length_m(i));
+        if let Some(i) = best.filter(|_| !self.guided()) {
             let path = self.memory.attempt(i).unwrap_or(&[]);
             self.improve_report = improve::improve(path, self.goal, &self.cfg, &mut self.route);
         }
         self.memory.begin_attempt()?;
         self.restart(Some(now_us));
+        self.guide_learn_from(best_m);
         log::info!(
             "attempt {}: route of {} regional goals, {:.2} m",
             self.memory.attempts(),
@@ -349,6 +359,7 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         // 2. Sense (Step 1).
         prof.enter(Phase::Sense);
         let pose = hw.pose.pose();
+        self.guide_sense(pose);
         self.sense(now_us, pose, &mut hw.ranger);
         if self.status != Status::Running {
             prof.enter(Phase::Idle);
@@ -424,6 +435,16 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         &self.planner
     }
 
+    /// The occupancy memory: what the sonars sensed in this run.
+    pub fn occupancy(&self) -> &Occupancy {
+        &self.guidance.occupancy
+    }
+
+    /// The route field of the current or last guided plan.
+    pub fn route_field(&self) -> &RouteField {
+        &self.guidance.route
+    }
+
     /// Counters over the loop's life.
     pub fn stats(&self) -> &LoopStats {
         &self.stats
@@ -442,6 +463,7 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
             for (k, reading) in (g..n).step_by(groups).zip(buf.iter()) {
                 self.scan.update(k, *reading, fired_pose, fired_us);
                 self.masks.note_reading(&self.grid, &self.scan, k);
+                self.guide_note(k);
             }
         }
         let g = self.next_group % groups;

@@ -15,12 +15,14 @@
 
 use super::follow::Follow;
 use super::report::{Event, PlanView, STREAMLINE_POINTS};
+use super::guide::Guidance;
 use super::{ControlLoop, Mode, Status};
 use crate::config::Config;
 use crate::field::{self, TraceOutcome};
 use crate::geometry::{Pose, Vec2, distance, polyline_length, wrap_angle};
 use crate::grid::GridError;
 use crate::planner::{Choice, Decision, Leg, PlanInput, Planner};
+use crate::route::RouteStatus;
 use crate::sensing::{RasterReport, Scan};
 use crate::solver::Start;
 
@@ -38,21 +40,24 @@ pub(super) struct Aim {
     pub(super) is_goal: bool,
 }
 
-/// The planner's input for a plan from `q_s` toward `aim` with `extra_m` more inflation.
+/// The planner's input for a plan from `q_s` toward `aim` with `extra_m` more inflation,
+/// guided by `guide` (the memory and the route field toward `aim`, if it is done).
 fn plan_input<'a>(
     scan: &'a Scan,
     cfg: &'a Config,
     q_s: Vec2,
     aim: Aim,
     extra_m: f32,
+    guide: Option<&'a Guidance>,
 ) -> PlanInput<'a> {
+    let route = guide.map(|g| &g.route).filter(|r| {
+        r.goal() == aim.position && r.status() == RouteStatus::Done
+    });
     PlanInput {
-        scan,
-        cfg,
-        start: q_s,
-        aim: aim.position,
-        aim_tolerance_m: aim.tolerance_m,
         extra_inflation_m: extra_m,
+        memory: guide.map(|g| &g.occupancy),
+        route,
+        ..PlanInput::new(scan, cfg, q_s, aim.position, aim.tolerance_m)
     }
 }
 
@@ -77,7 +82,8 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         // Step 1 into Ω_s (after a too-close stop the next segment keeps its distance).
         let extra = self.extra_inflation_m();
         let aim = self.aim();
-        let input = plan_input(&self.scan, &self.cfg, q_s, aim, extra);
+        let guide = self.guided().then_some(&self.guidance);
+        let input = plan_input(&self.scan, &self.cfg, q_s, aim, extra, guide);
         let raster = Planner::prepare(&mut self.grid, &mut self.masks, &input);
         if self.skip_waypoints_in_view() {
             event = Event::WaypointPassed;
@@ -87,19 +93,34 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         if self.returned_to(q_s) {
             self.planner.note_return();
         }
-        let leg = self.corridor_leg();
-        let input = plan_input(&self.scan, &self.cfg, q_s, aim, extra);
+        let leg = self.corridor_leg(q_s);
+        let guide = self.guided().then_some(&self.guidance);
+        let input = plan_input(&self.scan, &self.cfg, q_s, aim, extra, guide);
         let mut decision = None;
         if let Some(leg) = leg {
             decision = self.planner.decide_corridor(&mut self.grid, &mut self.masks, &input, leg);
             if decision.is_none() {
+                if self.guidance.learned {
+                    self.drop_learned_route();
+                    return event;
+                }
+                if self.guided() {
+                    // A stored leg no longer clear: plan to its end by the route field.
+                    self.distrust_leg();
+                    self.mode = Mode::Plan;
+                    return event;
+                }
                 Planner::prepare(&mut self.grid, &mut self.masks, &input);
             }
         }
-        let decision = match decision {
+        let mut decision = match decision {
             Some(d) => d,
             None => self.planner.decide(&self.grid, &self.masks, &input),
         };
+        self.wave_used();
+        if decision == Decision::Tighten {
+            decision = self.decide_tight(q_s, aim, extra);
+        }
         match decision {
             Decision::Arrived if aim.is_goal => {
                 log::info!("goal reached at ({:.2}, {:.2}) (Step 5)", q_s.x, q_s.y);
@@ -122,6 +143,55 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
                 Event::Rotating
             }
             Decision::Plan(c) => self.start_plan(c, q_s, aim.position, raster).unwrap_or(event),
+            Decision::Close(gap) => {
+                if self.close_gap(gap) {
+                    self.mode = Mode::Plan;
+                    event
+                } else {
+                    let again = self.planner.no_exit(self.scan.len());
+                    self.conclude_no_way(again, pose)
+                }
+            }
+            Decision::Tighten => {
+                let again = self.planner.no_exit(self.scan.len());
+                self.conclude_no_way(again, pose)
+            }
+        }
+    }
+
+    /// The last metres to a goal in the clearance margin: the grid drawn again with δ alone
+    /// and decided again — unless the too-close stop fired near here (no creeping in).
+    fn decide_tight(&mut self, q_s: Vec2, aim: Aim, extra: f32) -> Decision {
+        if self.stopped_near(q_s) {
+            return Decision::Tighten;
+        }
+        let guide = self.guided().then_some(&self.guidance);
+        let input = PlanInput { tight: true, ..plan_input(&self.scan, &self.cfg, q_s, aim, extra, guide) };
+        Planner::prepare(&mut self.grid, &mut self.masks, &input);
+        self.planner.decide(&self.grid, &self.masks, &input)
+    }
+
+    /// A view without a way on: turn to look again, or end the attempt unreachable.
+    fn conclude_no_way(&mut self, decision: Decision, pose: Pose) -> Event {
+        match decision {
+            Decision::Rotate(a) => {
+                log::info!("no way on in view: turning {:.2} rad to look again", a);
+                self.mode =
+                    Mode::Rotate { heading_rad: wrap_angle(pose.heading_rad + a), cycles: 0 };
+                Event::Rotating
+            }
+            _ => {
+                log::info!("goal ({:.2}, {:.2}) unreachable", self.goal.x, self.goal.y);
+                self.finish(Status::Unreachable);
+                Event::Unreachable
+            }
+        }
+    }
+
+    /// The current stored leg is not to be planned as a corridor any more.
+    fn distrust_leg(&mut self) {
+        if let Some(w) = self.route.waypoints.get_mut(self.route_index) {
+            w.corridor = false;
         }
     }
 
@@ -160,9 +230,13 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         passed
     }
 
-    /// The current route leg, if it is an extension corridor (§2.3 case 4).
-    fn corridor_leg(&self) -> Option<Leg> {
+    /// The current route leg, if it is an extension corridor (§2.3 case 4); a learned leg
+    /// starts where the robot stands (`start`), a stored one at the previous regional goal.
+    pub(super) fn corridor_leg(&self, start: Vec2) -> Option<Leg> {
         let w = self.route.waypoints.get(self.route_index).filter(|w| w.corridor)?;
+        if self.guidance.learned {
+            return Some(Leg { from: start, to: w.position });
+        }
         let from = self
             .route_index
             .checked_sub(1)

@@ -134,6 +134,9 @@ mod tests {
             aim: leg.to,
             aim_tolerance_m: at.cfg.waypoint_tolerance_m,
             extra_inflation_m: 0.0,
+            tight: false,
+            memory: None,
+            route: None,
         };
         let mut p = Planner::new();
         // Off the corridor: nothing decided, nothing counted.

@@ -28,6 +28,11 @@
 //! - **Corridor (§2.3 case 4)**: in an improved attempt, on a known-free corridor from the
 //!   stored path, Ω_s is that corridor and q_p its far end (`corridor.rs`).
 //!
+//! With a route field in the input (`mode = Guided`, the default), Step 3 places q_p where
+//! the route over the occupancy memory is shortest on the reachable part of ∂Ω_s instead of on
+//! the line of sight, and the give-up rules become the route's proof (`guided.rs`); the
+//! corridor legs of an improved attempt are the same.
+//!
 //! Every candidate q_p pays the visit and dead-end penalties, and each plan is counted
 //! against the give-up bounds, so an attempt always ends (`progress.rs`).
 //!
@@ -40,6 +45,7 @@
 #![allow(clippy::doc_markdown)]
 
 mod corridor;
+mod guided;
 mod progress;
 mod reach;
 mod sight;
@@ -47,8 +53,9 @@ mod squeeze;
 mod wall;
 
 pub use corridor::{Leg, apply_corridor, corridor_target};
+pub use guided::{GUIDED_PLANS_FACTOR, PROGRESS_UNITS, TIE_UNITS};
 pub use progress::{MAX_DEAD_ENDS, MAX_ENCLOSED_PLANS, MAX_VISITED, Visited};
-pub use reach::{MAX_FILL_PASSES, Masks};
+pub use reach::{MAX_FILL_PASSES, Masks, TIGHT_EXTRA_M};
 pub use wall::{Side, WallEnds, is_wall, wall_ends};
 
 use crate::config::{Config, MAX_SONARS};
@@ -79,6 +86,9 @@ pub enum PlanCase {
     Squeeze,
     /// §2.3 case 4: q_p at the end of a known-free extension corridor.
     Corridor,
+    /// Step 3 guided: q_p where the route field over the occupancy memory is shortest
+    /// (`guided.rs`).
+    Route,
 }
 
 /// A chosen projected point.
@@ -105,6 +115,13 @@ pub enum Decision {
     Rotate(f32),
     /// The goal cannot be reached (enclosed, every exit explored, or too many plans).
     Unreachable,
+    /// Guided: the route crosses the memory cell at this point, which the robot cannot pass
+    /// (it cannot reach it from q_s): close it to the route, compute the route again, plan
+    /// again.
+    Close(Vec2),
+    /// Guided: the goal lies in the clearance margin next to an obstacle: draw the grid again
+    /// with δ alone ([`PlanInput::tight`]) and decide again.
+    Tighten,
 }
 
 /// What one plan is prepared and decided from, besides the grid and its masks: the scan, the
@@ -125,6 +142,37 @@ pub struct PlanInput<'a, const N: usize = MAX_SONARS> {
     pub aim_tolerance_m: f32,
     /// Inflation on top of δ + margin, metres (after a too-close stop; 0 otherwise).
     pub extra_inflation_m: f32,
+    /// Inflate by δ and [`TIGHT_EXTRA_M`] only (the last metres to a goal in the margin).
+    pub tight: bool,
+    /// The occupancy memory, seeding what the scan leaves unknown (`None`: only the masks'
+    /// memory of the window).
+    pub memory: Option<&'a crate::occupancy::Occupancy>,
+    /// The route field toward the aim: Step 3 guided (`None`: the paper's line of sight).
+    pub route: Option<&'a crate::route::RouteField>,
+}
+
+impl<'a, const N: usize> PlanInput<'a, N> {
+    /// A plan from `start` toward `aim` (arrived within `aim_tolerance_m`), no extra
+    /// inflation, no memory, no route: the paper's planner.
+    pub fn new(
+        scan: &'a Scan<N>,
+        cfg: &'a Config,
+        start: Vec2,
+        aim: Vec2,
+        aim_tolerance_m: f32,
+    ) -> Self {
+        Self {
+            scan,
+            cfg,
+            start,
+            aim,
+            aim_tolerance_m,
+            extra_inflation_m: 0.0,
+            tight: false,
+            memory: None,
+            route: None,
+        }
+    }
 }
 
 /// One decision's view: the prepared grid, its masks and the inputs, with the paper's names.
@@ -216,6 +264,9 @@ impl Planner {
         masks: &Masks<H>,
         input: &PlanInput<'_, N>,
     ) -> Decision {
+        if let Some(route) = input.route {
+            return self.decide_guided(grid, masks, input, route);
+        }
         let at =
             Ctx { grid, masks, scan: input.scan, cfg: input.cfg, q_s: input.start, aim: input.aim };
         let d_aim = distance(at.q_s, at.aim);

@@ -260,6 +260,19 @@ impl Planner {
     /// from `q_s`: unreachable once every exit is explored or none was found in
     /// [`MAX_ENCLOSED_PLANS`] views, else the plan, or a turn in place by `look_turn_rad` for
     /// another view. Called after `q_s` is counted as visited.
+    /// One more view without a way on: turn by `look_turn_rad` to look again, or, after
+    /// [`MAX_ENCLOSED_PLANS`] in a row, the goal is unreachable.
+    pub fn no_exit(&mut self, transducers: usize) -> Decision {
+        self.enclosed = self.enclosed.saturating_add(1);
+        if self.enclosed >= MAX_ENCLOSED_PLANS {
+            log::warn!("planner: no way on from {} views: unreachable", self.enclosed);
+            Decision::Unreachable
+        } else {
+            // Half the transducer spacing: the next view's beams fall between these.
+            Decision::Rotate(core::f32::consts::PI / transducers.max(1) as f32)
+        }
+    }
+
     pub(super) fn conclude(
         &mut self,
         choice: Option<Choice>,

@@ -43,6 +43,8 @@ pub const MAX_FILL_PASSES: usize = 32;
 /// Which cells a candidate q_p may be taken from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(super) enum Set {
+    /// Every reachable cell.
+    Reach,
     /// The reachable, pulled-back free edge.
     Band,
     /// Any reachable interior cell.
@@ -340,12 +342,29 @@ impl<const H: usize> Masks<H> {
     }
 
     /// The cells of `set`, in row order.
+    /// The reachable cells, in row order.
+    pub(super) fn reach_cells<'a, const W: usize>(
+        &'a self,
+        grid: &'a LocalGrid<W, H>,
+    ) -> impl Iterator<Item = Cell> + Clone + 'a {
+        self.cells(Set::Reach, grid)
+    }
+
+    /// The reachable interior cells (clear of unknown space by δ + margin), in row order.
+    pub(super) fn interior_cells<'a, const W: usize>(
+        &'a self,
+        grid: &'a LocalGrid<W, H>,
+    ) -> impl Iterator<Item = Cell> + Clone + 'a {
+        self.cells(Set::Interior, grid)
+    }
+
     pub(super) fn cells<'a, const W: usize>(
         &'a self,
         set: Set,
         grid: &'a LocalGrid<W, H>,
-    ) -> impl Iterator<Item = Cell> + 'a {
+    ) -> impl Iterator<Item = Cell> + Clone + 'a {
         let m = match set {
+            Set::Reach => &self.reach,
             Set::Band => &self.band,
             Set::Interior => &self.interior,
             Set::Probe => &self.probe,
@@ -473,12 +492,18 @@ impl Planner {
         let (scan, cfg, q_s) = (input.scan, input.cfg, input.start);
         let normal = cfg.inflation_m();
         let wide = normal + input.extra_inflation_m.max(0.0);
+        // The last metres to a goal in the clearance margin: δ and a hair, no margin.
+        let first = if input.tight { cfg.robot_radius_m + TIGHT_EXTRA_M } else { wide };
         let mut report = RasterReport::default();
         for inflation in
-            [wide, normal, 0.5 * (normal + cfg.robot_radius_m), 0.5 * cfg.robot_radius_m]
+            [first, normal, 0.5 * (normal + cfg.robot_radius_m), 0.5 * cfg.robot_radius_m]
         {
             report = draw(scan, q_s, cfg.robot_radius_m, grid);
             masks.remember(grid);
+            // What the scan left unknown, the memory may know (seen earlier, elsewhere).
+            if let Some(memory) = input.memory {
+                memory.seed(grid);
+            }
             finish(grid, q_s, inflation, &mut report);
             let Some(seed) = grid.cell_at(q_s) else { break };
             masks.build(grid, seed, pull_cells(cfg));
@@ -489,6 +514,10 @@ impl Planner {
         report
     }
 }
+
+/// Clearance beyond δ kept on the last metres to a goal in the margin
+/// ([`PlanInput::tight`]), metres.
+pub const TIGHT_EXTRA_M: f32 = 0.02;
 
 /// Cells targets keep from unknown space: ⌈(δ + margin) / cell⌉.
 fn pull_cells(cfg: &Config) -> usize {
@@ -513,6 +542,9 @@ mod tests {
             aim: start,
             aim_tolerance_m: cfg.goal_tolerance_m,
             extra_inflation_m: 0.0,
+            tight: false,
+            memory: None,
+            route: None,
         };
         Planner::prepare(grid, masks, &input);
     }

@@ -1,0 +1,876 @@
+//! The route field: how far the goal is from each cell of the occupancy memory, over what the
+//! robot knows — the guidance that makes the local planner complete.
+//!
+//! Where it sits in DESIGN.md's flow: over the occupancy memory ([`crate::occupancy`]), before
+//! the local problem. Step 3 places q_p at the point of ∂Ω_s where the route is shortest
+//! ([`crate::planner`]) instead of on the straight line of sight; the local Eq. 3 solve and its
+//! streamline still shape the path between q_s and q_p.
+//!
+//! # The field
+//!
+//! A wavefront (Dijkstra's algorithm) from the goal over the memory's cells, 8-connected,
+//! without cutting corners, costing [`ORTH_COST`] per straight step and [`DIAG_COST`] per
+//! diagonal one (2 : 3 ≈ 1 : √2; a unit is half a cell). What counts as passable is the
+//! [`Passage`]:
+//!
+//! - [`Passage::Optimistic`] (first attempts): every cell not believed occupied — unknown space
+//!   is passable, as D* Lite and frontier exploration assume. Following the field either
+//!   reaches the goal or turns unknown cells into known ones, of which there are finitely
+//!   many; when no cell the robot can reach has a route, no way exists through anything the
+//!   robot has not seen blocked, and the goal is unreachable.
+//! - [`Passage::KnownFree`] (improved attempts): only cells believed free — a route the robot
+//!   has seen.
+//!
+//! Cells the planner has found impassable for the robot's body although the memory does not
+//! hold them occupied (a gap narrower than the robot) can be [closed](RouteField::close).
+//! Known obstacles are not inflated here: the local grid inflates by δ + margin at its finer
+//! resolution, so the route stays optimistic about gaps that only the local view can judge.
+//!
+//! A goal outside the memory is reached through its edge: every edge cell starts the wave at
+//! its straight-line distance to the goal (the world beyond is unknown, so optimistically
+//! free).
+//!
+//! # Bounded work, small memory
+//!
+//! The wave runs a few cells at a time ([`RouteField::step`] takes a work budget), so it fits
+//! a control cycle. It keeps a 4-bit state per cell: unreached, or open or settled with its
+//! key modulo 7 — the keys of open cells always lie within one step's cost above the wave, and
+//! neighbouring settled cells within one step of each other, so seven classes tell them apart
+//! and the route can be walked back from any settled cell to the goal
+//! ([`RouteField::path_from`]). The absolute route length is kept only for a
+//! [`ROUTE_WINDOW`]² window of cells around where the next plan will be made: enough to
+//! choose q_p, and 6 KB less than a 16-bit field. The wave stops once it has passed the window
+//! by [`STOP_SPAN_UNITS`] (or, asked for a whole path, once it has settled its start).
+//!
+//! # No-panic contract
+//!
+//! Nothing here panics or allocates; [`RouteField::step`] does at most its budget of work,
+//! every other loop is bounded by [`MEMORY_SIDE`], [`ROUTE_WINDOW`] or [`MAX_CLOSED`].
+
+use crate::geometry::{Vec2, distance};
+use crate::occupancy::{Belief, MEMORY_SIDE, MemCell, Occupancy, ROW_BYTES};
+
+/// Cost of a step to an edge neighbour, units (a unit is half a cell).
+pub const ORTH_COST: u32 = 2;
+
+/// Cost of a diagonal step, units (2 : 3 ≈ 1 : √2, 6 % long).
+pub const DIAG_COST: u32 = 3;
+
+/// Keys are stored modulo this: neighbouring settled cells differ by at most [`DIAG_COST`] and
+/// open cells lie within [`DIAG_COST`] above the wave, so 7 > 2 · 3 tells them apart.
+const MODULUS: u32 = 7;
+
+/// Cells per side of the window whose route lengths are kept.
+pub const ROUTE_WINDOW: usize = 28;
+
+/// How far past the cells at the window's centre (where the plan is made) the wave goes
+/// before it stops, units: further than any way round inside the window.
+pub const STOP_SPAN_UNITS: u32 = 4 * ROUTE_WINDOW as u32 * ORTH_COST;
+
+/// Most cells that can be [closed](RouteField::close).
+pub const MAX_CLOSED: usize = 32;
+
+/// A window cell without a route.
+const NO_ROUTE: u16 = u16::MAX;
+
+/// Cell states (a nibble each): unreached, open with its key modulo 7 (1..=7), settled with
+/// its key modulo 7 (8..=14).
+const UNREACHED: u8 = 0;
+const OPEN: u8 = 1;
+const SETTLED: u8 = 8;
+
+/// The eight neighbours: (column step, row step, cost).
+const NEIGHBOURS: [(i32, i32, u32); 8] = [
+    (1, 0, ORTH_COST),
+    (-1, 0, ORTH_COST),
+    (0, 1, ORTH_COST),
+    (0, -1, ORTH_COST),
+    (1, 1, DIAG_COST),
+    (-1, 1, DIAG_COST),
+    (1, -1, DIAG_COST),
+    (-1, -1, DIAG_COST),
+];
+
+/// Which memory cells a route may cross.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Passage {
+    /// Every cell not believed occupied (unknown space too).
+    Optimistic,
+    /// Only cells believed free.
+    KnownFree,
+}
+
+/// Where a wave stands.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RouteStatus {
+    /// Never begun (or forgotten).
+    Idle,
+    /// Still spreading.
+    Running,
+    /// Finished: the window's route lengths are final.
+    Done,
+}
+
+/// The route field (see the module docs).
+///
+/// ```
+/// use firmware::occupancy::Occupancy;
+/// use firmware::route::{Passage, RouteField, RouteStatus};
+/// use firmware::Vec2;
+///
+/// let mut mem = Occupancy::new();
+/// mem.reset(0.3, Vec2::new(5.0, 5.0))?;
+/// let mut route = RouteField::new();
+/// route.begin(&mem, Vec2::new(9.0, 5.0), Vec2::new(5.0, 5.0), Passage::Optimistic);
+/// while route.step(&mem, 10_000) == RouteStatus::Running {}
+/// // Open, unknown space: the route is the straight line, 4 m (to within a cell).
+/// let d = route.length_m(Vec2::new(5.0, 5.0)).unwrap();
+/// assert!((d - 4.0).abs() < 0.31);
+/// // Outside the window nothing is kept:
+/// assert_eq!(route.length_m(Vec2::new(25.0, 5.0)), None);
+/// # Ok::<(), firmware::grid::GridError>(())
+/// ```
+#[derive(Clone, Debug)]
+pub struct RouteField {
+    state: [[u8; ROW_BYTES]; MEMORY_SIDE],
+    /// Open cells per row and key class.
+    open_in_row: [[u8; MODULUS as usize]; MEMORY_SIDE],
+    window: [[u16; ROUTE_WINDOW]; ROUTE_WINDOW],
+    /// World-lattice index of window cell (0, 0).
+    window_origin: (i32, i32),
+    /// The memory's origin when the wave began (a scroll makes the wave stale).
+    memory_origin: (i32, i32),
+    /// The memory's change count when the wave began.
+    memory_changes: u32,
+    cell_m: f32,
+    goal: Vec2,
+    goal_inside: bool,
+    passage: Passage,
+    key: u32,
+    open: u32,
+    next_seed: u32,
+    /// With the goal inside: the first edge cell the wave settled (centre, key), where a route
+    /// may leave the memory and come back in elsewhere through the unknown world beyond.
+    exit: Option<(Vec2, u32)>,
+    stop_at: u32,
+    /// Stop as soon as the window's centre is settled (a whole path is wanted from there).
+    to_centre: bool,
+    status: RouteStatus,
+    work: u32,
+    closed: heapless::Vec<(i32, i32), MAX_CLOSED>,
+}
+
+impl Default for RouteField {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl RouteField {
+    /// A field that has never begun; a `const fn` (all-zero bytes but for the window).
+    pub const fn new() -> Self {
+        Self {
+            state: [[0; ROW_BYTES]; MEMORY_SIDE],
+            open_in_row: [[0; MODULUS as usize]; MEMORY_SIDE],
+            window: [[NO_ROUTE; ROUTE_WINDOW]; ROUTE_WINDOW],
+            window_origin: (0, 0),
+            memory_origin: (0, 0),
+            memory_changes: 0,
+            cell_m: crate::occupancy::DEFAULT_MEMORY_CELL_M,
+            goal: Vec2::new(0.0, 0.0),
+            goal_inside: false,
+            passage: Passage::Optimistic,
+            key: 0,
+            open: 0,
+            next_seed: u32::MAX,
+            exit: None,
+            stop_at: u32::MAX,
+            to_centre: false,
+            status: RouteStatus::Idle,
+            work: 0,
+            closed: heapless::Vec::new(),
+        }
+    }
+
+    /// Forgets the wave and every closed cell.
+    pub fn clear(&mut self) {
+        self.status = RouteStatus::Idle;
+        self.closed.clear();
+    }
+
+    /// Starts a new wave toward `goal` over `mem` with `passage`, keeping route lengths for the
+    /// window centred on `centre` (where the next plan will be made).
+    pub fn begin(&mut self, mem: &Occupancy, goal: Vec2, centre: Vec2, passage: Passage) {
+        self.state = [[UNREACHED; ROW_BYTES]; MEMORY_SIDE];
+        self.open_in_row = [[0; MODULUS as usize]; MEMORY_SIDE];
+        self.window = [[NO_ROUTE; ROUTE_WINDOW]; ROUTE_WINDOW];
+        self.cell_m = mem.cell_m();
+        self.memory_origin = mem.origin_index();
+        self.memory_changes = mem.changes();
+        let half = (ROUTE_WINDOW / 2) as i32;
+        let (o, cell) = (mem.origin_index(), mem.cell_at(centre));
+        self.window_origin = match cell {
+            Some(c) => (o.0 + c.col() as i32 - half, o.1 + c.row() as i32 - half),
+            None => (i32::MIN / 2, i32::MIN / 2),
+        };
+        self.goal = goal;
+        self.passage = passage;
+        self.open = 0;
+        self.stop_at = u32::MAX;
+        self.to_centre = false;
+        self.exit = None;
+        self.work = 0;
+        self.status = RouteStatus::Running;
+        match mem.cell_at(goal) {
+            Some(g) => {
+                self.goal_inside = true;
+                self.key = 0;
+                self.next_seed = u32::MAX;
+                self.open_cell(g, 0);
+            }
+            None => {
+                self.goal_inside = false;
+                self.next_seed = self.min_seed_above(mem, None);
+                self.key = self.next_seed;
+            }
+        }
+    }
+
+    /// [`begin`](Self::begin), for a whole path from `start`: the wave runs until it settles
+    /// the start's cell (or cannot), then [`path_from`](Self::path_from) walks it back.
+    pub fn begin_path(&mut self, mem: &Occupancy, goal: Vec2, start: Vec2, passage: Passage) {
+        self.begin(mem, goal, start, passage);
+        self.to_centre = true;
+    }
+
+    /// Walks the route back from the memory cell holding `p` toward the goal (or, with the
+    /// goal outside, to the edge cell where it leaves the memory): the centres of the cells on
+    /// the way, `p`'s own first, at most `max_steps` of them. Empty if `p`'s cell is not
+    /// settled.
+    pub fn walk_from<'a>(&'a self, mem: &'a Occupancy, p: Vec2, max_steps: usize) -> Walk<'a> {
+        let cell = mem.cell_at(p).filter(|&c| self.settled_class(c).is_some());
+        Walk { field: self, mem, cell, left: max_steps }
+    }
+
+    /// The settled neighbour of `c` one step nearer the goal (its key is `c`'s less the step's
+    /// cost), if any.
+    fn predecessor(&self, mem: &Occupancy, c: MemCell) -> Option<MemCell> {
+        let class = self.settled_class(c)?;
+        let (col, row) = (c.col() as i32, c.row() as i32);
+        NEIGHBOURS.iter().find_map(|&(dc, dr, cost)| {
+            let n = self.at(mem, col + dc, row + dr)?;
+            let want = (class + MODULUS - cost % MODULUS) % MODULUS;
+            if self.settled_class(n) != Some(want) {
+                return None;
+            }
+            let corner_ok = dc == 0
+                || dr == 0
+                || self.passage != Passage::Optimistic
+                || (self.at(mem, col + dc, row).is_some_and(|a| self.passable(mem, a))
+                    && self.at(mem, col, row + dr).is_some_and(|b| self.passable(mem, b)));
+            corner_ok.then_some(n)
+        })
+    }
+
+    /// The key class of `c` if it is settled.
+    fn settled_class(&self, c: MemCell) -> Option<u32> {
+        let s = self.state_of(c);
+        (s >= SETTLED && s < SETTLED + MODULUS as u8).then(|| u32::from(s - SETTLED))
+    }
+
+    /// Spreads the wave by at most `budget` units of work (a cell settled or a row searched
+    /// each); returns where it stands.
+    pub fn step(&mut self, mem: &Occupancy, budget: u32) -> RouteStatus {
+        if self.status != RouteStatus::Running {
+            return self.status;
+        }
+        if mem.origin_index() != self.memory_origin {
+            // The memory scrolled under the wave: its cells mean other places now.
+            self.status = RouteStatus::Idle;
+            return self.status;
+        }
+        let mut spent = 0u32;
+        while spent < budget {
+            if self.key == self.next_seed {
+                self.seed_edges(mem);
+            }
+            if self.open == 0 {
+                if self.next_seed == u32::MAX {
+                    self.status = RouteStatus::Done;
+                    break;
+                }
+                self.key = self.next_seed;
+                continue;
+            }
+            if self.key > self.stop_at {
+                self.status = RouteStatus::Done;
+                break;
+            }
+            spent = spent.saturating_add(self.settle_key(mem));
+            self.key = self.key.saturating_add(1);
+        }
+        self.work = self.work.saturating_add(spent);
+        self.status
+    }
+
+    /// Settles every open cell whose key is the current one; returns the work done.
+    fn settle_key(&mut self, mem: &Occupancy) -> u32 {
+        let class = (self.key % MODULUS) as usize;
+        let mut work = 1;
+        for row in 0..MEMORY_SIDE {
+            let waiting = self.open_in_row.get(row).and_then(|r| r.get(class)).copied();
+            if waiting.unwrap_or(0) == 0 {
+                continue;
+            }
+            work += 1;
+            for col in 0..MEMORY_SIDE {
+                let Some(c) = mem.cell(col, row) else { continue };
+                if self.state_of(c) != OPEN + class as u8 {
+                    continue;
+                }
+                self.settle(mem, c);
+                work += 1;
+            }
+        }
+        work
+    }
+
+    /// Settles open cell `c` at the current key and relaxes its neighbours.
+    fn settle(&mut self, mem: &Occupancy, c: MemCell) {
+        let key = self.key;
+        self.set_state(c, SETTLED + (key % MODULUS) as u8);
+        self.open = self.open.saturating_sub(1);
+        if let Some(n) =
+            self.open_in_row.get_mut(c.row()).and_then(|r| r.get_mut((key % MODULUS) as usize))
+        {
+            *n = n.saturating_sub(1);
+        }
+        let last = MEMORY_SIDE - 1;
+        let on_edge = c.col() == 0 || c.row() == 0 || c.col() == last || c.row() == last;
+        if on_edge && self.goal_inside && self.exit.is_none() {
+            // Beyond the edge lies unknown world: the route may come back in anywhere.
+            self.exit = Some((mem.centre(c), key));
+            self.next_seed = self.min_seed_above(mem, Some(key));
+        }
+        if let Some(slot) = self.window_slot(mem, c) {
+            *slot = key.min(u32::from(NO_ROUTE - 1)) as u16;
+            // Once the wave has come where the plan is made, everything the robot can reach
+            // from there lies within the span.
+            let half = (ROUTE_WINDOW / 2) as i32;
+            let o = mem.origin_index();
+            let (dx, dy) = (
+                o.0 + c.col() as i32 - self.window_origin.0 - half,
+                o.1 + c.row() as i32 - self.window_origin.1 - half,
+            );
+            if self.to_centre && dx == 0 && dy == 0 {
+                self.stop_at = key;
+            } else if self.stop_at == u32::MAX && !self.to_centre && dx.abs() <= 1 && dy.abs() <= 1
+            {
+                self.stop_at = key.saturating_add(STOP_SPAN_UNITS);
+            }
+        }
+        let (col, row) = (c.col() as i32, c.row() as i32);
+        for (dc, dr, cost) in NEIGHBOURS {
+            let Some(n) = self.at(mem, col + dc, row + dr) else { continue };
+            if !self.passable(mem, n) {
+                continue;
+            }
+            if dc != 0 && dr != 0 && self.passage == Passage::Optimistic {
+                // No cutting corners: both edge neighbours on the way must be open too. (A
+                // route through cells seen free may: the robot drove there.)
+                let side_a = self.at(mem, col + dc, row).is_some_and(|a| self.passable(mem, a));
+                let side_b = self.at(mem, col, row + dr).is_some_and(|b| self.passable(mem, b));
+                if !(side_a && side_b) {
+                    continue;
+                }
+            }
+            self.offer(n, key.saturating_add(cost));
+        }
+    }
+
+    /// Offers `c` the tentative key `t`: opens it, or lowers its key.
+    fn offer(&mut self, c: MemCell, t: u32) {
+        let s = self.state_of(c);
+        match s {
+            UNREACHED => self.open_cell(c, t),
+            s if s >= SETTLED => {}
+            _ => {
+                let class = u32::from(s - OPEN);
+                let now = self.key + (class + MODULUS - self.key % MODULUS) % MODULUS;
+                if t < now {
+                    if let Some(n) =
+                        self.open_in_row.get_mut(c.row()).and_then(|r| r.get_mut(class as usize))
+                    {
+                        *n = n.saturating_sub(1);
+                    }
+                    self.open = self.open.saturating_sub(1);
+                    self.open_cell(c, t);
+                }
+            }
+        }
+    }
+
+    fn open_cell(&mut self, c: MemCell, key: u32) {
+        let class = (key % MODULUS) as u8;
+        self.set_state(c, OPEN + class);
+        self.open = self.open.saturating_add(1);
+        if let Some(n) = self.open_in_row.get_mut(c.row()).and_then(|r| r.get_mut(usize::from(class)))
+        {
+            *n = n.saturating_add(1);
+        }
+    }
+
+    /// Opens the passable, unreached edge cells whose seed key is the current one, and finds
+    /// the next seed key.
+    fn seed_edges(&mut self, mem: &Occupancy) {
+        let key = self.key;
+        for c in edge_cells(mem) {
+            if self.state_of(c) < SETTLED
+                && self.passable(mem, c)
+                && self.seed_key(mem, c) == Some(key)
+            {
+                self.offer(c, key);
+            }
+        }
+        self.next_seed = self.min_seed_above(mem, Some(key));
+    }
+
+    /// The smallest seed key of a passable edge cell above `after` (any with `None`).
+    fn min_seed_above(&self, mem: &Occupancy, after: Option<u32>) -> u32 {
+        edge_cells(mem)
+            .filter(|&c| self.passable(mem, c))
+            .filter_map(|c| self.seed_key(mem, c))
+            .filter(|&k| after.is_none_or(|a| k > a))
+            .min()
+            .unwrap_or(u32::MAX)
+    }
+
+    /// The key an edge cell starts the wave at: its straight-line distance to the goal beyond
+    /// the memory, or (goal inside) to where the wave first left the memory plus that key.
+    fn seed_key(&self, mem: &Occupancy, c: MemCell) -> Option<u32> {
+        let (from, base) = match (self.goal_inside, self.exit) {
+            (false, _) => (self.goal, 0),
+            (true, Some((p, k))) => (p, k),
+            (true, None) => return None,
+        };
+        let units = libm::roundf(distance(mem.centre(c), from) / self.unit_m());
+        (units.is_finite() && units < 1e9).then(|| base.saturating_add(units as u32))
+    }
+
+    /// Whether a route may cross `c`.
+    fn passable(&self, mem: &Occupancy, c: MemCell) -> bool {
+        if !self.closed.is_empty() {
+            let (o, (col, row)) = (mem.origin_index(), (c.col() as i32, c.row() as i32));
+            if self.closed.contains(&(o.0 + col, o.1 + row)) {
+                return false;
+            }
+        }
+        if self.goal_inside && mem.cell_at(self.goal) == Some(c) {
+            return true;
+        }
+        match self.passage {
+            Passage::Optimistic => mem.belief(c) != Belief::Occupied,
+            Passage::KnownFree => mem.belief(c) == Belief::Free,
+        }
+    }
+
+    fn at(&self, mem: &Occupancy, col: i32, row: i32) -> Option<MemCell> {
+        mem.cell(usize::try_from(col).ok()?, usize::try_from(row).ok()?)
+    }
+
+    fn state_of(&self, c: MemCell) -> u8 {
+        let byte = self.state.get(c.row()).and_then(|r| r.get(c.col() / 2)).copied().unwrap_or(0);
+        if c.col() % 2 == 0 { byte & 0x0f } else { byte >> 4 }
+    }
+
+    fn set_state(&mut self, c: MemCell, s: u8) {
+        if let Some(byte) = self.state.get_mut(c.row()).and_then(|r| r.get_mut(c.col() / 2)) {
+            *byte = if c.col() % 2 == 0 { (*byte & 0xf0) | s } else { (*byte & 0x0f) | (s << 4) };
+        }
+    }
+
+    /// The window slot of memory cell `c`, if it lies in the window.
+    fn window_slot(&mut self, mem: &Occupancy, c: MemCell) -> Option<&mut u16> {
+        let o = mem.origin_index();
+        let wc = o.0 + c.col() as i32 - self.window_origin.0;
+        let wr = o.1 + c.row() as i32 - self.window_origin.1;
+        let (wc, wr) = (usize::try_from(wc).ok()?, usize::try_from(wr).ok()?);
+        self.window.get_mut(wr)?.get_mut(wc)
+    }
+
+    /// Length of one unit, metres.
+    pub fn unit_m(&self) -> f32 {
+        self.cell_m / ORTH_COST as f32
+    }
+
+    /// Where the wave stands.
+    pub fn status(&self) -> RouteStatus {
+        self.status
+    }
+
+    /// Whether the wave is done and still describes `mem` as it is now.
+    pub fn is_current(&self, mem: &Occupancy) -> bool {
+        self.status == RouteStatus::Done
+            && mem.origin_index() == self.memory_origin
+            && mem.changes() == self.memory_changes
+    }
+
+    /// Whether the wave began on `mem` as it is now (no change since), done or not.
+    pub fn began_on(&self, mem: &Occupancy) -> bool {
+        self.status != RouteStatus::Idle
+            && mem.origin_index() == self.memory_origin
+            && mem.changes() == self.memory_changes
+    }
+
+    /// What the wave lets through.
+    pub fn passage(&self) -> Passage {
+        self.passage
+    }
+
+    /// The goal of the wave.
+    pub fn goal(&self) -> Vec2 {
+        self.goal
+    }
+
+    /// Whether the goal lay inside the memory when the wave began.
+    pub fn goal_inside(&self) -> bool {
+        self.goal_inside
+    }
+
+    /// Work spent on this wave so far.
+    pub fn work(&self) -> u32 {
+        self.work
+    }
+
+    /// Route length from the memory cell holding `p` to the goal, units, if `p` lies in the
+    /// window and a route exists.
+    pub fn length_units(&self, p: Vec2) -> Option<u32> {
+        let cell = self.cell_m;
+        let to = |x: f32| {
+            let v = libm::floorf(x / cell);
+            (v.is_finite() && v.abs() < 1e8).then_some(v as i32)
+        };
+        let (x, y) = (to(p.x)?, to(p.y)?);
+        let wc = usize::try_from(x - self.window_origin.0).ok()?;
+        let wr = usize::try_from(y - self.window_origin.1).ok()?;
+        let v = *self.window.get(wr)?.get(wc)?;
+        (v != NO_ROUTE).then_some(u32::from(v))
+    }
+
+    /// Route length from the memory cell holding `p` to the goal, metres (see
+    /// [`length_units`](Self::length_units)).
+    pub fn length_m(&self, p: Vec2) -> Option<f32> {
+        self.length_units(p).map(|u| u as f32 * self.unit_m())
+    }
+
+    /// Size of a memory cell, metres.
+    pub fn cell_m(&self) -> f32 {
+        self.cell_m
+    }
+
+    /// The route's next cell down from the memory cell holding `p`: the window neighbour with
+    /// the shortest route (its centre and length, units), if any neighbour has one.
+    pub fn downhill(&self, p: Vec2) -> Option<(Vec2, u32)> {
+        let cell = self.cell_m;
+        let to = |x: f32| {
+            let v = libm::floorf(x / cell);
+            (v.is_finite() && v.abs() < 1e8).then_some(v as i32)
+        };
+        let (x, y) = (to(p.x)?, to(p.y)?);
+        let mut best: Option<(u16, i32, i32)> = None;
+        for (dc, dr, _) in NEIGHBOURS {
+            let (nx, ny) = (x + dc, y + dr);
+            let wc = usize::try_from(nx - self.window_origin.0).ok();
+            let wr = usize::try_from(ny - self.window_origin.1).ok();
+            let v = wr.zip(wc).and_then(|(r, c)| self.window.get(r)?.get(c).copied());
+            let Some(v) = v.filter(|&v| v != NO_ROUTE) else { continue };
+            if best.is_none_or(|(b, _, _)| v < b) {
+                best = Some((v, nx, ny));
+            }
+        }
+        best.map(|(v, nx, ny)| {
+            (Vec2::new(nx as f32 + 0.5, ny as f32 + 0.5) * cell, u32::from(v))
+        })
+    }
+
+    /// Whether any window cell has a route.
+    pub fn window_has_route(&self) -> bool {
+        self.window.iter().flatten().any(|&v| v != NO_ROUTE)
+    }
+
+    /// Closes the memory cell holding `p` to routes (the robot cannot pass there although the
+    /// memory does not hold it occupied); false if it is already closed, outside the memory or
+    /// the list is full. Closed cells last until [`clear`](Self::clear).
+    pub fn close(&mut self, mem: &Occupancy, p: Vec2) -> bool {
+        let Some(c) = mem.cell_at(p) else { return false };
+        let o = mem.origin_index();
+        let key = (o.0 + c.col() as i32, o.1 + c.row() as i32);
+        if self.closed.contains(&key) {
+            return false;
+        }
+        // The wave no longer describes what may be crossed.
+        self.status = RouteStatus::Idle;
+        self.closed.push(key).is_ok()
+    }
+
+    /// Cells closed so far.
+    pub fn closed(&self) -> usize {
+        self.closed.len()
+    }
+}
+
+/// The cells of a route walked back toward the goal ([`RouteField::walk_from`]).
+#[derive(Clone, Debug)]
+pub struct Walk<'a> {
+    field: &'a RouteField,
+    mem: &'a Occupancy,
+    cell: Option<MemCell>,
+    left: usize,
+}
+
+impl Iterator for Walk<'_> {
+    type Item = Vec2;
+
+    fn next(&mut self) -> Option<Vec2> {
+        let c = self.cell?;
+        if self.left == 0 {
+            return None;
+        }
+        self.left -= 1;
+        self.cell = self.field.predecessor(self.mem, c);
+        Some(self.mem.centre(c))
+    }
+}
+
+/// Whether the straight segment `a`–`b` keeps `clearance_m` from every memory cell a
+/// [`Passage::KnownFree`] route may not cross: sampled every half cell, at the point and
+/// `clearance_m` to either side across the segment and along it.
+pub fn known_free_line(mem: &Occupancy, a: Vec2, b: Vec2, clearance_m: f32) -> bool {
+    let len = distance(a, b);
+    let step = 0.5 * mem.cell_m();
+    let n = libm::ceilf(len / step);
+    let n = if n.is_finite() { (n as usize).min(4 * MEMORY_SIDE) } else { return false };
+    let u = if len > 0.0 { (b - a) / len } else { Vec2::new(1.0, 0.0) };
+    let across = Vec2::new(-u.y, u.x) * clearance_m;
+    let along = u * clearance_m;
+    (0..=n).all(|i| {
+        let p = a + (b - a) * (i as f32 / n.max(1) as f32);
+        [p, p + across, p - across, p + along, p - along]
+            .iter()
+            .all(|&q| mem.belief_at(q) == Some(Belief::Free))
+    })
+}
+
+/// String-pulls a route from `start` through `cells` (a walk toward the goal,
+/// [`RouteField::walk_from`]) to `goal` over cells seen free: the farthest point of the walk
+/// still in a straight line with `clearance_m` from the last kept one ([`known_free_line`])
+/// is kept, and so on; the goal is kept last. Writes the kept points into `out` and returns
+/// the pulled length, metres; `None` if the walk is empty or `out` is too short.
+pub fn pull_string<const N: usize>(
+    mem: &Occupancy,
+    start: Vec2,
+    goal: Vec2,
+    cells: impl Iterator<Item = Vec2>,
+    clearance_m: f32,
+    out: &mut heapless::Vec<Vec2, N>,
+) -> Option<f32> {
+    out.clear();
+    let mut anchor = start;
+    let mut last: Option<Vec2> = None;
+    let mut length = 0.0;
+    let mut walked = false;
+    for p in cells {
+        walked = true;
+        if last.is_none() || known_free_line(mem, anchor, p, clearance_m) {
+            last = Some(p);
+            continue;
+        }
+        // `p` is hidden from the anchor: the last point in sight becomes a regional goal.
+        let kept = last?;
+        out.push(kept).ok()?;
+        length += distance(anchor, kept);
+        anchor = kept;
+        last = Some(p);
+    }
+    if !walked {
+        return None;
+    }
+    // The walk ends in the goal's cell: its last leg ends at the goal itself.
+    if let Some(p) = last.filter(|_| !known_free_line(mem, anchor, goal, clearance_m)) {
+        if distance(p, goal) > 0.5 * mem.cell_m() {
+            out.push(p).ok()?;
+            length += distance(anchor, p);
+            anchor = p;
+        }
+    }
+    out.push(goal).ok()?;
+    Some(length + distance(anchor, goal))
+}
+
+/// The memory's edge cells, each once.
+fn edge_cells(mem: &Occupancy) -> impl Iterator<Item = MemCell> + '_ {
+    let last = MEMORY_SIDE - 1;
+    let south = (0..MEMORY_SIDE).filter_map(move |c| mem.cell(c, 0));
+    let north = (0..MEMORY_SIDE).filter_map(move |c| mem.cell(c, last));
+    let west = (1..last).filter_map(move |r| mem.cell(0, r));
+    let east = (1..last).filter_map(move |r| mem.cell(last, r));
+    south.chain(north).chain(west).chain(east)
+}
+
+#[cfg(test)]
+mod tests {
+    extern crate std;
+    use super::*;
+    use crate::occupancy::EVIDENCE_MAX;
+
+    fn memory() -> Occupancy {
+        let mut m = Occupancy::new();
+        m.reset(0.3, Vec2::new(5.0, 5.0)).unwrap();
+        m
+    }
+
+    fn solve(route: &mut RouteField, mem: &Occupancy, goal: Vec2, at: Vec2, passage: Passage) {
+        route.begin(mem, goal, at, passage);
+        for _ in 0..100_000 {
+            if route.step(mem, 1_000) != RouteStatus::Running {
+                break;
+            }
+        }
+        assert_eq!(route.status(), RouteStatus::Done);
+    }
+
+    fn wall(mem: &mut Occupancy, from: Vec2, to: Vec2) {
+        let n = (distance(from, to) / 0.1) as usize + 1;
+        for i in 0..=n {
+            let p = from + (to - from) * (i as f32 / n as f32);
+            if let Some(c) = mem.cell_at(p) {
+                mem.add(c, EVIDENCE_MAX);
+            }
+        }
+    }
+
+    #[test]
+    fn a_whole_path_walks_back_round_a_wall_to_the_goal() {
+        let mut mem = memory();
+        wall(&mut mem, Vec2::new(6.0, 2.0), Vec2::new(6.0, 8.0));
+        let (goal, start) = (Vec2::new(7.0, 5.0), Vec2::new(5.0, 5.0));
+        let mut r = RouteField::new();
+        r.begin_path(&mem, goal, start, Passage::Optimistic);
+        while r.step(&mem, 1_000) == RouteStatus::Running {}
+        let path: std::vec::Vec<Vec2> = r.walk_from(&mem, start, 10_000).collect();
+        let units: f32 = path.windows(2).map(|w| distance(w[0], w[1])).sum();
+        let d = r.length_m(start).unwrap();
+        assert!((units - d).abs() < 0.3 * 0.6, "{units} vs {d}");
+        let last = *path.last().unwrap();
+        assert!(distance(last, goal) < 0.3, "{last:?}");
+        // Every step is to a neighbour, and none crosses the wall.
+        for w in path.windows(2) {
+            assert!(distance(w[0], w[1]) < 0.3 * 1.5);
+            assert_ne!(mem.belief_at(w[1]), Some(crate::occupancy::Belief::Occupied));
+        }
+        assert!(path.iter().any(|p| p.y > 8.0 || p.y < 2.0), "round an end of the wall");
+    }
+
+    #[test]
+    fn open_space_gives_the_octile_distance() {
+        let mem = memory();
+        let mut r = RouteField::new();
+        solve(&mut r, &mem, Vec2::new(7.0, 5.0), Vec2::new(5.0, 5.0), Passage::Optimistic);
+        let d = r.length_m(Vec2::new(5.0, 5.0)).unwrap();
+        assert!((d - 2.1).abs() < 0.31, "{d}");
+        let diag = r.length_m(Vec2::new(5.0, 3.0)).unwrap();
+        assert!(diag > d && diag < 2.0 * 1.5 + 0.31, "{diag}");
+    }
+
+    #[test]
+    fn a_wall_makes_the_route_go_round_it() {
+        let mut mem = memory();
+        wall(&mut mem, Vec2::new(6.0, 2.0), Vec2::new(6.0, 8.0));
+        let mut r = RouteField::new();
+        solve(&mut r, &mem, Vec2::new(7.0, 5.0), Vec2::new(5.0, 5.0), Passage::Optimistic);
+        let d = r.length_m(Vec2::new(5.0, 5.0)).unwrap();
+        // Round an end: at least 2 × √(1² + 3²) ≈ 6.3 m.
+        assert!(d > 6.0 && d < 8.0, "{d}");
+        assert_eq!(r.length_m(Vec2::new(6.0, 5.0)), None, "the wall itself has no route");
+    }
+
+    #[test]
+    fn an_enclosed_goal_has_no_route_from_outside() {
+        let mut mem = memory();
+        for (a, b) in [((6.0, 4.0), (8.0, 4.0)), ((8.0, 4.0), (8.0, 6.0)), ((8.0, 6.0), (6.0, 6.0)), ((6.0, 6.0), (6.0, 4.0))] {
+            wall(&mut mem, Vec2::new(a.0, a.1), Vec2::new(b.0, b.1));
+        }
+        let mut r = RouteField::new();
+        solve(&mut r, &mem, Vec2::new(7.0, 5.0), Vec2::new(4.0, 5.0), Passage::Optimistic);
+        assert_eq!(r.length_m(Vec2::new(4.0, 5.0)), None);
+        assert!(!r.window_has_route() || r.length_m(Vec2::new(7.0, 5.0)).is_some());
+    }
+
+    #[test]
+    fn known_free_routes_only_cross_cells_seen_free() {
+        let mut mem = memory();
+        let mut r = RouteField::new();
+        solve(&mut r, &mem, Vec2::new(7.0, 5.0), Vec2::new(5.0, 5.0), Passage::KnownFree);
+        assert_eq!(r.length_m(Vec2::new(5.0, 5.0)), None, "nothing seen yet");
+        // A corridor seen free along y = 5.
+        for i in 0..=30 {
+            mem.note_body(Vec2::new(4.0 + 0.1 * i as f32, 5.0), 0.2);
+        }
+        solve(&mut r, &mem, Vec2::new(7.0, 5.0), Vec2::new(5.0, 5.0), Passage::KnownFree);
+        let d = r.length_m(Vec2::new(5.0, 5.0)).unwrap();
+        assert!((d - 2.1).abs() < 0.31, "{d}");
+    }
+
+    #[test]
+    fn a_goal_outside_the_memory_is_reached_through_its_edge() {
+        let mem = memory();
+        let mut r = RouteField::new();
+        let goal = Vec2::new(60.0, 5.0);
+        solve(&mut r, &mem, goal, Vec2::new(5.0, 5.0), Passage::Optimistic);
+        assert!(!r.goal_inside());
+        let d = r.length_m(Vec2::new(5.0, 5.0)).unwrap();
+        assert!((d - 55.0).abs() < 0.7, "{d}");
+    }
+
+    #[test]
+    fn a_closed_cell_blocks_the_gap_it_stood_in() {
+        let mut mem = memory();
+        // A wall with a one-cell gap at y = 5.
+        wall(&mut mem, Vec2::new(6.0, 0.0), Vec2::new(6.0, 4.75));
+        wall(&mut mem, Vec2::new(6.0, 5.15), Vec2::new(6.0, 10.0));
+        let mut r = RouteField::new();
+        solve(&mut r, &mem, Vec2::new(7.0, 5.0), Vec2::new(5.0, 5.0), Passage::Optimistic);
+        let through = r.length_m(Vec2::new(5.0, 5.0)).unwrap();
+        assert!(through < 2.5, "{through}");
+        assert!(r.close(&mem, Vec2::new(6.0, 5.0)));
+        solve(&mut r, &mem, Vec2::new(7.0, 5.0), Vec2::new(5.0, 5.0), Passage::Optimistic);
+        assert!(r.length_m(Vec2::new(5.0, 5.0)).is_none_or(|d| d > 8.0));
+    }
+
+    #[test]
+    fn the_work_budget_bounds_each_step_and_the_result_does_not_depend_on_it() {
+        let mut mem = memory();
+        wall(&mut mem, Vec2::new(6.0, 2.0), Vec2::new(6.0, 8.0));
+        let (goal, at) = (Vec2::new(7.0, 5.0), Vec2::new(5.0, 5.0));
+        let mut big = RouteField::new();
+        solve(&mut big, &mem, goal, at, Passage::Optimistic);
+        let mut small = RouteField::new();
+        small.begin(&mem, goal, at, Passage::Optimistic);
+        let mut steps = 0;
+        while small.step(&mem, 50) == RouteStatus::Running {
+            steps += 1;
+            assert!(steps < 100_000);
+        }
+        assert!(steps > 10);
+        assert_eq!(small.window, big.window);
+    }
+
+    #[test]
+    fn a_scroll_under_the_wave_stops_it() {
+        let mut mem = memory();
+        let mut r = RouteField::new();
+        r.begin(&mem, Vec2::new(7.0, 5.0), Vec2::new(5.0, 5.0), Passage::Optimistic);
+        mem.follow(Vec2::new(20.0, 5.0), Vec2::new(90.0, 5.0)).unwrap();
+        assert_eq!(r.step(&mem, 1_000), RouteStatus::Idle);
+    }
+}
