@@ -866,15 +866,7 @@ mod tests {
     }
 
     fn paper() -> World<'static> {
-        let mut w = room();
-        w.add_rect(Rect {
-            corner: Vec2::new(4.0, 7.0),
-            length_m: 6.0,
-            width_m: 0.5,
-            heading_rad: 0.0,
-        })
-        .unwrap_or_else(|e| panic!("{e}"));
-        w
+        crate::paper::world().unwrap_or_else(|e| panic!("{e}"))
     }
 
     #[test]
@@ -888,7 +880,7 @@ mod tests {
 
     #[test]
     fn shortest_path_goes_round_the_paper_obstacle_near_its_end() {
-        let (s, g) = (Vec2::new(10.0, 11.0), Vec2::new(2.0, 2.0));
+        let (s, g) = (crate::paper::START.position, crate::paper::GOAL);
         let run = shortest_path(&paper(), s, g, &BaselineConfig::default());
         assert_eq!(run.outcome, Outcome::Reached, "{}", run.note);
         // Round the west end (4, 7..7.5) inflated by 0.2: via about (3.8, 7.7) and (3.8, 6.8).
@@ -957,7 +949,7 @@ mod tests {
 
     #[test]
     fn neumann_field_reaches_the_goal_of_the_paper_scenario() {
-        let (s, g) = (Vec2::new(10.0, 11.0), Vec2::new(2.0, 2.0));
+        let (s, g) = (crate::paper::START.position, crate::paper::GOAL);
         let cfg = BaselineConfig { harmonic_cell_m: 0.1, ..BaselineConfig::default() };
         let run = harmonic_neumann(&paper(), s, g, &cfg);
         assert_eq!(run.outcome, Outcome::Reached, "{}", run.note);

@@ -12,6 +12,7 @@
 
 pub mod devices;
 pub mod map;
+pub mod paper;
 pub mod rng;
 pub mod robot;
 pub mod sim;

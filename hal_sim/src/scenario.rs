@@ -63,6 +63,7 @@ use serde::Deserialize;
 use toml::de::{DeTable, DeValue};
 
 use crate::map::{LoadedMap, MapLoadError, load_movingai, load_ros_yaml};
+use crate::paper;
 use crate::world::{MAX_POLYGON_POINTS, MAX_POLYGONS, MAX_RECTS, Rect, World};
 
 /// Largest scenario file read, bytes (maps are separate files).
@@ -327,31 +328,25 @@ impl Scenario {
         raw.validate("<command line>", Path::new("."))
     }
 
-    /// The paper's single-obstacle case (§3, Figs. 8–11), the built-in default of `ehpf-sim run`.
-    ///
-    /// A 12 m × 12 m room; start (10, 11, 0°), goal (2, 2); a 6 m × 0.5 m rectangle from
-    /// (4, 7) at 0°; δ = 0.2 m, 0.5 m/s; 16 sonars of 3 m range and 25° beam, no noise, no
-    /// dropouts; 3 attempts at 10 Hz, 600 s each, seed 1.
+    /// The paper's single-obstacle case (§III, Figs. 8–11), the built-in default of `ehpf-sim
+    /// run`: the world, start, goal and robot of [`crate::paper`]; the sonar ring and the run
+    /// at their defaults (16 sonars of 3 m range and 25° beam, no noise, no dropouts; 3
+    /// attempts at 10 Hz, 600 s each, seed 1).
     pub fn paper_single_obstacle() -> Self {
         Self {
             name: "paper-single-obstacle".to_owned(),
             source: "<built-in>".to_owned(),
             world: WorldSpec {
-                size_m: Some(Vec2::new(12.0, 12.0)),
+                size_m: Some(paper::ROOM_SIZE_M),
                 map: None,
-                rects: vec![Rect {
-                    corner: Vec2::new(4.0, 7.0),
-                    length_m: 6.0,
-                    width_m: 0.5,
-                    heading_rad: 0.0,
-                }],
+                rects: vec![paper::OBSTACLE],
                 polygons: Vec::new(),
             },
             robot: RobotSpec {
-                start: Pose::new(10.0, 11.0, 0.0),
-                goal: Vec2::new(2.0, 2.0),
-                radius_m: DEFAULT_RADIUS_M,
-                max_speed_m_s: DEFAULT_MAX_SPEED_M_S,
+                start: paper::START,
+                goal: paper::GOAL,
+                radius_m: paper::ROBOT_RADIUS_M,
+                max_speed_m_s: paper::MAX_SPEED_MPS,
             },
             sonar: SonarSpec::default(),
             run: RunSpec::default(),

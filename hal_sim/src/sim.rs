@@ -55,9 +55,10 @@ use firmware::error::Error;
 use firmware::geometry::{Pose, Vec2};
 
 use crate::devices::{BridgePin, Side, SimCore, SimI2c, SimPin, SimPwm};
+use crate::paper;
 use crate::robot::DiffDrive;
 use crate::sonar::SonarModel;
-use crate::world::{Rect, World, WorldError};
+use crate::world::World;
 
 /// Wheel acceleration limit of the simulated plant, m/s²: at least the firmware's
 /// `max_accel_mps2`, so every command it gives can be followed.
@@ -148,30 +149,18 @@ impl fmt::Display for SetupError {
 
 impl core::error::Error for SetupError {}
 
-/// The paper's single-obstacle world (§III): a 12 m × 12 m room and a 6 m × 0.5 m rectangle
-/// from (4, 7) at 0°. No allocation: the chip builds it from these constants.
-///
-/// # Errors
-/// Never for these constants; the `Result` is the world builder's.
-pub fn paper_world() -> Result<World<'static>, WorldError> {
-    let mut world = World::new(Vec2::new(12.0, 12.0))?;
-    world.add_rect(Rect {
-        corner: Vec2::new(4.0, 7.0),
-        length_m: 6.0,
-        width_m: 0.5,
-        heading_rad: 0.0,
-    })?;
-    Ok(world)
-}
+/// The paper's single-obstacle world (§III), [`crate::paper::world`]: a 12 m × 12 m room and
+/// a 6 m × 0.5 m rectangle from (4, 7) at 0°. No allocation: the chip builds it from constants.
+pub use crate::paper::world as paper_world;
 
 impl SimSetup {
-    /// The paper's scenario (§III): start (10, 11, 0°), goal (2, 2); δ = 0.2 m, 0.5 m/s; 16
-    /// sonars of ε = 3 m and 25°, no noise; 3 attempts of at most 600 s at 10 Hz, seed 1 —
-    /// the same as `scenarios/paper-single-obstacle.toml` and `ehpf-sim run` without a file.
+    /// The paper's scenario (§III) from constants: start, goal, δ and top speed of
+    /// [`crate::paper`]; the firmware's default sonar ring (16 sonars of ε = 3 m and 25°, no
+    /// noise) and rate (10 Hz); 3 attempts of at most 600 s, seed 1 — the same run as
+    /// `scenarios/paper-single-obstacle.toml` and `ehpf-sim run` without a file.
     pub fn paper() -> Self {
         let config = Config::default();
-        let radius = 0.2;
-        let speed = 0.5;
+        let (radius, speed) = (paper::ROBOT_RADIUS_M, paper::MAX_SPEED_MPS);
         Self {
             config: Config {
                 robot_radius_m: radius,
@@ -193,8 +182,8 @@ impl SimSetup {
                 mount_radius_m: radius,
                 ..SonarModel::default()
             },
-            start: Pose::new(10.0, 11.0, 0.0),
-            goal: Vec2::new(2.0, 2.0),
+            start: paper::START,
+            goal: paper::GOAL,
             attempts: 3,
             max_time_us: 600_000_000,
             seed: 1,

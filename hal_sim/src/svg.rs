@@ -948,25 +948,13 @@ mod tests {
         assert!(tag_names("<svg").is_err());
     }
 
-    fn paper_world() -> World<'static> {
-        let mut world = World::new(Vec2::new(12.0, 12.0)).unwrap();
-        world
-            .add_rect(crate::world::Rect {
-                corner: Vec2::new(4.0, 7.0),
-                length_m: 6.0,
-                width_m: 0.5,
-                heading_rad: 0.0,
-            })
-            .unwrap();
+    #[test]
+    fn picture_with_every_layer_is_well_formed() {
+        // The paper's world with a triangle added.
+        let mut world = crate::paper::world().unwrap();
         world
             .add_polygon(&[Vec2::new(1.0, 9.0), Vec2::new(2.5, 9.0), Vec2::new(1.5, 10.5)])
             .unwrap();
-        world
-    }
-
-    #[test]
-    fn picture_with_every_layer_is_well_formed() {
-        let world = paper_world();
         let pose = Pose::new(10.0, 11.0, 0.3);
         let rays: Vec<(f32, Option<f32>)> = (0..16)
             .map(|k| {

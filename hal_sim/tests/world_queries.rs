@@ -14,10 +14,7 @@ fn v(x: f32, y: f32) -> Vec2 {
 
 /// The paper's single-obstacle world: a 12 m room, a 6 m × 0.5 m wall from (4, 7) at 0°.
 fn paper_world() -> World<'static> {
-    let mut w = World::new(v(12.0, 12.0)).unwrap();
-    w.add_rect(Rect { corner: v(4.0, 7.0), length_m: 6.0, width_m: 0.5, heading_rad: 0.0 })
-        .unwrap();
-    w
+    hal_sim::paper::world().unwrap()
 }
 
 /// A 45° rectangle from (5, 5): 2 m along the diagonal, 1 m to its left.
@@ -281,7 +278,7 @@ fn bad_shapes_and_full_worlds_are_refused_with_their_reason() {
 
 #[test]
 fn rect_corners_go_counter_clockwise_from_the_start_corner() {
-    let r = Rect { corner: v(4.0, 7.0), length_m: 6.0, width_m: 0.5, heading_rad: 0.0 };
+    let r = hal_sim::paper::OBSTACLE;
     assert_eq!(r.corners(), [v(4.0, 7.0), v(10.0, 7.0), v(10.0, 7.5), v(4.0, 7.5)]);
 }
 
