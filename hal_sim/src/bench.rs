@@ -1,4 +1,9 @@
-//! The machine-readable benchmark suite behind `ehpf-sim bench`.
+//! The benchmark suites behind `ehpf-sim bench`, each with ratios against a baseline measured
+//! in the same run.
+//!
+//! Where it sits: on top of everything, host only. The scenario suite (`bench scenarios`,
+//! [`bench_scenario`] and [`bench_table`], in `bench/scenarios.rs`) runs each scenario closed
+//! loop against the baselines; the solver suite lives here.
 //!
 //! [`solver_suite`] times the firmware's multigrid solve of Eq. 3 against plain
 //! lexicographic Gauss–Seidel on the same problems in the same run: 32×32 and 64×64 local
@@ -8,6 +13,10 @@
 //!
 //! Timings are the fastest of several batches (each batch's mean), so a busy machine
 //! inflates them less; criterion's view of the same problems is `cargo bench -p firmware`.
+
+mod scenarios;
+
+pub use scenarios::{BaselineBench, ScenarioBench, TIMING_REPEATS, bench_scenario, bench_table};
 
 use firmware::grid::{CellKind, LocalGrid};
 use firmware::solver::{Solver, SolverConfig, Start, gauss_seidel};

@@ -24,6 +24,8 @@ pub mod baseline;
 #[cfg(feature = "std")]
 pub mod bench;
 #[cfg(feature = "std")]
+pub mod compare;
+#[cfg(feature = "std")]
 pub mod report;
 #[cfg(feature = "std")]
 pub mod scenario;

@@ -1165,6 +1165,116 @@ mod host {
         }
     }
 
+    impl RunOutput {
+        /// The picture of the run, like the paper's Figs. 8–10: the world with start and goal; the
+        /// local potential field of the first recorded planning step as a heat map with its
+        /// streamline and q_s, q_p (Fig. 8); the sensed region Ω_s and the sonar rays at the other
+        /// recorded planning steps; and every attempt's driven path in its own colour with a legend
+        /// (Figs. 9–10).
+        pub fn picture<'a>(
+            &self,
+            world: &'a World<'a>,
+            scenario: &Scenario,
+            report: &RunReport,
+        ) -> svg::Picture<'a> {
+            let run = self;
+            let attempts = run.recorder.attempts.len();
+            let mut pic = svg::Picture::for_scenario(world, scenario).title(&format!(
+                "{}: EHPF, {} attempt{}, {}",
+                scenario.name,
+                attempts,
+                if attempts == 1 { "" } else { "s" },
+                report.status
+            ));
+            let snapshots: Vec<_> =
+                run.recorder.attempts.iter().flat_map(|a| a.snapshots.iter()).collect();
+            let range = run.setup.config.sonar_range_m + run.setup.config.sonar_mount_radius_m;
+            for (i, snap) in snapshots.iter().enumerate() {
+                if i == 0 {
+                    pic = pic
+                        .heat_map(
+                            snap.origin,
+                            snap.cell_m,
+                            snap.width,
+                            snap.height,
+                            &snap.potentials,
+                        )
+                        .streamline(&snap.streamline);
+                } else {
+                    pic = pic.grid_kinds(
+                        snap.origin,
+                        snap.cell_m,
+                        snap.width,
+                        snap.height,
+                        &snap.kinds,
+                    );
+                }
+                pic = pic.sonar_rays(snap.pose, &snap.rays, range).marker(
+                    snap.plan.target,
+                    &format!("q_p{} ({:?})", snap.plan.index, snap.plan.case).to_lowercase(),
+                );
+                if i == 0 {
+                    pic = pic.marker(snap.plan.start, &format!("q_s{}", snap.plan.index));
+                }
+            }
+            for (i, a) in report.attempts.iter().enumerate() {
+                pic = pic.path(
+                    &format!("attempt {}: {}, {:.1} m", i + 1, a.status, a.path_length_m),
+                    &a.path,
+                );
+            }
+            pic
+        }
+
+        /// The human summary of the run for `ehpf-sim run`: the totals, then one line per attempt.
+        pub fn summary(&self, name: &str, report: &RunReport) -> String {
+            let run = self;
+            use std::fmt::Write as _;
+            let mut s = String::new();
+            let _ = writeln!(
+                s,
+                "{name}: {} after {} attempt(s); final path {:.2} m, {} collision(s), min clearance \
+                 {:.3} m, {} sharp turn(s), max turn {:.0} deg; {:.1} s simulated, {} cycles, at most \
+                 {} SOR sweeps in a cycle",
+                report.status,
+                report.attempts.len(),
+                report.path_length_m,
+                report.collisions,
+                report.min_clearance_m,
+                report.sharp_turns,
+                report.max_heading_change_deg,
+                report.sim_time_s,
+                report.cycles,
+                report.max_sor_sweeps_per_cycle
+            );
+            for (i, (a, log)) in report.attempts.iter().zip(&run.recorder.attempts).enumerate() {
+                let summary = log.summary;
+                let mean =
+                    summary.map_or(0.0, |s| s.total_sweeps as f64 / f64::from(s.cycles.max(1)));
+                let plans = summary.map_or(0, |s| s.plans);
+                let stops = summary.map_or(0, |s| s.too_close_stops);
+                let _ = writeln!(
+                    s,
+                    "  attempt {}: {:<11} {:6.2} m {:7.1} s {:5} cycles  sweeps max {:3} mean {:5.2}  \
+                     collisions {}  clearance {:.3} m  sharp turns {}  plans {}  too-close stops {}",
+                    i + 1,
+                    a.status.as_str(),
+                    a.path_length_m,
+                    a.sim_time_s,
+                    a.cycles,
+                    a.max_sor_sweeps_per_cycle,
+                    mean,
+                    a.collisions,
+                    a.min_clearance_m,
+                    a.sharp_turns,
+                    plans,
+                    stops
+                );
+            }
+            s
+        }
+    }
+
     /// Wall time of every firmware step (from entering `Sense` to `Idle`), for the benchmark.
     #[derive(Debug, Default)]
     pub struct StepTimer {

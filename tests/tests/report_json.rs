@@ -58,7 +58,7 @@ fn run_report_has_every_design_key_and_one_object_per_attempt() {
 #[test]
 fn compare_report_adds_the_optimal_length_and_one_object_per_baseline() {
     let sc = load("u-trap");
-    let c = hal_sim::report::compare(&sc).unwrap();
+    let c = hal_sim::compare::compare(&sc).unwrap();
     let v: serde_json::Value = serde_json::from_str(&c.report.to_json()).unwrap();
     let k = keys(&v);
     for key in RUN_KEYS.iter().chain(&["optimal_length_m"]) {

@@ -82,7 +82,7 @@ fn u_trap_stops_the_classical_field_but_not_ehpf() {
     let sc = load("u-trap");
     let world = sc.world().unwrap();
     let setup = SimSetup::from_scenario(&sc).unwrap();
-    let cfg = hal_sim::report::baseline_config(&setup);
+    let cfg = BaselineConfig::for_setup(&setup);
     let khatib = baseline::attractive_repulsive(&world, setup.start.position, setup.goal, &cfg);
     assert_eq!(khatib.outcome, Outcome::Stuck, "{}", khatib.note);
     // It stops inside the pocket (x = 5..9, y = 3.5..6.5), short of the goal.

@@ -269,13 +269,13 @@ fn run(args: &RunArgs) -> Result<ExitCode, Failure> {
     let output = hal_sim::sim::run_recorded(&world, &setup)
         .map_err(|e| Failure::bad_input(format_args!("{}: {e}", scenario.source)))?;
     let report = output.report(&world);
-    out!("{}", hal_sim::report::run_summary(&scenario.name, &output, &report));
+    out!("{}", output.summary(&scenario.name, &report));
     if let Some(path) = &args.json {
         write_output(path, report.to_json().as_bytes())?;
         outln!("wrote {}", path.display());
     }
     if let Some(path) = &args.svg {
-        let svg = hal_sim::report::picture(&world, &scenario, &output, &report).render();
+        let svg = output.picture(&world, &scenario, &report).render();
         write_output(path, svg.as_bytes())?;
         outln!("wrote {}", path.display());
     }
@@ -285,8 +285,8 @@ fn run(args: &RunArgs) -> Result<ExitCode, Failure> {
 /// `compare SCENARIO.toml [--json FILE]`: EHPF against the baselines; exit as `run`.
 fn compare(args: &CompareArgs) -> Result<ExitCode, Failure> {
     let scenario = Scenario::load(&args.scenario)?;
-    let comparison = hal_sim::report::compare(&scenario).map_err(Failure::bad_input)?;
-    out!("{}", hal_sim::report::compare_table(&scenario.name, &comparison));
+    let comparison = hal_sim::compare::compare(&scenario).map_err(Failure::bad_input)?;
+    out!("{}", hal_sim::compare::compare_table(&scenario.name, &comparison));
     if let Some(path) = &args.json {
         write_output(path, comparison.report.to_json().as_bytes())?;
         outln!("wrote {}", path.display());
@@ -312,9 +312,9 @@ fn bench(args: &BenchArgs) -> Result<ExitCode, Failure> {
         let mut rows = Vec::new();
         for path in &paths {
             let scenario = Scenario::load(path)?;
-            rows.push(hal_sim::report::bench_scenario(&scenario).map_err(Failure::bad_input)?);
+            rows.push(hal_sim::bench::bench_scenario(&scenario).map_err(Failure::bad_input)?);
         }
-        out!("{}", hal_sim::report::bench_table(&rows));
+        out!("{}", hal_sim::bench::bench_table(&rows));
         json.insert("scenarios".into(), serde_json::to_value(&rows).unwrap_or_default());
     }
     if matches!(args.suite, None | Some(BenchSuite::Solver)) {
