@@ -1,0 +1,275 @@
+//! Whole runs on the host: the runners, what a recorded run gives back, and its JSON report,
+//! summary and picture.
+//!
+//! Where it sits: on top of the loop ([`super::Simulation`]), `std` only. [`run_observed`] is
+//! the one place a run is built (the simulation core, the boxed 64×64 control loop, the
+//! simulation); [`run_digest`], [`run_timed`] and [`run_recorded`] choose what to keep. A
+//! [`RunOutput`] is measured into the report by [`crate::report`], summarised for `ehpf-sim
+//! run` and drawn by [`crate::svg`].
+
+use core::cell::RefCell;
+use std::fmt::Write as _;
+
+use firmware::control::{ControlLoop, Phase, Profiler};
+
+use super::{
+    AttemptEnd, AttemptSummary, Observer, PathDigest, Recorder, RunSummary, SimError, SimSetup,
+    Simulation,
+};
+use crate::report::{self, AttemptReport, Outcome, RunReport};
+use crate::scenario::Scenario;
+use crate::svg;
+use crate::world::World;
+
+/// A finished run: its summary and everything recorded.
+#[derive(Debug)]
+pub struct RunOutput {
+    /// The run's totals.
+    pub summary: RunSummary,
+    /// Every attempt's log.
+    pub recorder: Recorder,
+    /// The setup it ran.
+    pub setup: SimSetup,
+    /// The path digest (bit-for-bit identity of the driven path).
+    pub digest: PathDigest,
+    /// The firmware's per-plan sweep bound.
+    pub max_sweeps_per_plan: u32,
+}
+
+impl RunOutput {
+    /// The JSON run report (DESIGN.md's keys), measured in `world`.
+    pub fn report(&self, world: &World<'_>) -> RunReport {
+        let radius = f64::from(self.setup.config.robot_radius_m);
+        let attempts: Vec<AttemptReport> = self
+            .recorder
+            .attempts
+            .iter()
+            .map(|log| {
+                let path = log.path();
+                let m = report::measure_path(&path, radius, |p| f64::from(world.clearance(p)));
+                let s = log.summary.unwrap_or(AttemptSummary::new(0, 0));
+                let status = match s.end {
+                    Some(AttemptEnd::Reached) => Outcome::Reached,
+                    Some(AttemptEnd::Unreachable) => Outcome::Unreachable,
+                    Some(AttemptEnd::Fault) => Outcome::Fault,
+                    Some(AttemptEnd::Timeout) | None => Outcome::Timeout,
+                };
+                AttemptReport::new(
+                    status,
+                    path,
+                    m,
+                    s.collisions,
+                    s.sim_time_s(),
+                    u64::from(s.cycles),
+                    s.max_sweeps,
+                )
+            })
+            .collect();
+        RunReport::from_attempts(attempts).unwrap_or_else(|| {
+            let empty = report::measure_path(&[], radius, |_| 0.0);
+            RunReport {
+                status: Outcome::Fault,
+                reached: false,
+                path_length_m: 0.0,
+                collisions: 0,
+                min_clearance_m: empty.min_clearance_m,
+                max_heading_change_deg: 0.0,
+                sharp_turns: 0,
+                sim_time_s: 0.0,
+                cycles: 0,
+                max_sor_sweeps_per_cycle: 0,
+                attempts: Vec::new(),
+                path: Vec::new(),
+            }
+        })
+    }
+
+    /// The picture of the run, like the paper's Figs. 8–10: the world with start and goal; the
+    /// local potential field of the first recorded planning step as a heat map with its
+    /// streamline and q_s, q_p (Fig. 8); the sensed region Ω_s and the sonar rays at the other
+    /// recorded planning steps; and every attempt's driven path in its own colour with a legend
+    /// (Figs. 9–10).
+    pub fn picture<'a>(
+        &self,
+        world: &'a World<'a>,
+        scenario: &Scenario,
+        report: &RunReport,
+    ) -> svg::Picture<'a> {
+        let run = self;
+        let attempts = run.recorder.attempts.len();
+        let mut pic = svg::Picture::for_scenario(world, scenario).title(&format!(
+            "{}: EHPF, {} attempt{}, {}",
+            scenario.name,
+            attempts,
+            if attempts == 1 { "" } else { "s" },
+            report.status
+        ));
+        let snapshots: Vec<_> =
+            run.recorder.attempts.iter().flat_map(|a| a.snapshots.iter()).collect();
+        let range = run.setup.config.sonar_range_m + run.setup.config.sonar_mount_radius_m;
+        for (i, snap) in snapshots.iter().enumerate() {
+            if i == 0 {
+                pic = pic
+                    .heat_map(snap.origin, snap.cell_m, snap.width, snap.height, &snap.potentials)
+                    .streamline(&snap.streamline);
+            } else {
+                pic =
+                    pic.grid_kinds(snap.origin, snap.cell_m, snap.width, snap.height, &snap.kinds);
+            }
+            pic = pic.sonar_rays(snap.pose, &snap.rays, range).marker(
+                snap.plan.target,
+                &format!("q_p{} ({:?})", snap.plan.index, snap.plan.case).to_lowercase(),
+            );
+            if i == 0 {
+                pic = pic.marker(snap.plan.start, &format!("q_s{}", snap.plan.index));
+            }
+        }
+        for (i, a) in report.attempts.iter().enumerate() {
+            pic = pic.path(
+                &format!("attempt {}: {}, {:.1} m", i + 1, a.status, a.path_length_m),
+                &a.path,
+            );
+        }
+        pic
+    }
+
+    /// The human summary of the run for `ehpf-sim run`: the totals, then one line per attempt.
+    pub fn summary(&self, name: &str, report: &RunReport) -> String {
+        let run = self;
+        let mut s = String::new();
+        let _ = writeln!(
+            s,
+            "{name}: {} after {} attempt(s); final path {:.2} m, {} collision(s), min clearance \
+             {:.3} m, {} sharp turn(s), max turn {:.0} deg; {:.1} s simulated, {} cycles, at most \
+             {} SOR sweeps in a cycle",
+            report.status,
+            report.attempts.len(),
+            report.path_length_m,
+            report.collisions,
+            report.min_clearance_m,
+            report.sharp_turns,
+            report.max_heading_change_deg,
+            report.sim_time_s,
+            report.cycles,
+            report.max_sor_sweeps_per_cycle
+        );
+        for (i, (a, log)) in report.attempts.iter().zip(&run.recorder.attempts).enumerate() {
+            let summary = log.summary;
+            let mean = summary.map_or(0.0, |s| s.total_sweeps as f64 / f64::from(s.cycles.max(1)));
+            let plans = summary.map_or(0, |s| s.plans);
+            let stops = summary.map_or(0, |s| s.too_close_stops);
+            let _ = writeln!(
+                s,
+                "  attempt {}: {:<11} {:6.2} m {:7.1} s {:5} cycles  sweeps max {:3} mean {:5.2}  \
+                 collisions {}  clearance {:.3} m  sharp turns {}  plans {}  too-close stops {}",
+                i + 1,
+                a.status.as_str(),
+                a.path_length_m,
+                a.sim_time_s,
+                a.cycles,
+                a.max_sor_sweeps_per_cycle,
+                mean,
+                a.collisions,
+                a.min_clearance_m,
+                a.sharp_turns,
+                plans,
+                stops
+            );
+        }
+        s
+    }
+}
+
+/// Wall time of every firmware step (from entering `Sense` to `Idle`), for the benchmark.
+#[derive(Debug, Default)]
+pub struct StepTimer {
+    started: Option<std::time::Instant>,
+    /// Nanoseconds of each step, in order.
+    pub steps_ns: Vec<u64>,
+}
+
+impl Profiler for StepTimer {
+    fn enter(&mut self, phase: Phase) {
+        match phase {
+            Phase::Sense => self.started = Some(std::time::Instant::now()),
+            Phase::Idle => {
+                if let Some(t) = self.started.take() {
+                    let ns = u64::try_from(t.elapsed().as_nanos()).unwrap_or(u64::MAX);
+                    self.steps_ns.push(ns);
+                }
+            }
+            Phase::Solve | Phase::Trace | Phase::Follow => {}
+        }
+    }
+}
+
+/// Runs `setup` in `world` on the firmware's default 64×64 grid, telling `observer` every
+/// cycle and attempt's end and `profiler` each phase of every firmware step.
+///
+/// # Errors
+/// A [`SimError`] if the simulation cannot be built.
+pub fn run_observed<O: Observer<64, 64>, F: Profiler>(
+    world: &World<'_>,
+    setup: &SimSetup,
+    observer: &mut O,
+    profiler: &mut F,
+) -> Result<RunSummary, SimError> {
+    let core = RefCell::new(setup.core(world));
+    // The loop and its grids are ~43 KB: keep them off a small test-thread stack.
+    let mut control = Box::new(ControlLoop::<64, 64>::empty());
+    let mut sim = Simulation::new(&core, &mut control, setup)?;
+    Ok(sim.run_profiled(observer, profiler))
+}
+
+/// Runs `setup` in `world` keeping only the path digest: the cheapest whole run (what
+/// the wall-time benchmark measures) and the bit-for-bit fingerprint.
+///
+/// # Errors
+/// A [`SimError`] if the simulation cannot be built.
+pub fn run_digest(
+    world: &World<'_>,
+    setup: &SimSetup,
+) -> Result<(RunSummary, PathDigest), SimError> {
+    let mut digest = PathDigest::new();
+    let summary = run_observed(world, setup, &mut digest, &mut ())?;
+    Ok((summary, digest))
+}
+
+/// Runs `setup` in `world` timing every firmware step.
+///
+/// # Errors
+/// A [`SimError`] if the simulation cannot be built.
+pub fn run_timed(world: &World<'_>, setup: &SimSetup) -> Result<(RunSummary, StepTimer), SimError> {
+    let mut timer = StepTimer::default();
+    let summary = run_observed(world, setup, &mut (), &mut timer)?;
+    Ok((summary, timer))
+}
+
+/// Runs `setup` in `world` on the firmware's default 64×64 grid, recording everything.
+///
+/// # Errors
+/// A [`SimError`] if the simulation cannot be built.
+pub fn run_recorded(world: &World<'_>, setup: &SimSetup) -> Result<RunOutput, SimError> {
+    run_recorded_with(world, setup, Recorder::new())
+}
+
+/// [`run_recorded`] with a recorder of the caller's (e.g. other snapshot choices).
+///
+/// # Errors
+/// A [`SimError`] if the simulation cannot be built.
+pub fn run_recorded_with(
+    world: &World<'_>,
+    setup: &SimSetup,
+    recorder: Recorder,
+) -> Result<RunOutput, SimError> {
+    let mut observers = (recorder, PathDigest::new());
+    let summary = run_observed(world, setup, &mut observers, &mut ())?;
+    let (recorder, digest) = observers;
+    Ok(RunOutput {
+        summary,
+        recorder,
+        setup: *setup,
+        digest,
+        max_sweeps_per_plan: setup.config.max_sweeps_per_plan,
+    })
+}
