@@ -45,6 +45,13 @@
 //! ```
 //!
 //! [`Scenario`]: crate::scenario::Scenario
+//! [`SonarRing`]: firmware::drivers::sonar::SonarRing
+//! [`SimI2c`]: crate::devices::SimI2c
+//! [`HBridge`]: firmware::drivers::motor::HBridge
+//! [`SimPwm`]: crate::devices::SimPwm
+//! [`SimPin`]: crate::devices::SimPin
+//! [`DiffDriveMotors`]: firmware::drivers::motor::DiffDriveMotors
+//! [`MotorDrive`]: firmware::control::MotorDrive
 #![deny(clippy::indexing_slicing, clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 mod hardware;

@@ -118,7 +118,7 @@ pub struct RunSummary {
     pub max_sweeps: u32,
 }
 
-/// Told everything a [`Simulation`] does; the chip keeps little, the host everything.
+/// Told everything a [`Simulation`](super::Simulation) does; the chip keeps little, the host everything.
 pub trait Observer<const W: usize, const H: usize> {
     /// After each control cycle; `control` shows the firmware's grid, scan and last plan.
     fn on_cycle(&mut self, record: &CycleRecord, control: &ControlLoop<W, H>) {

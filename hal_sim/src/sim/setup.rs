@@ -24,7 +24,7 @@ use crate::world::World;
 /// `max_accel_mps2`, so every command it gives can be followed.
 pub const PLANT_WHEEL_ACCEL_MPS2: f32 = 1.0;
 
-/// Everything a [`Simulation`] is built from: the firmware's configuration, the simulated
+/// Everything a [`Simulation`](super::Simulation) is built from: the firmware's configuration, the simulated
 /// robot and sonar, start, goal and run limits. [`SimSetup::validate`] checks that the
 /// firmware and the plant agree on the robot.
 #[derive(Clone, Copy, Debug, PartialEq)]
