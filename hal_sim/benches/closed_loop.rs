@@ -7,7 +7,7 @@ use std::hint::black_box;
 use std::path::Path;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use hal_sim::baseline::{self, BaselineConfig};
+use hal_sim::baseline::{self, Baseline, BaselineConfig, HarmonicProblem};
 use hal_sim::scenario::Scenario;
 use hal_sim::sim::{self, SimSetup};
 
@@ -29,7 +29,9 @@ fn paper(c: &mut Criterion) {
         b.iter(|| black_box(baseline::shortest_path(&world, s, goal, &cfg)))
     });
     g.bench_function("baseline_harmonic_eq1_f32", |b| {
-        b.iter(|| black_box(baseline::harmonic_dirichlet(&world, s, goal, &cfg)))
+        b.iter(|| {
+            black_box(Baseline::Harmonic(HarmonicProblem::Dirichlet).plan(&world, s, goal, &cfg))
+        })
     });
     g.bench_function("baseline_attractive_repulsive", |b| {
         b.iter(|| black_box(baseline::attractive_repulsive(&world, s, goal, &cfg)))

@@ -9,7 +9,7 @@
 
 use std::time::Instant;
 
-use crate::baseline::{self, Baseline, BaselineConfig, BaselineRun, OPTIMAL};
+use crate::baseline::{self, Baseline, BaselineConfig, BaselineRun};
 use crate::report::{AttemptReport, CompareReport, Outcome, path_length_m};
 use crate::scenario::Scenario;
 use crate::sim::{self, SimSetup};
@@ -51,16 +51,16 @@ pub fn world_and_setup(scenario: &Scenario) -> Result<(World<'_>, SimSetup), Str
 pub fn run_baselines(
     world: &World<'_>,
     setup: &SimSetup,
-    pick: impl Fn(&Baseline) -> bool,
+    pick: impl Fn(Baseline) -> bool,
 ) -> Vec<TimedRun> {
     let cfg = BaselineConfig::for_setup(setup);
     let (start, goal) = (setup.start.position, setup.goal);
     baseline::ALL
         .iter()
-        .filter(|b| pick(b))
+        .filter(|b| pick(**b))
         .map(|b| {
             let t = Instant::now();
-            let run = (b.plan)(world, start, goal, &cfg);
+            let run = b.plan(world, start, goal, &cfg);
             TimedRun { run, wall_s: t.elapsed().as_secs_f64() }
         })
         .collect()
@@ -70,7 +70,7 @@ pub fn run_baselines(
 /// otherwise).
 pub fn optimal_length_m<'r>(runs: impl IntoIterator<Item = &'r BaselineRun>) -> f64 {
     runs.into_iter()
-        .find(|r| r.name == OPTIMAL && r.outcome == Outcome::Reached)
+        .find(|r| r.name == Baseline::Optimal.name() && r.outcome == Outcome::Reached)
         .map_or(f64::NAN, |r| path_length_m(&r.path))
 }
 

@@ -13,14 +13,15 @@ use firmware::Vec2;
 use firmware::grid::{CellKind, LocalGrid};
 use firmware::solver::{SolveReport, Solver, SolverConfig, Start};
 
-use super::{BaselineConfig, BaselineRun, NEIGHBOURS8};
+use super::{Baseline, BaselineConfig, BaselineRun, NEIGHBOURS8};
 use crate::report::Outcome;
 use crate::world::World;
 
 /// Cells per side of the grid the whole-map harmonic fields are solved on.
 pub const HARMONIC_CELLS: usize = 256;
 
-/// Which boundary problem [`whole_map_harmonic`] poses.
+/// Which boundary problem [`whole_map_harmonic`] poses (each is one baseline of
+/// [`super::ALL`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum HarmonicProblem {
     /// Eq. 1: obstacles and the outer wall at V = 1, the goal at 0.
@@ -29,37 +30,6 @@ pub enum HarmonicProblem {
     Neumann,
     /// Eq. 1 solved in f32, then refined in f64 (the reference that shows f32's flattening).
     DirichletF64,
-}
-
-/// The classical harmonic field of Eq. 1 with the whole map known, and its descent path.
-pub fn harmonic_dirichlet(
-    world: &World<'_>,
-    start: Vec2,
-    goal: Vec2,
-    cfg: &BaselineConfig,
-) -> BaselineRun {
-    whole_map_harmonic(world, start, goal, cfg, HarmonicProblem::Dirichlet)
-}
-
-/// Eq. 1 as [`harmonic_dirichlet`], refined in f64 before the descent: what the classical
-/// field would give with enough precision (a diagnostic, not something the chip could run).
-pub fn harmonic_dirichlet_f64(
-    world: &World<'_>,
-    start: Vec2,
-    goal: Vec2,
-    cfg: &BaselineConfig,
-) -> BaselineRun {
-    whole_map_harmonic(world, start, goal, cfg, HarmonicProblem::DirichletF64)
-}
-
-/// The Neumann variant (Eq. 2, C = 0) with the whole map known, and its descent path.
-pub fn harmonic_neumann(
-    world: &World<'_>,
-    start: Vec2,
-    goal: Vec2,
-    cfg: &BaselineConfig,
-) -> BaselineRun {
-    whole_map_harmonic(world, start, goal, cfg, HarmonicProblem::Neumann)
 }
 
 /// A whole-map harmonic field solved by [`firmware::solver::Solver`] on one
@@ -82,20 +52,12 @@ pub fn whole_map_harmonic(
     }) {
         Ok(Ok(run)) => run,
         _ => BaselineRun::stopped(
-            harmonic_name(problem),
+            Baseline::Harmonic(problem).name(),
             Outcome::Fault,
             start,
             0,
             "could not run the whole-map solve",
         ),
-    }
-}
-
-fn harmonic_name(problem: HarmonicProblem) -> &'static str {
-    match problem {
-        HarmonicProblem::Dirichlet => "harmonic_eq1",
-        HarmonicProblem::Neumann => "harmonic_neumann",
-        HarmonicProblem::DirichletF64 => "harmonic_eq1_f64",
     }
 }
 
@@ -127,7 +89,7 @@ fn harmonic_on_grid(
     cfg: &BaselineConfig,
     problem: HarmonicProblem,
 ) -> BaselineRun {
-    let name = harmonic_name(problem);
+    let name = Baseline::Harmonic(problem).name();
     let fault = |note: String| BaselineRun::stopped(name, Outcome::Fault, start, 0, note);
     let mut posed = match pose(world, start, goal, cfg, problem) {
         Ok(p) => p,
@@ -437,7 +399,7 @@ mod tests {
         let (s, g) = (crate::paper::START.position, crate::paper::GOAL);
         let world = crate::paper::world().unwrap_or_else(|e| panic!("{e}"));
         let cfg = BaselineConfig { harmonic_cell_m: 0.1, ..BaselineConfig::default() };
-        let run = harmonic_neumann(&world, s, g, &cfg);
+        let run = whole_map_harmonic(&world, s, g, &cfg, HarmonicProblem::Neumann);
         assert_eq!(run.outcome, Outcome::Reached, "{}", run.note);
         let m = report::measure_path(&run.path, 0.2, |p| f64::from(world.clearance(p)));
         assert_eq!(m.contacts, 0);

@@ -10,7 +10,7 @@
 
 use firmware::Vec2;
 
-use super::{BaselineConfig, BaselineRun};
+use super::{Baseline, BaselineConfig, BaselineRun};
 use crate::report::Outcome;
 use crate::world::World;
 
@@ -83,7 +83,8 @@ pub fn attractive_repulsive(
             }
         }
     }
-    BaselineRun { name: "attractive_repulsive", outcome, path, steps, sweeps: 0, note }
+    let name = Baseline::AttractiveRepulsive.name();
+    BaselineRun { name, outcome, path, steps, sweeps: 0, note }
 }
 
 #[cfg(test)]

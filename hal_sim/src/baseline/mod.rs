@@ -13,7 +13,7 @@
 //!   rasterised at [`BaselineConfig::raster_m`], a cell blocked when a disk of radius δ at its
 //!   centre touches an obstacle (configuration space), 8-connected without corner cutting,
 //!   line of sight checked over the blocked cells.
-//! - [`harmonic_dirichlet`]: the classical harmonic field, paper Eq. 1: ∇²V = 0 in the free
+//! - [`HarmonicProblem::Dirichlet`]: the classical harmonic field, paper Eq. 1: ∇²V = 0 in the free
 //!   space, V = 1 on every obstacle (inflated by δ) and the outer wall, V = 0 at the goal,
 //!   solved with the firmware's own SOR solver ([`firmware::solver`]) on one big
 //!   [`firmware::grid::LocalGrid`] covering the map, then steepest descent from the start over the 8
@@ -22,9 +22,9 @@
 //!   every potential rounds to exactly 1.0 and the descent stops on a plateau. The run
 //!   reports that honestly (status `stuck`, and the plateau share in its note) rather than
 //!   hiding it.
-//! - [`harmonic_dirichlet_f64`]: the same field refined in f64 before the descent: what Eq. 1
+//! - [`HarmonicProblem::DirichletF64`]: the same field refined in f64 before the descent: what Eq. 1
 //!   would give with enough precision (a diagnostic, not something a robot would run).
-//! - [`harmonic_neumann`]: the Neumann variant of Eq. 2 (C = 0): obstacles are walls with
+//! - [`HarmonicProblem::Neumann`]: the Neumann variant of Eq. 2 (C = 0): obstacles are walls with
 //!   ∂V/∂n = 0, V = 1 at the start and 0 at the goal — the paper's local problem of Eq. 3 posed
 //!   on the whole map. Its field does not vanish, so the descent reaches the goal wherever a
 //!   path exists.
@@ -40,10 +40,7 @@ mod khatib;
 mod raster;
 mod theta_star;
 
-pub use harmonic::{
-    HARMONIC_CELLS, HarmonicProblem, harmonic_dirichlet, harmonic_dirichlet_f64, harmonic_neumann,
-    whole_map_harmonic,
-};
+pub use harmonic::{HARMONIC_CELLS, HarmonicProblem, whole_map_harmonic};
 pub use khatib::{attractive_repulsive, khatib_potential};
 pub use raster::Raster;
 pub use theta_star::{shortest_path, theta_star};
@@ -54,30 +51,60 @@ use crate::report::{self, AttemptReport, Outcome};
 use crate::sim::SimSetup;
 use crate::world::World;
 
-/// A baseline planner: the whole world, the start, the goal and the settings in; its run out.
-pub type Planner = fn(&World<'_>, Vec2, Vec2, &BaselineConfig) -> BaselineRun;
-
-/// One baseline of [`ALL`].
-#[derive(Clone, Copy, Debug)]
-pub struct Baseline {
-    /// The planner.
-    pub plan: Planner,
-    /// Whether `ehpf-sim bench` times it (not a diagnostic that no robot would run).
-    pub benched: bool,
+/// One baseline planner: what [`ALL`] lists and [`Baseline::plan`] runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Baseline {
+    /// The optimal-length reference, [`shortest_path`].
+    Optimal,
+    /// A whole-map harmonic field and its descent, [`whole_map_harmonic`].
+    Harmonic(HarmonicProblem),
+    /// Khatib's field and its descent, [`attractive_repulsive`].
+    AttractiveRepulsive,
 }
 
 /// Every baseline, in the order the compare table and the benchmark show them: the one place a
-/// baseline is added. The first is the optimal-length reference ([`OPTIMAL`]).
+/// baseline is added. The first is the optimal-length reference.
 pub const ALL: [Baseline; 5] = [
-    Baseline { plan: shortest_path, benched: true },
-    Baseline { plan: harmonic_dirichlet, benched: true },
-    Baseline { plan: harmonic_dirichlet_f64, benched: false },
-    Baseline { plan: harmonic_neumann, benched: true },
-    Baseline { plan: attractive_repulsive, benched: true },
+    Baseline::Optimal,
+    Baseline::Harmonic(HarmonicProblem::Dirichlet),
+    Baseline::Harmonic(HarmonicProblem::DirichletF64),
+    Baseline::Harmonic(HarmonicProblem::Neumann),
+    Baseline::AttractiveRepulsive,
 ];
 
-/// Name of the optimal-length reference, [`shortest_path`].
-pub const OPTIMAL: &str = "optimal";
+impl Baseline {
+    /// Its name: the key of its object in the compare report and its row in the tables.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Optimal => "optimal",
+            Self::Harmonic(HarmonicProblem::Dirichlet) => "harmonic_eq1",
+            Self::Harmonic(HarmonicProblem::DirichletF64) => "harmonic_eq1_f64",
+            Self::Harmonic(HarmonicProblem::Neumann) => "harmonic_neumann",
+            Self::AttractiveRepulsive => "attractive_repulsive",
+        }
+    }
+
+    /// Whether `ehpf-sim bench` times it: all but the f64 refinement, a diagnostic that no
+    /// robot would run.
+    pub fn benched(self) -> bool {
+        self != Self::Harmonic(HarmonicProblem::DirichletF64)
+    }
+
+    /// Plans from `start` to `goal` knowing the whole `world`.
+    pub fn plan(
+        self,
+        world: &World<'_>,
+        start: Vec2,
+        goal: Vec2,
+        cfg: &BaselineConfig,
+    ) -> BaselineRun {
+        match self {
+            Self::Optimal => shortest_path(world, start, goal, cfg),
+            Self::Harmonic(problem) => whole_map_harmonic(world, start, goal, cfg, problem),
+            Self::AttractiveRepulsive => attractive_repulsive(world, start, goal, cfg),
+        }
+    }
+}
 
 /// The 8 neighbours of a cell: the 4 sides, then the 4 diagonals.
 const NEIGHBOURS8: [(i64, i64); 8] =

@@ -11,7 +11,7 @@ use std::collections::BinaryHeap;
 
 use firmware::Vec2;
 
-use super::{BaselineConfig, BaselineRun, NEIGHBOURS8, OPTIMAL, Raster};
+use super::{Baseline, BaselineConfig, BaselineRun, NEIGHBOURS8, Raster};
 use crate::report::Outcome;
 use crate::world::World;
 
@@ -34,7 +34,7 @@ pub fn theta_star(raster: &Raster, start: Vec2, goal: Vec2) -> BaselineRun {
     let (s_cell, g_cell) = (raster.cell_of(start), raster.cell_of(goal));
     if !raster.contains(s_cell) || !raster.contains(g_cell) {
         return BaselineRun::stopped(
-            OPTIMAL,
+            Baseline::Optimal.name(),
             Outcome::Unreachable,
             start,
             0,
@@ -45,7 +45,7 @@ pub fn theta_star(raster: &Raster, start: Vec2, goal: Vec2) -> BaselineRun {
     let expanded = search.run();
     let Some(path) = search.path() else {
         return BaselineRun::stopped(
-            OPTIMAL,
+            Baseline::Optimal.name(),
             Outcome::Unreachable,
             start,
             expanded,
@@ -54,7 +54,7 @@ pub fn theta_star(raster: &Raster, start: Vec2, goal: Vec2) -> BaselineRun {
     };
     let (w, h) = raster.size();
     BaselineRun {
-        name: OPTIMAL,
+        name: Baseline::Optimal.name(),
         outcome: Outcome::Reached,
         note: format!(
             "Theta* on a {w}x{h} raster at {:.3} m, {:.0}% free after inflation",

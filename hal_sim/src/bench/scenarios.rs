@@ -3,7 +3,7 @@
 //!
 //! Where it sits: under [`crate::bench`], on top of the closed loop ([`crate::sim`]) and the
 //! baselines, which it takes from [`crate::compare::run_baselines`] (those of
-//! [`crate::baseline::ALL`] marked `benched`). Per-step times are the fastest of
+//! [`crate::baseline::ALL`] that are [`Baseline::benched`]). Per-step times are the fastest of
 //! [`TIMING_REPEATS`] identical runs: the run is deterministic, so each step does the same
 //! work every time, and the fastest keeps the host's scheduling noise out.
 
@@ -11,6 +11,7 @@ use std::time::Instant;
 
 use serde::Serialize;
 
+use crate::baseline::Baseline;
 use crate::compare::{optimal_length_m, run_baselines, world_and_setup};
 use crate::report::{Outcome, path_length_m};
 use crate::scenario::Scenario;
@@ -89,7 +90,7 @@ pub fn bench_scenario(scenario: &Scenario) -> Result<ScenarioBench, String> {
     let report = run.report(&world);
     let total_sweeps: u64 =
         run.recorder.attempts.iter().filter_map(|a| a.summary).map(|s| s.total_sweeps).sum();
-    let timed = run_baselines(&world, &setup, |b| b.benched);
+    let timed = run_baselines(&world, &setup, Baseline::benched);
     let optimal = optimal_length_m(timed.iter().map(|t| &t.run));
     let baselines = timed
         .iter()
