@@ -126,18 +126,19 @@ pub fn compare_table(name: &str, c: &Comparison) -> String {
         })
     };
     let mut row = |label: &str, a: &AttemptReport, wall: String| {
+        let m = &a.metrics;
         let _ = writeln!(
             s,
             "  {:<24} {:<11} {:>6.2} m {:>6.2}x {:>6} {:>7.0}° {:>8.3} m {:>10} {:>7.1} s {:>9}",
             label,
-            a.status.as_str(),
-            a.path_length_m,
-            a.path_length_m / opt,
-            a.sharp_turns,
-            a.max_heading_change_deg,
-            a.min_clearance_m,
-            a.collisions,
-            a.sim_time_s,
+            m.status.as_str(),
+            m.path_length_m,
+            m.path_length_m / opt,
+            m.sharp_turns,
+            m.max_heading_change_deg,
+            m.min_clearance_m,
+            m.collisions,
+            m.sim_time_s,
             wall
         );
     };

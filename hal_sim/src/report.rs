@@ -3,6 +3,8 @@
 //! Where it sits: after the closed loop ([`crate::sim`]) or a baseline planner
 //! ([`crate::baseline`]) has produced a path, this module measures it against the world and
 //! writes the report DESIGN.md specifies (`ehpf-sim run --json`, `ehpf-sim compare --json`).
+//! It knows neither the loop nor the baselines: they call it, and [`crate::compare`] brings
+//! their reports together.
 //!
 //! # How each number is measured
 //!
@@ -31,7 +33,8 @@
 //! the robot has learnt); `collisions`, `sim_time_s` and `cycles` are totals over all attempts,
 //! `min_clearance_m` the smallest and `max_sor_sweeps_per_cycle` the largest over all
 //! attempts (safety and cost of the whole run). `attempts` holds one object per attempt with the
-//! same metric keys and that attempt's `path`.
+//! same metric keys and that attempt's `path`. Those shared keys are one [`Metrics`], flattened
+//! into both objects.
 
 use firmware::Vec2;
 use serde::Serialize;
@@ -211,9 +214,11 @@ pub fn resample(path: &[Vec2], step_m: f64) -> Vec<[f64; 2]> {
     out
 }
 
-/// One attempt (or one baseline) as the report shows it.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct AttemptReport {
+/// The keys an attempt (or a baseline) and the whole run both report, in their JSON order:
+/// how it ended and what was measured. For the whole run, the module doc says which are the
+/// final attempt's and which are totals.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Metrics {
     /// How it ended.
     pub status: Outcome,
     /// Whether the goal was reached.
@@ -234,6 +239,14 @@ pub struct AttemptReport {
     pub cycles: u64,
     /// Most SOR sweeps in one control cycle (baselines: sweeps of their one whole-map solve).
     pub max_sor_sweeps_per_cycle: u32,
+}
+
+/// One attempt (or one baseline) as the report shows it.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct AttemptReport {
+    /// How it ended and what was measured.
+    #[serde(flatten)]
+    pub metrics: Metrics,
     /// The path, `[x, y]` metres.
     #[serde(serialize_with = "ser_path")]
     pub path: Vec<Vec2>,
@@ -244,51 +257,35 @@ impl AttemptReport {
     pub fn new(
         status: Outcome,
         path: Vec<Vec2>,
-        metrics: PathMetrics,
+        measured: PathMetrics,
         collisions: u32,
         sim_time_s: f64,
         cycles: u64,
         max_sor_sweeps_per_cycle: u32,
     ) -> Self {
-        Self {
+        let metrics = Metrics {
             status,
             reached: status == Outcome::Reached,
-            path_length_m: metrics.path_length_m,
+            path_length_m: measured.path_length_m,
             collisions,
-            min_clearance_m: metrics.min_clearance_m,
-            max_heading_change_deg: metrics.max_heading_change_deg,
-            sharp_turns: metrics.sharp_turns,
+            min_clearance_m: measured.min_clearance_m,
+            max_heading_change_deg: measured.max_heading_change_deg,
+            sharp_turns: measured.sharp_turns,
             sim_time_s,
             cycles,
             max_sor_sweeps_per_cycle,
-            path,
-        }
+        };
+        Self { metrics, path }
     }
 }
 
 /// The `ehpf-sim run --json` report: the whole run plus one object per attempt.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct RunReport {
-    /// Final attempt's status.
-    pub status: Outcome,
-    /// Whether the final attempt reached the goal.
-    pub reached: bool,
-    /// Final attempt's path length, metres.
-    pub path_length_m: f64,
-    /// Collisions over all attempts.
-    pub collisions: u32,
-    /// Smallest clearance over all attempts, metres.
-    pub min_clearance_m: f64,
-    /// Final attempt's largest turn, degrees.
-    pub max_heading_change_deg: f64,
-    /// Final attempt's sharp turns.
-    pub sharp_turns: u32,
-    /// Simulated time over all attempts, seconds.
-    pub sim_time_s: f64,
-    /// Control cycles over all attempts.
-    pub cycles: u64,
-    /// Most SOR sweeps in one cycle over all attempts.
-    pub max_sor_sweeps_per_cycle: u32,
+    /// The whole run: the final attempt's status, length and turns; collisions, time and
+    /// cycles summed, the smallest clearance and the most sweeps over all attempts.
+    #[serde(flatten)]
+    pub metrics: Metrics,
     /// One object per attempt, in order.
     pub attempts: Vec<AttemptReport>,
     /// Final attempt's path, `[x, y]` metres.
@@ -300,27 +297,16 @@ impl RunReport {
     /// Folds the attempts into the run's numbers (see the module doc); `None` without attempts.
     pub fn from_attempts(attempts: Vec<AttemptReport>) -> Option<Self> {
         let last = attempts.last()?.clone();
-        Some(Self {
-            status: last.status,
-            reached: last.reached,
-            path_length_m: last.path_length_m,
-            collisions: attempts.iter().map(|a| a.collisions).sum(),
-            min_clearance_m: attempts
-                .iter()
-                .map(|a| a.min_clearance_m)
-                .fold(f64::INFINITY, f64::min),
-            max_heading_change_deg: last.max_heading_change_deg,
-            sharp_turns: last.sharp_turns,
-            sim_time_s: attempts.iter().map(|a| a.sim_time_s).sum(),
-            cycles: attempts.iter().map(|a| a.cycles).sum(),
-            max_sor_sweeps_per_cycle: attempts
-                .iter()
-                .map(|a| a.max_sor_sweeps_per_cycle)
-                .max()
-                .unwrap_or(0),
-            path: last.path,
-            attempts,
-        })
+        let each = || attempts.iter().map(|a| &a.metrics);
+        let metrics = Metrics {
+            collisions: each().map(|m| m.collisions).sum(),
+            min_clearance_m: each().map(|m| m.min_clearance_m).fold(f64::INFINITY, f64::min),
+            sim_time_s: each().map(|m| m.sim_time_s).sum(),
+            cycles: each().map(|m| m.cycles).sum(),
+            max_sor_sweeps_per_cycle: each().map(|m| m.max_sor_sweeps_per_cycle).max().unwrap_or(0),
+            ..last.metrics
+        };
+        Some(Self { metrics, path: last.path, attempts })
     }
 
     /// The report as pretty JSON.
@@ -461,36 +447,20 @@ mod tests {
     }
 
     #[test]
-    fn run_report_has_exactly_the_design_keys() {
+    fn the_run_report_is_the_final_attempt_with_totals_over_all() {
+        // The JSON keys themselves are DESIGN.md's contract, checked end to end in
+        // tests/tests/report_json.rs.
         let path = pts(&[(0.0, 0.0), (1.0, 0.0)]);
         let m = measure_path(&path, 0.2, |_| 1.0);
         let a = AttemptReport::new(Outcome::Reached, path.clone(), m, 0, 2.0, 20, 40);
         let b = AttemptReport::new(Outcome::Timeout, path, m, 1, 3.0, 30, 50);
         let r = RunReport::from_attempts(vec![a, b]).unwrap_or_else(|| unreachable!());
         let v: serde_json::Value = serde_json::from_str(&r.to_json()).unwrap_or_default();
-        let mut keys: Vec<_> =
-            v.as_object().map(|o| o.keys().cloned().collect()).unwrap_or_default();
-        keys.sort();
-        let mut want = vec![
-            "status",
-            "reached",
-            "path_length_m",
-            "collisions",
-            "min_clearance_m",
-            "max_heading_change_deg",
-            "sharp_turns",
-            "sim_time_s",
-            "cycles",
-            "max_sor_sweeps_per_cycle",
-            "attempts",
-            "path",
-        ];
-        want.sort();
-        assert_eq!(keys, want);
         assert_eq!(v["status"], "timeout");
         assert_eq!(v["reached"], false);
         assert_eq!(v["collisions"], 1);
         assert_eq!(v["cycles"], 50);
+        assert_eq!(v["sim_time_s"], 5.0);
         assert_eq!(v["max_sor_sweeps_per_cycle"], 50);
         assert_eq!(v["attempts"][0]["status"], "reached");
         assert_eq!(v["path"][1][0], 1.0);

@@ -41,28 +41,24 @@ pub struct Run {
 impl Run {
     /// One line per attempt, for assertion messages.
     pub fn describe(&self) -> String {
+        let r = &self.report.metrics;
         let mut s = format!(
             "status {} len {:.2} m, {} collisions, clearance {:.3} m, {:.1} s, {} cycles",
-            self.report.status,
-            self.report.path_length_m,
-            self.report.collisions,
-            self.report.min_clearance_m,
-            self.report.sim_time_s,
-            self.report.cycles
+            r.status, r.path_length_m, r.collisions, r.min_clearance_m, r.sim_time_s, r.cycles
         );
         for (i, a) in self.report.attempts.iter().enumerate() {
-            let last = a.path.last().copied().unwrap_or_default();
+            let (m, last) = (&a.metrics, a.path.last().copied().unwrap_or_default());
             s.push_str(&format!(
                 "\n  attempt {}: {} len {:.2} m, {:.1} s, {} cycles, {} collisions, clearance \
                  {:.3} m, sharp turns {}, ends at ({:.2}, {:.2})",
                 i + 1,
-                a.status,
-                a.path_length_m,
-                a.sim_time_s,
-                a.cycles,
-                a.collisions,
-                a.min_clearance_m,
-                a.sharp_turns,
+                m.status,
+                m.path_length_m,
+                m.sim_time_s,
+                m.cycles,
+                m.collisions,
+                m.min_clearance_m,
+                m.sharp_turns,
                 last.x,
                 last.y
             ));

@@ -51,7 +51,7 @@ fn run_report_has_every_design_key_and_one_object_per_attempt() {
     assert_eq!(path[0], serde_json::json!([10.0, 11.0]));
     assert_eq!(
         v["cycles"].as_u64().unwrap(),
-        r.report.attempts.iter().map(|a| a.cycles).sum::<u64>()
+        r.report.attempts.iter().map(|a| a.metrics.cycles).sum::<u64>()
     );
 }
 

@@ -9,17 +9,17 @@ use hal_sim::sim::SimSetup;
 
 /// Zero collisions and a gap between the robot's disk and every obstacle, in every attempt.
 fn assert_safe(r: &Run) {
-    assert_eq!(r.report.collisions, 0, "collisions\n{}", r.describe());
+    assert_eq!(r.report.metrics.collisions, 0, "collisions\n{}", r.describe());
     for a in &r.report.attempts {
-        assert_eq!(a.collisions, 0, "collisions in an attempt\n{}", r.describe());
+        assert_eq!(a.metrics.collisions, 0, "collisions in an attempt\n{}", r.describe());
     }
-    assert!(r.report.min_clearance_m > 0.0, "touched an obstacle\n{}", r.describe());
+    assert!(r.report.metrics.min_clearance_m > 0.0, "touched an obstacle\n{}", r.describe());
 }
 
 fn assert_status(r: &Run, status: Outcome) {
-    assert_eq!(r.report.status, status, "{}", r.describe());
+    assert_eq!(r.report.metrics.status, status, "{}", r.describe());
     for a in &r.report.attempts[..r.report.attempts.len() - 1] {
-        assert_eq!(a.status, Outcome::Reached, "an earlier attempt\n{}", r.describe());
+        assert_eq!(a.metrics.status, Outcome::Reached, "an earlier attempt\n{}", r.describe());
     }
 }
 
@@ -38,13 +38,13 @@ fn paper_later_attempts_are_no_longer_than_the_first() {
     // §2.3: the stored path is improved, so no later attempt should be longer. 2 cm of slack
     // for the follower's own jitter.
     let r = run_named("paper-single-obstacle");
-    let first = r.report.attempts[0].path_length_m;
+    let first = r.report.attempts[0].metrics.path_length_m;
     for (i, a) in r.report.attempts.iter().enumerate().skip(1) {
         assert!(
-            a.path_length_m <= first + 0.02,
+            a.metrics.path_length_m <= first + 0.02,
             "attempt {} ({:.2} m) is longer than attempt 1 ({first:.2} m)\n{}",
             i + 1,
-            a.path_length_m,
+            a.metrics.path_length_m,
             r.describe()
         );
     }
@@ -114,7 +114,7 @@ fn branch_corridor_loop_is_removed_on_a_later_attempt() {
     for (i, a) in attempts.iter().enumerate().skip(1) {
         assert!(!up_the_dead_end(&a.path), "attempt {} repeats the loop\n{}", i + 1, r.describe());
         assert!(
-            a.path_length_m < attempts[0].path_length_m - 5.0,
+            a.metrics.path_length_m < attempts[0].metrics.path_length_m - 5.0,
             "attempt {} is not shorter\n{}",
             i + 1,
             r.describe()
@@ -141,7 +141,11 @@ fn enclosed_goal_is_unreachable_in_bounded_time() {
     assert_status(&r, Outcome::Unreachable);
     assert_safe(&r);
     let limit = f64::from(sc.run.max_time_s);
-    assert!(r.report.sim_time_s < limit, "gave up only at the time limit\n{}", r.describe());
+    assert!(
+        r.report.metrics.sim_time_s < limit,
+        "gave up only at the time limit\n{}",
+        r.describe()
+    );
 }
 
 #[test]

@@ -87,7 +87,7 @@ pub fn bench_scenario(scenario: &Scenario) -> Result<ScenarioBench, String> {
     let mean_us = steps.iter().sum::<u64>() as f64 / steps.len().max(1) as f64 * 1e-3;
     let worst_us = steps.iter().copied().max().unwrap_or(0) as f64 * 1e-3;
     let run = sim::run_recorded(&world, &setup).map_err(fail)?;
-    let report = run.report(&world);
+    let report = run.report(&world).metrics;
     let total_sweeps: u64 =
         run.recorder.attempts.iter().filter_map(|a| a.summary).map(|s| s.total_sweeps).sum();
     let timed = run_baselines(&world, &setup, Baseline::benched);

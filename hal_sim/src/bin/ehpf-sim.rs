@@ -279,7 +279,7 @@ fn run(args: &RunArgs) -> Result<ExitCode, Failure> {
         write_output(path, svg.as_bytes())?;
         outln!("wrote {}", path.display());
     }
-    Ok(reached_code(report.reached))
+    Ok(reached_code(report.metrics.reached))
 }
 
 /// `compare SCENARIO.toml [--json FILE]`: EHPF against the baselines; exit as `run`.
@@ -291,7 +291,7 @@ fn compare(args: &CompareArgs) -> Result<ExitCode, Failure> {
         write_output(path, comparison.report.to_json().as_bytes())?;
         outln!("wrote {}", path.display());
     }
-    Ok(reached_code(comparison.report.run.reached))
+    Ok(reached_code(comparison.report.run.metrics.reached))
 }
 
 /// `bench [solver|scenarios] [--dir DIR] [--json FILE]`: the benchmark suites.

@@ -66,21 +66,10 @@ impl RunOutput {
             })
             .collect();
         RunReport::from_attempts(attempts).unwrap_or_else(|| {
+            // No attempt ran: a fault with nothing driven.
             let empty = report::measure_path(&[], radius, |_| 0.0);
-            RunReport {
-                status: Outcome::Fault,
-                reached: false,
-                path_length_m: 0.0,
-                collisions: 0,
-                min_clearance_m: empty.min_clearance_m,
-                max_heading_change_deg: 0.0,
-                sharp_turns: 0,
-                sim_time_s: 0.0,
-                cycles: 0,
-                max_sor_sweeps_per_cycle: 0,
-                attempts: Vec::new(),
-                path: Vec::new(),
-            }
+            let nothing = AttemptReport::new(Outcome::Fault, Vec::new(), empty, 0, 0.0, 0, 0);
+            RunReport { metrics: nothing.metrics, attempts: Vec::new(), path: Vec::new() }
         })
     }
 
@@ -102,7 +91,7 @@ impl RunOutput {
             scenario.name,
             attempts,
             if attempts == 1 { "" } else { "s" },
-            report.status
+            report.metrics.status
         ));
         let snapshots: Vec<_> =
             run.recorder.attempts.iter().flat_map(|a| a.snapshots.iter()).collect();
@@ -125,8 +114,9 @@ impl RunOutput {
             }
         }
         for (i, a) in report.attempts.iter().enumerate() {
+            let m = &a.metrics;
             pic = pic.path(
-                &format!("attempt {}: {}, {:.1} m", i + 1, a.status, a.path_length_m),
+                &format!("attempt {}: {}, {:.1} m", i + 1, m.status, m.path_length_m),
                 &a.path,
             );
         }
@@ -137,24 +127,25 @@ impl RunOutput {
     pub fn summary(&self, name: &str, report: &RunReport) -> String {
         let run = self;
         let mut s = String::new();
+        let r = &report.metrics;
         let _ = writeln!(
             s,
             "{name}: {} after {} attempt(s); final path {:.2} m, {} collision(s), min clearance \
              {:.3} m, {} sharp turn(s), max turn {:.0} deg; {:.1} s simulated, {} cycles, at most \
              {} SOR sweeps in a cycle",
-            report.status,
+            r.status,
             report.attempts.len(),
-            report.path_length_m,
-            report.collisions,
-            report.min_clearance_m,
-            report.sharp_turns,
-            report.max_heading_change_deg,
-            report.sim_time_s,
-            report.cycles,
-            report.max_sor_sweeps_per_cycle
+            r.path_length_m,
+            r.collisions,
+            r.min_clearance_m,
+            r.sharp_turns,
+            r.max_heading_change_deg,
+            r.sim_time_s,
+            r.cycles,
+            r.max_sor_sweeps_per_cycle
         );
         for (i, (a, log)) in report.attempts.iter().zip(&run.recorder.attempts).enumerate() {
-            let summary = log.summary;
+            let (m, summary) = (&a.metrics, log.summary);
             let mean = summary.map_or(0.0, |s| s.total_sweeps as f64 / f64::from(s.cycles.max(1)));
             let plans = summary.map_or(0, |s| s.plans);
             let stops = summary.map_or(0, |s| s.too_close_stops);
@@ -163,15 +154,15 @@ impl RunOutput {
                 "  attempt {}: {:<11} {:6.2} m {:7.1} s {:5} cycles  sweeps max {:3} mean {:5.2}  \
                  collisions {}  clearance {:.3} m  sharp turns {}  plans {}  too-close stops {}",
                 i + 1,
-                a.status.as_str(),
-                a.path_length_m,
-                a.sim_time_s,
-                a.cycles,
-                a.max_sor_sweeps_per_cycle,
+                m.status.as_str(),
+                m.path_length_m,
+                m.sim_time_s,
+                m.cycles,
+                m.max_sor_sweeps_per_cycle,
                 mean,
-                a.collisions,
-                a.min_clearance_m,
-                a.sharp_turns,
+                m.collisions,
+                m.min_clearance_m,
+                m.sharp_turns,
                 plans,
                 stops
             );
