@@ -4,15 +4,15 @@
 //! world. `ehpf-sim bench scenarios` reports per-cycle times; this is the statistical view.
 
 use std::hint::black_box;
-use std::path::Path;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use hal_sim::baseline::{self, Baseline, BaselineConfig, HarmonicProblem};
 use hal_sim::scenario::Scenario;
 use hal_sim::sim::{self, SimSetup};
+use hal_sim::testkit;
 
 fn paper(c: &mut Criterion) {
-    let world = sim::paper_world().unwrap();
+    let world = hal_sim::paper::world().unwrap();
     let setup = SimSetup::paper();
     let mut g = c.benchmark_group("paper");
     g.sample_size(10);
@@ -40,15 +40,9 @@ fn paper(c: &mut Criterion) {
 }
 
 fn scenarios(c: &mut Criterion) {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios");
-    let mut paths: Vec<_> = std::fs::read_dir(&dir)
-        .map(|d| d.filter_map(|e| e.ok().map(|e| e.path())).collect())
-        .unwrap_or_default();
-    paths.retain(|p: &std::path::PathBuf| p.extension().is_some_and(|x| x == "toml"));
-    paths.sort();
     let mut g = c.benchmark_group("scenario_first_attempt");
     g.sample_size(10);
-    for path in paths {
+    for path in testkit::shipped_scenarios() {
         let scenario = Scenario::load(&path).unwrap();
         let world = scenario.world().unwrap();
         let setup = SimSetup { attempts: 1, ..SimSetup::from_scenario(&scenario).unwrap() };

@@ -14,10 +14,6 @@
 //! Timings are the fastest of several batches (each batch's mean), so a busy machine
 //! inflates them less; criterion's view of the same problems is `cargo bench -p firmware`.
 
-mod scenarios;
-
-pub use scenarios::{BaselineBench, ScenarioBench, TIMING_REPEATS, bench_scenario, bench_table};
-
 use firmware::grid::{CellKind, LocalGrid};
 use firmware::solver::{Solver, SolverConfig, Start, gauss_seidel};
 use std::time::{Duration, Instant};
@@ -152,6 +148,11 @@ fn solver_bench<const W: usize, const H: usize>() -> SolverBench {
     }
 }
 
+// The scenario suite, `bench scenarios`, in bench/scenarios.rs.
+mod scenarios;
+
+pub use scenarios::{BaselineBench, ScenarioBench, TIMING_REPEATS, bench_scenario, bench_table};
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -167,21 +168,7 @@ mod tests {
             assert!(b.solve_us > 0.0 && b.gauss_seidel_us > b.solve_us, "{b:?}");
             assert!(b.ns_per_cell_update > 0.0 && b.ns_per_cell_update.is_finite(), "{b:?}");
         }
-        let json = serde_json::to_value(&suite).expect("serialisable");
-        eprintln!("{}", serde_json::to_string_pretty(&json).unwrap_or_default());
-        let keys: Vec<&String> = json[1].as_object().expect("an object").keys().collect();
-        for key in [
-            "grid",
-            "sweeps",
-            "ns_per_cell_update",
-            "solve_us",
-            "gauss_seidel_sweeps",
-            "gauss_seidel_us",
-            "speedup",
-            "residual",
-            "converged",
-        ] {
-            assert!(keys.iter().any(|k| *k == key), "missing {key}");
-        }
+        // The JSON keys are the CLI's contract, checked through the binary in
+        // tests/cli_check.rs.
     }
 }

@@ -31,3 +31,5 @@ pub mod report;
 pub mod scenario;
 #[cfg(feature = "std")]
 pub mod svg;
+#[cfg(feature = "std")]
+pub mod testkit;

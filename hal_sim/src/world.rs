@@ -382,20 +382,18 @@ impl<'m> World<'m> {
 
     /// Distance along unit `d` from `o` (inside the box) to the box edge.
     fn box_exit(&self, o: Vec2, d: Vec2) -> f32 {
-        let tx = if d.x > 0.0 {
-            (self.max.x - o.x) / d.x
-        } else if d.x < 0.0 {
-            (self.min.x - o.x) / d.x
-        } else {
-            f32::INFINITY
+        // Along one axis: the time to the side the direction points at.
+        let exit = |o: f32, d: f32, lo: f32, hi: f32| {
+            if d > 0.0 {
+                (hi - o) / d
+            } else if d < 0.0 {
+                (lo - o) / d
+            } else {
+                f32::INFINITY
+            }
         };
-        let ty = if d.y > 0.0 {
-            (self.max.y - o.y) / d.y
-        } else if d.y < 0.0 {
-            (self.min.y - o.y) / d.y
-        } else {
-            f32::INFINITY
-        };
+        let tx = exit(o.x, d.x, self.min.x, self.max.x);
+        let ty = exit(o.y, d.y, self.min.y, self.max.y);
         tx.min(ty).max(0.0)
     }
 

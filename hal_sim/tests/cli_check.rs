@@ -5,10 +5,9 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
+use hal_sim::testkit::{self, paper_text as paper, temp_dir};
+
 const BIN: &str = env!("CARGO_BIN_EXE_ehpf-sim");
-const PAPER_FILE: &str =
-    concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios/paper-single-obstacle.toml");
-const SHARED_MAPS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../shared/maps");
 
 fn run(args: &[&str]) -> Output {
     Command::new(BIN).args(args).env_remove("RUST_LOG").output().unwrap()
@@ -18,16 +17,9 @@ fn stderr(out: &Output) -> String {
     String::from_utf8_lossy(&out.stderr).into_owned()
 }
 
-/// A fresh folder for one test's files.
-fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("ehpf-cli-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-fn paper() -> String {
-    std::fs::read_to_string(PAPER_FILE).unwrap()
+/// The paper's scenario file, as a command-line argument.
+fn paper_file() -> String {
+    testkit::paper_file().display().to_string()
 }
 
 /// The paper's file with the first `from` replaced by `to` (which must be there).
@@ -533,13 +525,14 @@ fn missing_or_unreadable_scenario_file_exits_2() {
 
 #[test]
 fn usage_errors_exit_2_with_one_line() {
+    let paper = paper_file();
     for args in [
         &["frobnicate"][..],
         &["check"][..],
         &["check", "a.toml", "b.toml"][..],
-        &["render", PAPER_FILE][..],
+        &["render", &paper][..],
         &["bench", "nonsense"][..],
-        &["check", PAPER_FILE, "--bogus"][..],
+        &["check", &paper, "--bogus"][..],
     ] {
         let out = run(args);
         let err = stderr(&out);
@@ -557,7 +550,7 @@ fn usage_errors_exit_2_with_one_line() {
 
 #[test]
 fn paper_scenario_checks_ok() {
-    let out = run(&["check", PAPER_FILE]);
+    let out = run(&["check", &paper_file()]);
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
     let summary = String::from_utf8_lossy(&out.stdout);
     assert_eq!(summary.lines().count(), 1, "{summary}");
@@ -574,28 +567,10 @@ fn map_scenario(dir: &Path, name: &str, map: &Path, resolution: Option<f32>) -> 
         None => hal_sim::map::load_ros_yaml(map).unwrap(),
     };
     let world = hal_sim::world::World::from_map(loaded.as_map());
-    let (lo, hi) = (world.min(), world.max());
-    let step = (hi - lo).max() / 50.0;
-    let mut free = Vec::new();
-    for i in 0..50 {
-        for j in 0..50 {
-            let p = lo + firmware::geometry::Vec2::new(i as f32 + 0.5, j as f32 + 0.5) * step;
-            if p.x < hi.x && p.y < hi.y && world.clearance(p) > 0.3 {
-                free.push(p);
-            }
-        }
-    }
+    let free = testkit::free_points(&world, 50, 0.3);
     assert!(free.len() >= 2, "{} has free space", map.display());
     let (s, g) = (free[0], free[free.len() - 1]);
-    let resolution = resolution.map(|r| format!("map_resolution = {r}\n")).unwrap_or_default();
-    let text = format!(
-        "name = \"{name}\"\n[world]\nmap = {:?}\n{resolution}[robot]\nstart = [{}, {}, 45]\ngoal = [{}, {}]\n",
-        map.display().to_string(),
-        s.x,
-        s.y,
-        g.x,
-        g.y
-    );
+    let text = testkit::map_scenario_text(name, &map.display().to_string(), resolution, s, g);
     let file = dir.join(format!("{name}.toml"));
     std::fs::write(&file, text).unwrap();
     file
@@ -603,7 +578,7 @@ fn map_scenario(dir: &Path, name: &str, map: &Path, resolution: Option<f32>) -> 
 
 #[test]
 fn map_scenarios_check_ok() {
-    let maps = PathBuf::from(SHARED_MAPS);
+    let maps = testkit::shared_maps_dir();
     assert!(maps.is_dir(), "the shared maps are expected at {}", maps.display());
     let dir = temp_dir("maps");
     let cases: [(&str, &str, Option<f32>); 3] = [
@@ -630,7 +605,7 @@ fn balanced_tags(svg: &str) -> Vec<String> {
 fn render_draws_the_paper_world() {
     let dir = temp_dir("render-paper");
     let svg_path = dir.join("paper.svg");
-    let out = run(&["render", PAPER_FILE, "--svg", svg_path.to_str().unwrap()]);
+    let out = run(&["render", &paper_file(), "--svg", svg_path.to_str().unwrap()]);
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
     let svg = std::fs::read_to_string(&svg_path).unwrap();
     let tags = balanced_tags(&svg);
@@ -645,7 +620,7 @@ fn render_draws_the_paper_world() {
 
 #[test]
 fn render_draws_a_map_compactly() {
-    let maps = PathBuf::from(SHARED_MAPS);
+    let maps = testkit::shared_maps_dir();
     let dir = temp_dir("render-map");
     let file = map_scenario(&dir, "warehouse", &maps.join("ros/nav2_bringup/warehouse.yaml"), None);
     let svg_path = dir.join("warehouse.svg");
@@ -661,7 +636,7 @@ fn render_draws_a_map_compactly() {
 
 #[test]
 fn render_to_an_unwritable_path_exits_2() {
-    let out = run(&["render", PAPER_FILE, "--svg", "/nonexistent/dir/x.svg"]);
+    let out = run(&["render", &paper_file(), "--svg", "/nonexistent/dir/x.svg"]);
     assert_eq!(out.status.code(), Some(2));
     let err = stderr(&out);
     assert_eq!(err.lines().count(), 1, "{err}");
@@ -703,6 +678,7 @@ fn bench_solver_json_is_an_array_of_one_object_per_problem() {
         ] {
             assert!(row[key].as_f64().is_some_and(|v| v > 0.0), "{key} in {row}");
         }
+        assert!(row["residual"].is_number() && row["converged"].is_boolean(), "{row}");
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -10,6 +10,7 @@ use firmware::geometry::{Pose, Vec2};
 use hal_sim::devices::{COAST_DECEL_FRACTION, Devices, MAX_DUTY, Side, SimCore};
 use hal_sim::robot::DiffDrive;
 use hal_sim::sonar::SonarModel;
+use hal_sim::testkit;
 use hal_sim::world::{Rect, World};
 
 fn room() -> World<'static> {
@@ -17,7 +18,7 @@ fn room() -> World<'static> {
 }
 
 fn core_at<'w>(world: &'w World<'static>, pose: Pose) -> RefCell<SimCore<'w, 'static>> {
-    RefCell::new(SimCore::new(world, DiffDrive::default(), SonarModel::default(), pose, 3))
+    testkit::core(world, SonarModel::default(), pose, 3)
 }
 
 /// Sets one channel's pins and duty.

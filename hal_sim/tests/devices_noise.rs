@@ -1,39 +1,23 @@
 //! Range noise and dropouts match their settings over many seeded samples, and are
 //! deterministic for a seed.
 
-use core::cell::RefCell;
-
 use embedded_hal::i2c::{ErrorKind, I2c, NoAcknowledgeSource};
-use firmware::geometry::{Pose, Vec2};
-use hal_sim::devices::{SimCore, SimI2c};
+use firmware::geometry::Pose;
+use hal_sim::devices::SimI2c;
 use hal_sim::rng::Rng;
-use hal_sim::robot::DiffDrive;
 use hal_sim::sonar::{Measurement, SonarModel};
-use hal_sim::world::{Rect, World};
+use hal_sim::testkit;
+use hal_sim::world::World;
 
 /// A wall 1.5 m from transducer 0's face (robot at (6, 6) facing +x; wall face x = 7.7).
 fn wall_world() -> World<'static> {
-    let mut w = World::new(Vec2::new(12.0, 12.0)).unwrap();
-    w.add_rect(Rect {
-        corner: Vec2::new(7.7, 0.0),
-        length_m: 0.5,
-        width_m: 12.0,
-        heading_rad: 0.0,
-    })
-    .unwrap();
-    w
+    testkit::wall_world(7.7)
 }
 
 /// `n` rangings of transducer 0 through the bus: Some(cm) or None for a dropout.
 fn rangings(sonar: SonarModel, seed: u64, n: usize) -> Vec<Option<u16>> {
     let world = wall_world();
-    let cell = RefCell::new(SimCore::new(
-        &world,
-        DiffDrive::default(),
-        sonar,
-        Pose::new(6.0, 6.0, 0.0),
-        seed,
-    ));
+    let cell = testkit::core(&world, sonar, Pose::new(6.0, 6.0, 0.0), seed);
     let mut bus = SimI2c::new(&cell);
     (0..n)
         .map(|_| {

@@ -3,12 +3,12 @@
 use core::cell::RefCell;
 
 use embedded_hal::i2c::{ErrorKind, I2c, NoAcknowledgeSource, Operation};
-use firmware::geometry::{Pose, Vec2};
+use firmware::geometry::Pose;
 use hal_sim::devices::{Devices, SimCore, SimI2c};
 use hal_sim::rng::Rng;
-use hal_sim::robot::DiffDrive;
 use hal_sim::sonar::{Measurement, SonarModel};
-use hal_sim::world::{Rect, World};
+use hal_sim::testkit;
+use hal_sim::world::World;
 
 const NACK_ADDRESS: ErrorKind = ErrorKind::NoAcknowledge(NoAcknowledgeSource::Address);
 const NACK_DATA: ErrorKind = ErrorKind::NoAcknowledge(NoAcknowledgeSource::Data);
@@ -16,19 +16,11 @@ const NACK_DATA: ErrorKind = ErrorKind::NoAcknowledge(NoAcknowledgeSource::Data)
 /// A 12 m room with a wall whose face is x = 8; the robot at (6, 6) facing it, so
 /// transducer 0's face (x = 6.2) is 1.8 m from the wall.
 fn wall_world() -> World<'static> {
-    let mut w = World::new(Vec2::new(12.0, 12.0)).unwrap();
-    w.add_rect(Rect {
-        corner: Vec2::new(8.0, 0.0),
-        length_m: 0.5,
-        width_m: 12.0,
-        heading_rad: 0.0,
-    })
-    .unwrap();
-    w
+    testkit::wall_world(8.0)
 }
 
 fn core<'w>(world: &'w World<'static>, sonar: SonarModel) -> RefCell<SimCore<'w, 'static>> {
-    RefCell::new(SimCore::new(world, DiffDrive::default(), sonar, Pose::new(6.0, 6.0, 0.0), 7))
+    testkit::core(world, sonar, Pose::new(6.0, 6.0, 0.0), 7)
 }
 
 fn read(
@@ -200,13 +192,8 @@ fn a_dropout_reads_nack_on_data_until_the_next_ranging() {
 #[test]
 fn contact_reads_as_an_echo_of_one_centimetre_never_as_none() {
     let world = wall_world();
-    let cell = RefCell::new(SimCore::new(
-        &world,
-        DiffDrive::default(),
-        SonarModel::default(),
-        Pose::new(7.8, 6.0, 0.0), // the face touches the wall
-        1,
-    ));
+    // The face touches the wall.
+    let cell = testkit::core(&world, SonarModel::default(), Pose::new(7.8, 6.0, 0.0), 1);
     let mut bus = SimI2c::new(&cell);
     bus.write(0x70, &[0x00, 0x51]).unwrap();
     cell.borrow_mut().advance(65_000);

@@ -1,20 +1,15 @@
 //! Every map in shared/maps loads with the right size, frame and number of free cells; bad
 //! map inputs give errors, never panics.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use firmware::geometry::Vec2;
 use hal_sim::map::{
     LoadedMap, MAX_MAP_CELLS, MapLoadError, load_movingai, load_ros_yaml, parse_movingai,
     parse_ros_yaml,
 };
+use hal_sim::testkit::{shared_maps_dir, temp_dir};
 use hal_sim::world::World;
-
-const MAPS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../shared/maps");
-
-fn maps_dir() -> PathBuf {
-    PathBuf::from(MAPS)
-}
 
 fn free_cells(m: &LoadedMap) -> usize {
     m.as_map().cells().iter().filter(|&&c| c == 0).count()
@@ -35,7 +30,8 @@ const ROS_MAPS: &[(&str, usize, usize, f32, f32, f32, usize)] = &[
 #[test]
 fn every_ros_map_loads_with_its_size_origin_and_free_cells() {
     for &(file, w, h, res, ox, oy, free) in ROS_MAPS {
-        let m = load_ros_yaml(&maps_dir().join(file)).unwrap_or_else(|e| panic!("{file}: {e}"));
+        let m =
+            load_ros_yaml(&shared_maps_dir().join(file)).unwrap_or_else(|e| panic!("{file}: {e}"));
         let g = m.as_map();
         if w > 0 {
             assert_eq!((g.width(), g.height()), (w, h), "{file}");
@@ -54,7 +50,7 @@ fn every_ros_map_loads_with_its_size_origin_and_free_cells() {
 
 #[test]
 fn willow_has_the_size_of_its_pgm_header() {
-    let m = load_ros_yaml(&maps_dir().join(ROS_MAPS[4].0)).unwrap();
+    let m = load_ros_yaml(&shared_maps_dir().join(ROS_MAPS[4].0)).unwrap();
     let g = m.as_map();
     let cells = g.width() * g.height();
     // 544 occupied + 109207 free + 234377 unknown pixels (SOURCES.md).
@@ -77,12 +73,12 @@ const TESTMAP: [&str; 10] = [
 
 #[test]
 fn testmap_png_and_pgm_match_the_nav2_fixture() {
-    let dir = maps_dir().join("ros/nav2_map_server_test");
+    let dir = shared_maps_dir().join("ros/nav2_map_server_test");
     let png = load_ros_yaml(&dir.join("testmap.yaml")).unwrap();
     assert!((png.origin_yaw_rad() - 1.0).abs() < 1e-6);
     // The same YAML pointing at the PGM copy.
     let yaml = std::fs::read_to_string(dir.join("testmap.yaml")).unwrap();
-    let tmp = scratch_dir("testmap_pgm");
+    let tmp = temp_dir("maps-testmap_pgm");
     std::fs::copy(dir.join("testmap.pgm"), tmp.join("testmap.pgm")).unwrap();
     std::fs::write(tmp.join("t.yaml"), yaml.replace("testmap.png", "testmap.pgm")).unwrap();
     let pgm = load_ros_yaml(&tmp.join("t.yaml")).unwrap();
@@ -123,8 +119,8 @@ const MOVINGAI_MAPS: &[(&str, usize, usize, usize)] = &[
 #[test]
 fn every_movingai_and_barn_map_loads_with_its_size_and_free_cells() {
     for &(file, w, h, free) in MOVINGAI_MAPS {
-        let m =
-            load_movingai(&maps_dir().join(file), 0.15).unwrap_or_else(|e| panic!("{file}: {e}"));
+        let m = load_movingai(&shared_maps_dir().join(file), 0.15)
+            .unwrap_or_else(|e| panic!("{file}: {e}"));
         let g = m.as_map();
         assert_eq!((g.width(), g.height()), (w, h), "{file}");
         assert_eq!(free_cells(&m), free, "{file}");
@@ -146,10 +142,10 @@ fn scen_starts_and_goals_are_free_in_the_design_frame() {
         ),
     ] {
         let r = 0.1;
-        let m = load_movingai(&maps_dir().join(map), r).unwrap();
+        let m = load_movingai(&shared_maps_dir().join(map), r).unwrap();
         let g = m.as_map();
         let world = World::from_map(g);
-        let text = std::fs::read_to_string(maps_dir().join(scen)).unwrap();
+        let text = std::fs::read_to_string(shared_maps_dir().join(scen)).unwrap();
         let mut checked = 0;
         for line in text.lines().skip(1).filter(|l| !l.trim().is_empty()) {
             let f: Vec<&str> = line.split('\t').collect();
@@ -165,18 +161,12 @@ fn scen_starts_and_goals_are_free_in_the_design_frame() {
     }
 }
 
-fn scratch_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("hal_sim_maps_{}_{name}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
 fn load_yaml_text(
     name: &str,
     yaml: &str,
     image: Option<(&str, &[u8])>,
 ) -> Result<LoadedMap, MapLoadError> {
-    let d = scratch_dir(name);
+    let d = temp_dir(&format!("maps-{name}"));
     if let Some((file, bytes)) = image {
         std::fs::write(d.join(file), bytes).unwrap();
     }

@@ -6,11 +6,8 @@ use std::path::{Path, PathBuf};
 
 use firmware::geometry::{Pose, Vec2};
 use hal_sim::scenario::{RunSpec, Scenario, SonarSpec};
+use hal_sim::testkit::{self, free_points, paper_text, temp_dir};
 use proptest::prelude::*;
-
-const PAPER_FILE: &str =
-    concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios/paper-single-obstacle.toml");
-const SHARED_MAPS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../shared/maps");
 
 fn parse(text: &str) -> Result<Scenario, hal_sim::scenario::ScenarioError> {
     Scenario::from_toml_str(text, Path::new("t.toml"), Path::new("."))
@@ -27,7 +24,7 @@ goal = [4.0, 3.0]
 
 #[test]
 fn paper_file_equals_the_built_in() {
-    let file = Scenario::load(Path::new(PAPER_FILE)).unwrap();
+    let file = Scenario::load(&testkit::paper_file()).unwrap();
     let built_in = Scenario::paper_single_obstacle();
     assert_eq!(file.name, built_in.name);
     assert_eq!(file.world.size_m, built_in.world.size_m);
@@ -114,52 +111,20 @@ fn errors_are_one_line_naming_file_and_field() {
     assert!(err.to_string().starts_with("/nonexistent/dir/x.toml: cannot read:"), "{err}");
 }
 
-/// A free point of `world` with `margin` metres of clearance, scanning a coarse lattice.
-fn free_points(world: &hal_sim::world::World<'_>, margin: f32) -> Vec<Vec2> {
-    let (lo, hi) = (world.min(), world.max());
-    let step = ((hi - lo).max() / 40.0).max(0.05);
-    let mut out = Vec::new();
-    let mut y = lo.y + step / 2.0;
-    while y < hi.y {
-        let mut x = lo.x + step / 2.0;
-        while x < hi.x {
-            let p = Vec2::new(x, y);
-            if world.clearance(p) > margin {
-                out.push(p);
-            }
-            x += step;
-        }
-        y += step;
-    }
-    out
-}
-
-fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("ehpf-scenario-{}-{name}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
 #[test]
 fn map_path_is_relative_to_the_scenario_folder() {
-    let maps = PathBuf::from(SHARED_MAPS);
+    let maps = testkit::shared_maps_dir();
     assert!(maps.is_dir(), "the shared maps are expected at {}", maps.display());
     // Place the scenario in a folder next to the map via a relative path with `..`.
     let dir = temp_dir("relative");
     let map = maps.join("movingai/mapf/room-32-32-4.map");
     let loaded = hal_sim::map::load_movingai(&map, 0.5).unwrap();
     let world = hal_sim::world::World::from_map(loaded.as_map());
-    let free = free_points(&world, 0.4);
+    let free = free_points(&world, 40, 0.4);
     let (start, goal) = (free[0], free[free.len() - 1]);
     let relative = pathdiff(&map, &dir);
-    let text = format!(
-        "name = \"room\"\n[world]\nmap = {:?}\nmap_resolution = 0.5\n[robot]\nstart = [{}, {}]\ngoal = [{}, {}]\n",
-        relative.display().to_string(),
-        start.x,
-        start.y,
-        goal.x,
-        goal.y
-    );
+    let text =
+        testkit::map_scenario_text("room", &relative.display().to_string(), Some(0.5), start, goal);
     let file = dir.join("room.toml");
     std::fs::write(&file, text).unwrap();
     let s = Scenario::load(&file).unwrap();
@@ -188,10 +153,10 @@ fn pathdiff(target: &Path, base: &Path) -> PathBuf {
 
 #[test]
 fn on_map_builds_a_scenario_from_command_line_values() {
-    let map = PathBuf::from(SHARED_MAPS).join("ros/roomba_stage/lse_arena.yaml");
+    let map = testkit::shared_maps_dir().join("ros/roomba_stage/lse_arena.yaml");
     let loaded = hal_sim::map::load_ros_yaml(&map).unwrap();
     let world = hal_sim::world::World::from_map(loaded.as_map());
-    let free = free_points(&world, 0.4);
+    let free = free_points(&world, 40, 0.4);
     let (start, goal) = (free[0], free[free.len() - 1]);
     let s = Scenario::on_map(&map, None, Pose::new(start.x, start.y, 0.5), goal).unwrap();
     assert_eq!(s.source, "<command line>");
@@ -222,10 +187,6 @@ fn fragment() -> impl Strategy<Value = String> {
         "[ -~]{0,12}",
         (-1.0e6f64..1.0e6).prop_map(|v| v.to_string()),
     ]
-}
-
-fn paper_text() -> String {
-    std::fs::read_to_string(PAPER_FILE).unwrap()
 }
 
 proptest! {

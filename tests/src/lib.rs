@@ -1,27 +1,12 @@
 //! End-to-end tests of ehpf across the firmware and the simulator live in `tests/tests/`;
 //! this library holds the helpers they share: loading the shipped scenarios, running one
-//! through the closed loop ([`hal_sim::sim`]) and measuring it ([`hal_sim::report`]).
-
-use std::path::PathBuf;
+//! through the closed loop ([`hal_sim::sim`]) and measuring it ([`hal_sim::report`]). What
+//! hal_sim's own tests share too (folders, fixtures, pose bits) is [`hal_sim::testkit`].
 
 use hal_sim::report::RunReport;
 use hal_sim::scenario::Scenario;
 use hal_sim::sim::{self, RunOutput, SimSetup};
-
-/// The workspace's `scenarios/` folder.
-pub fn scenarios_dir() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..").join("scenarios")
-}
-
-/// Every shipped scenario file (`scenarios/*.toml`), sorted by name.
-pub fn shipped_scenarios() -> Vec<PathBuf> {
-    let mut v: Vec<PathBuf> = std::fs::read_dir(scenarios_dir())
-        .map(|d| d.filter_map(|e| e.ok().map(|e| e.path())).collect())
-        .unwrap_or_default();
-    v.retain(|p| p.extension().is_some_and(|e| e == "toml"));
-    v.sort();
-    v
-}
+pub use hal_sim::testkit::{scenarios_dir, shipped_scenarios};
 
 /// Loads `scenarios/<name>.toml`, panicking with the scenario error if it is bad.
 pub fn load(name: &str) -> Scenario {

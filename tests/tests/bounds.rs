@@ -4,6 +4,11 @@
 
 use ehpf_tests::{load, run, shipped_scenarios};
 
+/// `name`'s `what` number `index` used at most `bound` SOR sweeps.
+fn assert_sweeps(name: &str, what: &str, index: u32, used: u32, bound: u32) {
+    assert!(used <= bound, "{name}: {what} {index} used {used} sweeps (bound {bound})");
+}
+
 #[test]
 fn no_cycle_exceeds_its_sweep_and_step_bounds_on_any_shipped_scenario() {
     let paths = shipped_scenarios();
@@ -20,13 +25,7 @@ fn no_cycle_exceeds_its_sweep_and_step_bounds_on_any_shipped_scenario() {
             assert!(s.plans <= cfg.max_plans, "{name}: {} plans", s.plans);
             for c in &log.cycles {
                 let rep = c.report;
-                assert!(
-                    rep.sweeps <= cfg.max_sweeps_per_cycle,
-                    "{name}: cycle {} used {} sweeps (budget {})",
-                    c.cycle,
-                    rep.sweeps,
-                    cfg.max_sweeps_per_cycle
-                );
+                assert_sweeps(&name, "cycle", c.cycle, rep.sweeps, cfg.max_sweeps_per_cycle);
                 let wheel = cfg.max_wheel_speed_mps + 1e-4;
                 assert!(
                     rep.left_mps.abs() <= wheel && rep.right_mps.abs() <= wheel,
@@ -37,13 +36,7 @@ fn no_cycle_exceeds_its_sweep_and_step_bounds_on_any_shipped_scenario() {
                 );
             }
             for p in &log.plans {
-                assert!(
-                    p.sweeps <= cfg.max_sweeps_per_plan,
-                    "{name}: plan {} used {} sweeps (bound {})",
-                    p.index,
-                    p.sweeps,
-                    cfg.max_sweeps_per_plan
-                );
+                assert_sweeps(&name, "plan", p.index, p.sweeps, cfg.max_sweeps_per_plan);
             }
         }
     }

@@ -8,6 +8,8 @@ use std::path::PathBuf;
 use std::process::{Command, Output};
 use std::sync::OnceLock;
 
+use hal_sim::testkit::temp_dir;
+
 /// `target/<profile>/ehpf-sim`, built (or brought up to date) once per test run with the
 /// cargo that runs the tests, in the same target folder and profile.
 fn bin() -> &'static PathBuf {
@@ -45,15 +47,10 @@ fn ehpf_sim(args: &[&str]) -> Output {
     Command::new(bin()).args(args).env_remove("RUST_LOG").output().unwrap()
 }
 
-fn temp(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("ehpf-tests-cli-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir.join(name)
-}
-
 #[test]
 fn run_without_a_scenario_reaches_the_paper_goal_and_writes_json_and_svg() {
-    let (json, svg) = (temp("paper.json"), temp("paper.svg"));
+    let dir = temp_dir("tests-cli-run");
+    let (json, svg) = (dir.join("paper.json"), dir.join("paper.svg"));
     let out = ehpf_sim(&["run", "--json", json.to_str().unwrap(), "--svg", svg.to_str().unwrap()]);
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert_eq!(out.status.code(), Some(0), "{stdout}{}", String::from_utf8_lossy(&out.stderr));
@@ -89,7 +86,7 @@ fn bad_input_exits_2_with_one_line_naming_the_problem() {
 
     // A rate the sonar cannot keep up with is refused by name, not run.
     let text = std::fs::read_to_string(scenario("paper-single-obstacle")).unwrap();
-    let fast = temp("fast.toml");
+    let fast = temp_dir("tests-cli-bad-input").join("fast.toml");
     std::fs::write(&fast, text.replace("rate_hz = 10", "rate_hz = 50")).unwrap();
     let out = ehpf_sim(&["run", fast.to_str().unwrap()]);
     assert_eq!(out.status.code(), Some(2));
@@ -100,7 +97,7 @@ fn bad_input_exits_2_with_one_line_naming_the_problem() {
 
 #[test]
 fn compare_prints_a_table_and_writes_the_baselines() {
-    let json = temp("compare.json");
+    let json = temp_dir("tests-cli-compare").join("compare.json");
     let out = ehpf_sim(&["compare", &scenario("u-trap"), "--json", json.to_str().unwrap()]);
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert_eq!(out.status.code(), Some(0), "{stdout}");

@@ -2,22 +2,10 @@
 
 use ehpf_tests::{load, run, run_setup};
 use hal_sim::sim::SimSetup;
+use hal_sim::testkit::{PoseBits, pose_bits};
 
-fn bits(r: &ehpf_tests::Run) -> Vec<Vec<(u32, u32, u32)>> {
-    r.output
-        .recorder
-        .attempts
-        .iter()
-        .map(|a| {
-            a.cycles
-                .iter()
-                .map(|c| {
-                    let p = c.pose;
-                    (p.position.x.to_bits(), p.position.y.to_bits(), p.heading_rad.to_bits())
-                })
-                .collect()
-        })
-        .collect()
+fn bits(r: &ehpf_tests::Run) -> Vec<Vec<PoseBits>> {
+    pose_bits(&r.output)
 }
 
 #[test]
@@ -43,7 +31,7 @@ fn noisy_run_repeats_for_its_seed_and_changes_with_it() {
 #[test]
 fn the_chip_setup_gives_the_host_path() {
     // What the emulated Cortex-M4F runs (constants, no files) against the scenario file.
-    let world = hal_sim::sim::paper_world().unwrap();
+    let world = hal_sim::paper::world().unwrap();
     let chip = hal_sim::sim::run_digest(&world, &SimSetup::paper()).unwrap().1;
     let host = run(&load("paper-single-obstacle")).output.digest;
     assert_eq!(chip, host);

@@ -12,9 +12,7 @@
 use std::sync::OnceLock;
 
 use hal_sim::sim::{self, PathDigest, SimSetup};
-
-/// One cycle's pose as f32 bits: x, y, heading.
-type PoseBits = (u32, u32, u32);
+use hal_sim::testkit::{PoseBits, pose_bits};
 
 /// Parses the chip's path file, naming the line of anything malformed.
 fn parse_path(text: &str) -> Result<Vec<PoseBits>, String> {
@@ -107,16 +105,7 @@ fn run_host() -> (Vec<PoseBits>, PathDigest) {
     let world = sim::paper_world().unwrap_or_else(|e| panic!("paper world: {e}"));
     let out = sim::run_recorded(&world, &SimSetup::paper())
         .unwrap_or_else(|e| panic!("host simulation: {e}"));
-    let poses = out
-        .recorder
-        .attempts
-        .iter()
-        .flat_map(|a| a.cycles.iter())
-        .map(|c| {
-            let p = c.pose;
-            (p.position.x.to_bits(), p.position.y.to_bits(), p.heading_rad.to_bits())
-        })
-        .collect();
+    let poses = pose_bits(&out).concat();
     (poses, out.digest)
 }
 

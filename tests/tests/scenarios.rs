@@ -5,6 +5,7 @@
 use ehpf_tests::{Run, load, run_named};
 use hal_sim::baseline::{self, BaselineConfig};
 use hal_sim::report::Outcome;
+use hal_sim::scenario::Scenario;
 use hal_sim::sim::SimSetup;
 
 /// Zero collisions and a gap between the robot's disk and every obstacle, in every attempt.
@@ -16,6 +17,14 @@ fn assert_safe(r: &Run) {
     assert!(r.report.metrics.min_clearance_m > 0.0, "touched an obstacle\n{}", r.describe());
 }
 
+/// Runs `scenario`, which must reach its goal in every attempt without touching anything.
+fn reached_safely(scenario: &Scenario) -> Run {
+    let r = ehpf_tests::run(scenario);
+    assert_status(&r, Outcome::Reached);
+    assert_safe(&r);
+    r
+}
+
 fn assert_status(r: &Run, status: Outcome) {
     assert_eq!(r.report.metrics.status, status, "{}", r.describe());
     for a in &r.report.attempts[..r.report.attempts.len() - 1] {
@@ -23,11 +32,23 @@ fn assert_status(r: &Run, status: Outcome) {
     }
 }
 
+/// Every attempt after the first has a length `ok(length, first length)`, which `what` says.
+fn assert_later_attempts(r: &Run, what: &str, ok: impl Fn(f64, f64) -> bool) {
+    let first = r.report.attempts[0].metrics.path_length_m;
+    for (i, a) in r.report.attempts.iter().enumerate().skip(1) {
+        let len = a.metrics.path_length_m;
+        assert!(
+            ok(len, first),
+            "attempt {} ({len:.2} m) is not {what} attempt 1 ({first:.2} m)\n{}",
+            i + 1,
+            r.describe()
+        );
+    }
+}
+
 #[test]
 fn paper_single_obstacle_reaches_the_goal_without_collision() {
-    let r = run_named("paper-single-obstacle");
-    assert_status(&r, Outcome::Reached);
-    assert_safe(&r);
+    let r = reached_safely(&load("paper-single-obstacle"));
     assert_eq!(r.report.attempts.len(), 3);
     let end = *r.report.path.last().unwrap();
     assert!((end - firmware::Vec2::new(2.0, 2.0)).norm() < 0.2, "ends at {end:?}");
@@ -38,31 +59,18 @@ fn paper_later_attempts_are_no_longer_than_the_first() {
     // §2.3: the stored path is improved, so no later attempt should be longer. 2 cm of slack
     // for the follower's own jitter.
     let r = run_named("paper-single-obstacle");
-    let first = r.report.attempts[0].metrics.path_length_m;
-    for (i, a) in r.report.attempts.iter().enumerate().skip(1) {
-        assert!(
-            a.metrics.path_length_m <= first + 0.02,
-            "attempt {} ({:.2} m) is longer than attempt 1 ({first:.2} m)\n{}",
-            i + 1,
-            a.metrics.path_length_m,
-            r.describe()
-        );
-    }
+    assert_later_attempts(&r, "no longer than", |len, first| len <= first + 0.02);
 }
 
 #[test]
 fn cluttered_room_reaches_the_goal() {
-    let r = run_named("cluttered-room");
-    assert_status(&r, Outcome::Reached);
-    assert_safe(&r);
+    reached_safely(&load("cluttered-room"));
 }
 
 #[test]
 fn long_wall_is_followed_round_its_end() {
     // The wall spans x = 2..13 at y = 5..5.3; from the start both ends are out of range.
-    let r = run_named("long-wall");
-    assert_status(&r, Outcome::Reached);
-    assert_safe(&r);
+    let r = reached_safely(&load("long-wall"));
     let log = &r.output.recorder.attempts[0];
     assert!(
         log.plans.iter().any(|p| p.case == firmware::planner::PlanCase::Wall),
@@ -88,9 +96,7 @@ fn u_trap_stops_the_classical_field_but_not_ehpf() {
     // It stops inside the pocket (x = 5..9, y = 3.5..6.5), short of the goal.
     let end = *khatib.path.last().unwrap();
     assert!(end.x > 5.0 && end.x < 9.0 && end.y > 3.5 && end.y < 6.5, "stuck at {end:?}");
-    let r = ehpf_tests::run(&sc);
-    assert_status(&r, Outcome::Reached);
-    assert_safe(&r);
+    reached_safely(&sc);
 }
 
 #[test]
@@ -99,9 +105,7 @@ fn branch_corridor_loop_is_removed_on_a_later_attempt() {
     // wrong turn: it is a dead end at y = 9) and comes back down past its start to the branch
     // at the corridor's foot: a loop. A later attempt must leave the loop out, so be shorter,
     // and the improvement must say it cut a loop.
-    let r = run_named("branch-corridor");
-    assert_status(&r, Outcome::Reached);
-    assert_safe(&r);
+    let r = reached_safely(&load("branch-corridor"));
     // Up the corridor (x = 6.2..7.8), well beyond the start (y = 2.6), below the dead end.
     let up_the_dead_end = |path: &[firmware::Vec2]| {
         path.iter().any(|p| p.x > 6.2 && p.x < 7.8 && p.y > 4.0 && p.y < 9.0)
@@ -113,21 +117,14 @@ fn branch_corridor_loop_is_removed_on_a_later_attempt() {
     assert!(cut.unwrap_or(0) >= 1, "no loop cut (case 2): {cut:?}\n{}", r.describe());
     for (i, a) in attempts.iter().enumerate().skip(1) {
         assert!(!up_the_dead_end(&a.path), "attempt {} repeats the loop\n{}", i + 1, r.describe());
-        assert!(
-            a.metrics.path_length_m < attempts[0].metrics.path_length_m - 5.0,
-            "attempt {} is not shorter\n{}",
-            i + 1,
-            r.describe()
-        );
     }
+    assert_later_attempts(&r, "5 m shorter than", |len, first| len < first - 5.0);
 }
 
 #[test]
 fn narrow_passage_is_passed_through_the_door() {
     // The door is x = 4.6..5.4 in the wall at y = 5.0..5.3.
-    let r = run_named("narrow-passage");
-    assert_status(&r, Outcome::Reached);
-    assert_safe(&r);
+    let r = reached_safely(&load("narrow-passage"));
     let path = &r.report.path;
     let crossing = path.windows(2).find(|w| w[0].y < 5.15 && w[1].y >= 5.15);
     let c = crossing.map(|w| w[1]);
@@ -152,9 +149,7 @@ fn enclosed_goal_is_unreachable_in_bounded_time() {
 fn noisy_lossy_sonar_still_reaches_without_collision() {
     let sc = load("paper-noisy");
     assert!(sc.sonar.noise_m > 0.0 && sc.sonar.dropout > 0.0);
-    let r = ehpf_tests::run(&sc);
-    assert_status(&r, Outcome::Reached);
-    assert_safe(&r);
+    reached_safely(&sc);
 }
 
 #[test]

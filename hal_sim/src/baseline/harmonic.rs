@@ -43,21 +43,17 @@ pub fn whole_map_harmonic(
     cfg: &BaselineConfig,
     problem: HarmonicProblem,
 ) -> BaselineRun {
+    let name = Baseline::Harmonic(problem).name();
+    let fault = |note: String| BaselineRun::stopped(name, Outcome::Fault, start, 0, note);
     // The grid is ~330 KB: build and solve it on a thread with room for it on its stack.
-    let world = world.clone();
-    let cfg = *cfg;
-    let job = move || harmonic_on_grid(&world, start, goal, &cfg, problem);
+    let task = Task { world: world.clone(), start, goal, cfg: *cfg, problem };
     match std::thread::scope(|scope| {
+        let job = move || task.run();
         std::thread::Builder::new().stack_size(64 << 20).spawn_scoped(scope, job).map(|h| h.join())
     }) {
-        Ok(Ok(run)) => run,
-        _ => BaselineRun::stopped(
-            Baseline::Harmonic(problem).name(),
-            Outcome::Fault,
-            start,
-            0,
-            "could not run the whole-map solve",
-        ),
+        Ok(Ok(Ok(run))) => run,
+        Ok(Ok(Err(note))) => fault(note),
+        _ => fault("could not run the whole-map solve".to_string()),
     }
 }
 
@@ -67,6 +63,15 @@ type BigGrid = LocalGrid<HARMONIC_CELLS, HARMONIC_CELLS>;
 const F64_TOLERANCE: f64 = 1e-13;
 /// Most sweeps of the f64 reference solve.
 const F64_MAX_SWEEPS: u32 = 200_000;
+
+/// One whole-map field to solve and descend: what [`whole_map_harmonic`] was given.
+struct Task<'w> {
+    world: World<'w>,
+    start: Vec2,
+    goal: Vec2,
+    cfg: BaselineConfig,
+    problem: HarmonicProblem,
+}
 
 /// The boundary problem laid on the grid, before the solve.
 struct Posed {
@@ -80,102 +85,94 @@ struct Posed {
     start_index: usize,
 }
 
-/// Poses `problem` on the grid, solves it in f32 (and in f64 for the Dirichlet fields) and
-/// descends it from `start` to `goal`.
-fn harmonic_on_grid(
-    world: &World<'_>,
-    start: Vec2,
-    goal: Vec2,
-    cfg: &BaselineConfig,
-    problem: HarmonicProblem,
-) -> BaselineRun {
-    let name = Baseline::Harmonic(problem).name();
-    let fault = |note: String| BaselineRun::stopped(name, Outcome::Fault, start, 0, note);
-    let mut posed = match pose(world, start, goal, cfg, problem) {
-        Ok(p) => p,
-        Err(note) => return fault(note),
-    };
-    let (omega, solved) = match solve(&mut posed, cfg) {
-        Ok(s) => s,
-        Err(note) => return fault(note),
-    };
-    let mut field = Field::from_grid(&posed.grid);
-    let (n, cell_m) = (HARMONIC_CELLS, posed.cell_m);
-    let solve_note = format!(
-        "{n}x{n} grid at {cell_m:.3} m, omega {omega:.3}, {} sweeps, residual {:.1e}{}",
-        solved.sweeps,
-        solved.residual,
-        if solved.converged { "" } else { " (not converged)" },
-    );
-    let mut sweeps = solved.sweeps;
-    let mut note = match problem {
-        HarmonicProblem::Neumann => solve_note,
-        HarmonicProblem::Dirichlet | HarmonicProblem::DirichletF64 => {
-            let (reference, extra) = f64_reference(&posed, &field, omega);
-            let note = format!(
-                "{solve_note}; {}",
-                flattening_note(&posed, &field.v, &reference.v, posed.start_index)
-            );
-            if problem == HarmonicProblem::DirichletF64 {
-                sweeps += extra;
-                field = reference;
-                format!("{note}; then {extra} f64 sweeps to 1e-13")
-            } else {
-                note
-            }
-        }
-    };
-    let (outcome, path, steps, why) = field.descend(start, goal);
-    note.push_str("; ");
-    note.push_str(&why);
-    BaselineRun { name, outcome, path, steps, sweeps, note }
-}
+impl Task<'_> {
+    /// Poses the problem on the grid, solves it in f32 (and in f64 for the Dirichlet fields)
+    /// and descends it; an error is the note of a run that could not be made.
+    fn run(&self) -> Result<BaselineRun, String> {
+        let mut posed = self.pose()?;
+        let (omega, solved) = solve(&mut posed, &self.cfg)?;
+        Ok(self.descend_solved(&posed, omega, &solved))
+    }
 
-/// Lays `world` on the grid for `problem`: obstacles inflated by δ at V = 1 (Dirichlet) or as
-/// Neumann walls, every other cell free, the goal at V = 0 and, for Neumann, the start at 1.
-fn pose(
-    world: &World<'_>,
-    start: Vec2,
-    goal: Vec2,
-    cfg: &BaselineConfig,
-    problem: HarmonicProblem,
-) -> Result<Posed, String> {
-    let n = HARMONIC_CELLS;
-    let (min, max) = (world.min(), world.max());
-    let extent_m = (max.x - min.x).max(max.y - min.y);
-    // Leave a ring of cells outside the world so its outer wall is on the grid.
-    let cell_m = cfg.harmonic_cell_m.max(extent_m / (n - 4) as f32);
-    let mut grid = Box::new(BigGrid::new(cell_m).map_err(|e| format!("grid: {e}"))?);
-    grid.recentre((min + max) * 0.5);
-    let mut open_cells = 0usize;
-    for row in 0..n {
-        for col in 0..n {
-            let Some(c) = grid.cell(col, row) else { continue };
-            let p = grid.centre(c);
-            if world.disk_collides(p, cfg.radius_m) {
-                match problem {
-                    HarmonicProblem::Dirichlet | HarmonicProblem::DirichletF64 => {
-                        grid.set_fixed(c, 1.0)
+    /// Lays the world on the grid: obstacles inflated by δ at V = 1 (Dirichlet) or as Neumann
+    /// walls, every other cell free, the goal at V = 0 and, for Neumann, the start at 1.
+    fn pose(&self) -> Result<Posed, String> {
+        let (world, problem) = (&self.world, self.problem);
+        let n = HARMONIC_CELLS;
+        let (min, max) = (world.min(), world.max());
+        let extent_m = (max.x - min.x).max(max.y - min.y);
+        // Leave a ring of cells outside the world so its outer wall is on the grid.
+        let cell_m = self.cfg.harmonic_cell_m.max(extent_m / (n - 4) as f32);
+        let mut grid = Box::new(BigGrid::new(cell_m).map_err(|e| format!("grid: {e}"))?);
+        grid.recentre((min + max) * 0.5);
+        let mut open_cells = 0usize;
+        for row in 0..n {
+            for col in 0..n {
+                let Some(c) = grid.cell(col, row) else { continue };
+                let p = grid.centre(c);
+                if world.disk_collides(p, self.cfg.radius_m) {
+                    match problem {
+                        HarmonicProblem::Dirichlet | HarmonicProblem::DirichletF64 => {
+                            grid.set_fixed(c, 1.0)
+                        }
+                        HarmonicProblem::Neumann => grid.set_kind(c, CellKind::Obstacle),
                     }
-                    HarmonicProblem::Neumann => grid.set_kind(c, CellKind::Obstacle),
+                } else {
+                    grid.set_kind(c, CellKind::Free);
+                    open_cells += 1;
                 }
-            } else {
-                grid.set_kind(c, CellKind::Free);
-                open_cells += 1;
             }
         }
+        let (Some(s_cell), Some(g_cell)) = (grid.cell_at(self.start), grid.cell_at(self.goal))
+        else {
+            return Err("start or goal outside the grid".to_string());
+        };
+        grid.set_fixed(g_cell, 0.0);
+        if problem == HarmonicProblem::Neumann {
+            grid.set_fixed(s_cell, 1.0);
+        } else if grid.kind(s_cell) != CellKind::Free {
+            grid.set_kind(s_cell, CellKind::Free);
+        }
+        let start_index = s_cell.row() * n + s_cell.col();
+        Ok(Posed { grid, cell_m, extent_m, open_cells, start_index })
     }
-    let (Some(s_cell), Some(g_cell)) = (grid.cell_at(start), grid.cell_at(goal)) else {
-        return Err("start or goal outside the grid".to_string());
-    };
-    grid.set_fixed(g_cell, 0.0);
-    if problem == HarmonicProblem::Neumann {
-        grid.set_fixed(s_cell, 1.0);
-    } else if grid.kind(s_cell) != CellKind::Free {
-        grid.set_kind(s_cell, CellKind::Free);
+
+    /// The descent on the solved field (for Dirichlet, with the f64 reference in the note;
+    /// for its f64 variant, on the reference itself).
+    fn descend_solved(&self, posed: &Posed, omega: f32, solved: &SolveReport) -> BaselineRun {
+        let problem = self.problem;
+        let mut field = Field::from_grid(&posed.grid);
+        let (n, cell_m) = (HARMONIC_CELLS, posed.cell_m);
+        let solve_note = format!(
+            "{n}x{n} grid at {cell_m:.3} m, omega {omega:.3}, {} sweeps, residual {:.1e}{}",
+            solved.sweeps,
+            solved.residual,
+            if solved.converged { "" } else { " (not converged)" },
+        );
+        let mut sweeps = solved.sweeps;
+        let mut note = match problem {
+            HarmonicProblem::Neumann => solve_note,
+            HarmonicProblem::Dirichlet | HarmonicProblem::DirichletF64 => {
+                let (reference, extra) = f64_reference(posed, &field, omega);
+                let note = format!(
+                    "{solve_note}; {}",
+                    flattening_note(posed, &field.v, &reference.v, posed.start_index)
+                );
+                if problem == HarmonicProblem::DirichletF64 {
+                    sweeps += extra;
+                    field = reference;
+                    format!("{note}; then {extra} f64 sweeps to 1e-13")
+                } else {
+                    note
+                }
+            }
+        };
+        let (outcome, path, steps, why) = field.descend(self.start, self.goal);
+        note.push_str("; ");
+        note.push_str(&why);
+        let name = Baseline::Harmonic(problem).name();
+        BaselineRun { name, outcome, path, steps, sweeps, note }
     }
-    let start_index = s_cell.row() * n + s_cell.col();
-    Ok(Posed { grid, cell_m, extent_m, open_cells, start_index })
 }
 
 /// Solves the posed problem with the firmware's SOR at a near-optimal ω; returns ω and the

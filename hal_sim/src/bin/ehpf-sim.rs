@@ -301,14 +301,9 @@ fn compare(args: &CompareArgs) -> Result<ExitCode, Failure> {
 fn bench(args: &BenchArgs) -> Result<ExitCode, Failure> {
     let mut json = serde_json::Map::new();
     if matches!(args.suite, None | Some(BenchSuite::Scenarios)) {
-        let mut paths: Vec<PathBuf> = std::fs::read_dir(&args.dir)
-            .map_err(|e| {
-                Failure::bad_input(format_args!("{}: cannot read folder: {e}", args.dir.display()))
-            })?
-            .filter_map(|e| e.ok().map(|e| e.path()))
-            .filter(|p| p.extension().is_some_and(|x| x == "toml"))
-            .collect();
-        paths.sort();
+        let paths = hal_sim::scenario::files_in(&args.dir).map_err(|e| {
+            Failure::bad_input(format_args!("{}: cannot read folder: {e}", args.dir.display()))
+        })?;
         let mut rows = Vec::new();
         for path in &paths {
             let scenario = Scenario::load(path)?;

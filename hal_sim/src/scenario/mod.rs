@@ -131,6 +131,21 @@ pub struct Scenario {
     pub run: RunSpec,
 }
 
+/// The scenario files (`*.toml`) in `dir`, sorted by name: what `ehpf-sim bench scenarios`
+/// runs.
+///
+/// # Errors
+///
+/// The I/O error of reading the folder.
+pub fn files_in(dir: &Path) -> std::io::Result<Vec<std::path::PathBuf>> {
+    let mut paths: Vec<_> = std::fs::read_dir(dir)?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    paths.sort();
+    Ok(paths)
+}
+
 impl Scenario {
     /// Reads and validates a scenario file; a `world.map` is resolved against its folder.
     ///
