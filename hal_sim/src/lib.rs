@@ -17,6 +17,7 @@ pub mod rng;
 pub mod robot;
 pub mod sim;
 pub mod sonar;
+mod validate;
 pub mod world;
 
 #[cfg(feature = "std")]

@@ -12,6 +12,8 @@ use core::fmt;
 
 use firmware::geometry::{Pose, wrap_angle};
 
+use crate::validate::{check, positive};
+
 /// Geometry and limits of a differential-drive robot with a round body.
 ///
 /// Defaults: wheel base 0.3 m, body radius δ = 0.2 m, wheel speed limit 0.5 m/s, wheel
@@ -52,15 +54,21 @@ pub enum DriveError {
     MaxWheelAccel,
 }
 
-impl fmt::Display for DriveError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        let field = match self {
+impl DriveError {
+    /// Name of the bad field, as spelled in [`DiffDrive`].
+    pub fn field(&self) -> &'static str {
+        match self {
             Self::WheelBase => "wheel_base_m",
             Self::Radius => "radius_m",
             Self::MaxWheelSpeed => "max_wheel_speed_mps",
             Self::MaxWheelAccel => "max_wheel_accel_mps2",
-        };
-        write!(f, "{field} must be a finite number above zero")
+        }
+    }
+}
+
+impl fmt::Display for DriveError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{} must be a finite number above zero", self.field())
     }
 }
 
@@ -105,7 +113,8 @@ fn approach(current: f32, target: f32, max_change: f32) -> f32 {
 }
 
 impl DiffDrive {
-    /// Checks every field is finite and positive, naming the first that is not.
+    /// Checks every field, in declaration order (each finite and positive); the error names
+    /// the first bad one.
     ///
     /// # Errors
     /// The [`DriveError`] of the first bad field.
@@ -114,20 +123,15 @@ impl DiffDrive {
     /// use hal_sim::robot::{DiffDrive, DriveError};
     /// let d = DiffDrive { radius_m: 0.0, ..DiffDrive::default() };
     /// assert_eq!(d.validate(), Err(DriveError::Radius));
+    /// assert_eq!(DriveError::Radius.field(), "radius_m");
     /// ```
     pub fn validate(&self) -> Result<(), DriveError> {
-        let ok = |x: f32| x.is_finite() && x > 0.0;
-        if !ok(self.wheel_base_m) {
-            Err(DriveError::WheelBase)
-        } else if !ok(self.radius_m) {
-            Err(DriveError::Radius)
-        } else if !ok(self.max_wheel_speed_mps) {
-            Err(DriveError::MaxWheelSpeed)
-        } else if !ok(self.max_wheel_accel_mps2) {
-            Err(DriveError::MaxWheelAccel)
-        } else {
-            Ok(())
-        }
+        use DriveError as E;
+        check(positive(self.wheel_base_m), E::WheelBase)?;
+        check(positive(self.radius_m), E::Radius)?;
+        check(positive(self.max_wheel_speed_mps), E::MaxWheelSpeed)?;
+        check(positive(self.max_wheel_accel_mps2), E::MaxWheelAccel)?;
+        Ok(())
     }
 
     /// Wheel speed targets (m/s) for body speed `linear_mps` and turn rate `angular_radps`,

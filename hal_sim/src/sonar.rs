@@ -17,6 +17,7 @@ use firmware::config::MAX_SONARS;
 use firmware::geometry::{Pose, unit};
 
 use crate::rng::Rng;
+use crate::validate::{check, non_negative, positive};
 use crate::world::World;
 
 /// Most rays one cone is sampled with.
@@ -82,6 +83,22 @@ pub enum SonarError {
     MountRadius,
 }
 
+impl SonarError {
+    /// Name of the bad field, as spelled in [`SonarModel`].
+    pub fn field(&self) -> &'static str {
+        match self {
+            Self::Count => "count",
+            Self::Range => "range_m",
+            Self::Beam => "beam_rad",
+            Self::RaysPerBeam => "rays_per_beam",
+            Self::Noise => "noise_m",
+            Self::Dropout => "dropout",
+            Self::RangingTime => "ranging_time_us",
+            Self::MountRadius => "mount_radius_m",
+        }
+    }
+}
+
 impl fmt::Display for SonarError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
@@ -111,7 +128,7 @@ pub enum Measurement {
 }
 
 impl SonarModel {
-    /// Checks every field, naming the first bad one.
+    /// Checks every field, in declaration order; the error names the first bad one.
     ///
     /// # Errors
     /// The [`SonarError`] of the first field out of range.
@@ -121,29 +138,19 @@ impl SonarModel {
     /// assert!(SonarModel::default().validate().is_ok());
     /// let too_many = SonarModel { count: 17, ..SonarModel::default() };
     /// assert_eq!(too_many.validate(), Err(SonarError::Count));
+    /// assert_eq!(SonarError::Count.field(), "count");
     /// ```
     pub fn validate(&self) -> Result<(), SonarError> {
-        if self.count == 0 || self.count > MAX_SONARS {
-            Err(SonarError::Count)
-        } else if !(self.range_m.is_finite() && self.range_m > 0.0) {
-            Err(SonarError::Range)
-        } else if !(self.beam_rad.is_finite()
-            && (0.0..core::f32::consts::PI).contains(&self.beam_rad))
-        {
-            Err(SonarError::Beam)
-        } else if self.rays_per_beam == 0 || self.rays_per_beam > MAX_RAYS_PER_BEAM {
-            Err(SonarError::RaysPerBeam)
-        } else if !(self.noise_m.is_finite() && self.noise_m >= 0.0) {
-            Err(SonarError::Noise)
-        } else if !(0.0..=1.0).contains(&self.dropout) {
-            Err(SonarError::Dropout)
-        } else if self.ranging_time_us == 0 {
-            Err(SonarError::RangingTime)
-        } else if !(self.mount_radius_m.is_finite() && self.mount_radius_m >= 0.0) {
-            Err(SonarError::MountRadius)
-        } else {
-            Ok(())
-        }
+        use SonarError as E;
+        check((1..=MAX_SONARS).contains(&self.count), E::Count)?;
+        check(positive(self.range_m), E::Range)?;
+        check(non_negative(self.beam_rad) && self.beam_rad < core::f32::consts::PI, E::Beam)?;
+        check((1..=MAX_RAYS_PER_BEAM).contains(&self.rays_per_beam), E::RaysPerBeam)?;
+        check(non_negative(self.noise_m), E::Noise)?;
+        check((0.0..=1.0).contains(&self.dropout), E::Dropout)?;
+        check(self.ranging_time_us > 0, E::RangingTime)?;
+        check(non_negative(self.mount_radius_m), E::MountRadius)?;
+        Ok(())
     }
 
     /// Axis direction of transducer `index` for a robot heading, radians (not wrapped).

@@ -112,7 +112,15 @@ impl fmt::Display for SimError {
     }
 }
 
-impl core::error::Error for SimError {}
+impl core::error::Error for SimError {
+    fn source(&self) -> Option<&(dyn core::error::Error + 'static)> {
+        match self {
+            SimError::Setup(e) => Some(e),
+            SimError::Firmware(e) => Some(e),
+            _ => None,
+        }
+    }
+}
 
 impl From<SetupError> for SimError {
     fn from(e: SetupError) -> Self {

@@ -18,6 +18,7 @@ use crate::robot::DiffDrive;
 #[cfg(feature = "std")]
 use crate::scenario::Scenario;
 use crate::sonar::SonarModel;
+use crate::validate::check;
 use crate::world::World;
 
 /// Wheel acceleration limit of the simulated plant, m/s²: at least the firmware's
@@ -107,7 +108,16 @@ impl fmt::Display for SetupError {
     }
 }
 
-impl core::error::Error for SetupError {}
+impl core::error::Error for SetupError {
+    fn source(&self) -> Option<&(dyn core::error::Error + 'static)> {
+        match self {
+            SetupError::Config(e) => Some(e),
+            SetupError::Drive(e) => Some(e),
+            SetupError::Sonar(e) => Some(e),
+            _ => None,
+        }
+    }
+}
 
 impl SimSetup {
     /// The paper's scenario (§III) from constants: start, goal, δ and top speed of
@@ -131,38 +141,30 @@ impl SimSetup {
 
     /// Checks the firmware's configuration, the plant, and that both describe the same robot
     /// (radius, sonar ring, wheel base and speed; the plant's acceleration at least the
-    /// firmware's); the error names the first setting at fault.
+    /// firmware's), then the run's limits, in that order; the error names the first setting at
+    /// fault ([`SetupError::field`]).
     ///
     /// # Errors
     /// The first [`SetupError`] found.
     pub fn validate(&self) -> Result<(), SetupError> {
+        use SetupError as E;
         let (c, d, s) = (&self.config, &self.drive, &self.sonar);
-        c.validate().map_err(SetupError::Config)?;
-        d.validate().map_err(SetupError::Drive)?;
-        s.validate().map_err(SetupError::Sonar)?;
+        c.validate().map_err(E::Config)?;
+        d.validate().map_err(E::Drive)?;
+        s.validate().map_err(E::Sonar)?;
         let same = |a: f32, b: f32| (a - b).abs() <= 1e-6 * a.abs().max(1.0);
-        let checks = [
-            (same(c.robot_radius_m, d.radius_m), "robot.radius"),
-            (c.sonar_count == s.count, "sonar.count"),
-            (same(c.sonar_range_m, s.range_m), "sonar.range"),
-            (same(c.sonar_beam_rad, s.beam_rad), "sonar.beam"),
-            (same(c.sonar_mount_radius_m, s.mount_radius_m), "sonar mount radius"),
-            (same(c.wheel_base_m, d.wheel_base_m), "wheel base"),
-            (same(c.max_wheel_speed_mps, d.max_wheel_speed_mps), "robot.max_speed"),
-            (c.max_accel_mps2 <= d.max_wheel_accel_mps2, "wheel acceleration"),
-        ];
-        if let Some((_, field)) = checks.iter().find(|(ok, _)| !ok) {
-            return Err(SetupError::Mismatch(field));
-        }
-        if c.period_us() < u64::from(s.ranging_time_us.max(MAX_RANGING_TIME_US)) {
-            return Err(SetupError::RateTooHighForSonar);
-        }
-        if self.attempts == 0 {
-            return Err(SetupError::Attempts);
-        }
-        if self.max_time_us == 0 {
-            return Err(SetupError::MaxTime);
-        }
+        check(same(c.robot_radius_m, d.radius_m), E::Mismatch("robot.radius"))?;
+        check(c.sonar_count == s.count, E::Mismatch("sonar.count"))?;
+        check(same(c.sonar_range_m, s.range_m), E::Mismatch("sonar.range"))?;
+        check(same(c.sonar_beam_rad, s.beam_rad), E::Mismatch("sonar.beam"))?;
+        check(same(c.sonar_mount_radius_m, s.mount_radius_m), E::Mismatch("sonar mount radius"))?;
+        check(same(c.wheel_base_m, d.wheel_base_m), E::Mismatch("wheel base"))?;
+        check(same(c.max_wheel_speed_mps, d.max_wheel_speed_mps), E::Mismatch("robot.max_speed"))?;
+        check(c.max_accel_mps2 <= d.max_wheel_accel_mps2, E::Mismatch("wheel acceleration"))?;
+        let ranging_us = u64::from(s.ranging_time_us.max(MAX_RANGING_TIME_US));
+        check(c.period_us() >= ranging_us, E::RateTooHighForSonar)?;
+        check(self.attempts >= 1, E::Attempts)?;
+        check(self.max_time_us > 0, E::MaxTime)?;
         Ok(())
     }
 
@@ -269,5 +271,16 @@ mod tests {
         assert_eq!(SetupError::RateTooHighForSonar.field(), "run.rate_hz");
         let s = SimSetup { attempts: 0, ..SimSetup::paper() };
         assert_eq!(s.validate(), Err(SetupError::Attempts));
+    }
+
+    #[test]
+    fn a_bad_plant_is_named_and_kept_as_the_source() {
+        let paper = SimSetup::paper();
+        let s = SimSetup { drive: DiffDrive { radius_m: 0.0, ..paper.drive }, ..paper };
+        let e = SetupError::Drive(crate::robot::DriveError::Radius);
+        assert_eq!(s.validate(), Err(e));
+        assert_eq!(e.to_string(), "robot: radius_m must be a finite number above zero");
+        let source = core::error::Error::source(&e).map(|s| s.to_string());
+        assert_eq!(source.as_deref(), Some("radius_m must be a finite number above zero"));
     }
 }
