@@ -5,8 +5,17 @@
 //! files and maps, runs the `ehpf-sim` CLI, measures runs and draws them. The firmware never
 //! sees the world, only its devices — exactly as on a robot.
 //!
-//! The core (world, ray casting, kinematics, devices) is `no_std` with fixed capacities; the
-//! default `std` feature adds files, CLI, baselines, metrics and pictures.
+//! The core is `no_std` with fixed capacities, so the QEMU board runs the same world:
+//! [`world`] (obstacles, ray casts, clearance) over an optional [`map`] grid, [`paper`] (the
+//! paper's world as constants), [`robot`] (kinematics), [`sonar`] (the cone model), [`rng`],
+//! [`devices`] (the embedded-hal buses and pins the firmware's drivers talk to) and [`sim`]
+//! (the firmware's control loop closed over those devices, with the observers of a run).
+//!
+//! The default `std` feature adds, layer by layer: `scenario` (the TOML file, checked once at
+//! the edge) and the map loaders; in [`sim`], whole runs and their recording; `report`
+//! (metrics and the JSON reports); `baseline` (the whole-map planners, listed once in
+//! `baseline::ALL`); `compare` and `bench` (EHPF against the baselines, in the same run);
+//! `svg` (pictures); and `testkit`, the fixtures the tests and benches share.
 #![cfg_attr(not(feature = "std"), no_std)]
 #![forbid(unsafe_code)]
 
