@@ -221,11 +221,11 @@ impl BaselineRow {
     fn new(run: &BaselineRun, report: &AttemptReport, host_s: f64) -> Self {
         Self {
             status: run.outcome,
-            reached: report.reached,
-            path_length_m: report.path_length_m,
-            collisions: report.collisions,
-            min_clearance_m: report.min_clearance_m,
-            sim_time_s: report.sim_time_s,
+            reached: report.metrics.reached,
+            path_length_m: report.metrics.path_length_m,
+            collisions: report.metrics.collisions,
+            min_clearance_m: report.metrics.min_clearance_m,
+            sim_time_s: report.metrics.sim_time_s,
             work: run.steps,
             host_ms: host_s * 1e3,
             note: run.note.clone(),
@@ -543,8 +543,8 @@ fn run_pair(data: &MapSetData, pair: &Pair, cfg: &MapsBenchConfig) -> Result<Pai
     let (dstar_run, dstar_s) =
         timed(&|| dstar::dstar_lite(&world, &data.raster, start, goal, &dcfg));
     let (optimal_run, optimal_s) = timed(&|| baseline::theta_star(&data.raster, start, goal));
-    let bcfg = crate::report::baseline_config(&setup);
-    let (field_run, field_s) = timed(&|| baseline::harmonic_neumann(&world, start, goal, &bcfg));
+    let bcfg = crate::baseline::BaselineConfig::for_setup(&setup);
+    let (field_run, field_s) = timed(&|| baseline::Baseline::Harmonic(baseline::HarmonicProblem::Neumann).plan(&world, start, goal, &bcfg));
     let measure =
         |run: &BaselineRun, s: f64| BaselineRow::new(run, &run.report(&world, radius, speed), s);
     let dstar_lite = measure(&dstar_run, dstar_s);
@@ -612,11 +612,11 @@ fn ehpf_row(report: &crate::report::RunReport, host_s: f64) -> EhpfRow {
         .attempts
         .iter()
         .map(|a| AttemptRow {
-            status: a.status,
-            path_length_m: a.path_length_m,
-            sim_time_s: a.sim_time_s,
-            collisions: a.collisions,
-            min_clearance_m: a.min_clearance_m,
+            status: a.metrics.status,
+            path_length_m: a.metrics.path_length_m,
+            sim_time_s: a.metrics.sim_time_s,
+            collisions: a.metrics.collisions,
+            min_clearance_m: a.metrics.min_clearance_m,
         })
         .collect();
     let first = attempts.first();
@@ -625,27 +625,27 @@ fn ehpf_row(report: &crate::report::RunReport, host_s: f64) -> EhpfRow {
     let best_attempt = reached_lengths()
         .min_by(|a, b| a.1.path_length_m.total_cmp(&b.1.path_length_m))
         .map(|(i, _)| i);
-    let final_longer_than_earlier = report.reached
+    let final_longer_than_earlier = report.metrics.reached
         && reached_lengths()
             .take(attempts.len().saturating_sub(1))
-            .any(|(_, a)| report.path_length_m > a.path_length_m + 1e-3);
+            .any(|(_, a)| report.metrics.path_length_m > a.path_length_m + 1e-3);
     EhpfRow {
-        status: report.status,
-        reached: report.reached,
+        status: report.metrics.status,
+        reached: report.metrics.reached,
         first_status: first.map_or(Outcome::Fault, |a| a.status),
         first_path_length_m: first.map_or(0.0, |a| a.path_length_m),
-        path_length_m: report.path_length_m,
+        path_length_m: report.metrics.path_length_m,
         best_attempt,
         final_longer_than_earlier,
-        collisions: report.collisions,
-        min_clearance_m: report.min_clearance_m,
-        sim_time_s: report.sim_time_s,
-        cycles: report.cycles,
+        collisions: report.metrics.collisions,
+        min_clearance_m: report.metrics.min_clearance_m,
+        sim_time_s: report.metrics.sim_time_s,
+        cycles: report.metrics.cycles,
         host_ms: host_s * 1e3,
-        host_us_per_cycle: if report.cycles == 0 {
+        host_us_per_cycle: if report.metrics.cycles == 0 {
             0.0
         } else {
-            host_s * 1e6 / report.cycles as f64
+            host_s * 1e6 / report.metrics.cycles as f64
         },
         attempts,
     }
@@ -663,7 +663,7 @@ fn write_svg(
     optimal_run: &BaselineRun,
 ) -> Result<String, String> {
     let len = |r: &BaselineRun| crate::report::path_length_m(&r.path);
-    let svg = crate::report::picture(world, scenario, output, report)
+    let svg = output.picture(world, scenario, report)
         .path(&format!("D* Lite: {}, {:.1} m", dstar_run.outcome, len(dstar_run)), &dstar_run.path)
         .path(&format!("optimal (Theta*): {:.1} m", len(optimal_run)), &optimal_run.path)
         .render();

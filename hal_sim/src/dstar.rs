@@ -655,7 +655,7 @@ mod tests {
         // It drives into the base first (it cannot know), then round an arm.
         assert!(len > optimal && len < 2.0 * optimal, "{len} vs optimal {optimal}");
         let m = run.report(&world, RADIUS_M, 0.5);
-        assert_eq!(m.collisions, 0);
+        assert_eq!(m.metrics.collisions, 0);
     }
 
     #[test]
