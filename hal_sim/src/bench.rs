@@ -1,4 +1,9 @@
-//! The machine-readable benchmark suite behind `ehpf-sim bench`.
+//! The benchmark suites behind `ehpf-sim bench`, each with ratios against a baseline measured
+//! in the same run.
+//!
+//! Where it sits: on top of everything, host only. The scenario suite (`bench scenarios`,
+//! [`bench_scenario`] and [`bench_table`], in `bench/scenarios.rs`) runs each scenario closed
+//! loop against the baselines; the solver suite lives here.
 //!
 //! [`solver_suite`] times the firmware's multigrid solve of Eq. 3 against plain
 //! lexicographic Gauss–Seidel on the same problems in the same run: 32×32 and 64×64 local
@@ -143,6 +148,11 @@ fn solver_bench<const W: usize, const H: usize>() -> SolverBench {
     }
 }
 
+// The scenario suite, `bench scenarios`, in bench/scenarios.rs.
+mod scenarios;
+
+pub use scenarios::{BaselineBench, ScenarioBench, TIMING_REPEATS, bench_scenario, bench_table};
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -158,21 +168,7 @@ mod tests {
             assert!(b.solve_us > 0.0 && b.gauss_seidel_us > b.solve_us, "{b:?}");
             assert!(b.ns_per_cell_update > 0.0 && b.ns_per_cell_update.is_finite(), "{b:?}");
         }
-        let json = serde_json::to_value(&suite).expect("serialisable");
-        eprintln!("{}", serde_json::to_string_pretty(&json).unwrap_or_default());
-        let keys: Vec<&String> = json[1].as_object().expect("an object").keys().collect();
-        for key in [
-            "grid",
-            "sweeps",
-            "ns_per_cell_update",
-            "solve_us",
-            "gauss_seidel_sweeps",
-            "gauss_seidel_us",
-            "speedup",
-            "residual",
-            "converged",
-        ] {
-            assert!(keys.iter().any(|k| *k == key), "missing {key}");
-        }
+        // The JSON keys are the CLI's contract, checked through the binary in
+        // tests/cli_check.rs.
     }
 }

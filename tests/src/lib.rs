@@ -1,27 +1,12 @@
 //! End-to-end tests of ehpf across the firmware and the simulator live in `tests/tests/`;
 //! this library holds the helpers they share: loading the shipped scenarios, running one
-//! through the closed loop ([`hal_sim::sim`]) and measuring it ([`hal_sim::report`]).
-
-use std::path::PathBuf;
+//! through the closed loop ([`hal_sim::sim`]) and measuring it ([`hal_sim::report`]). What
+//! hal_sim's own tests share too (folders, fixtures, pose bits) is [`hal_sim::testkit`].
 
 use hal_sim::report::RunReport;
 use hal_sim::scenario::Scenario;
 use hal_sim::sim::{self, RunOutput, SimSetup};
-
-/// The workspace's `scenarios/` folder.
-pub fn scenarios_dir() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..").join("scenarios")
-}
-
-/// Every shipped scenario file (`scenarios/*.toml`), sorted by name.
-pub fn shipped_scenarios() -> Vec<PathBuf> {
-    let mut v: Vec<PathBuf> = std::fs::read_dir(scenarios_dir())
-        .map(|d| d.filter_map(|e| e.ok().map(|e| e.path())).collect())
-        .unwrap_or_default();
-    v.retain(|p| p.extension().is_some_and(|e| e == "toml"));
-    v.sort();
-    v
-}
+pub use hal_sim::testkit::{scenarios_dir, shipped_scenarios};
 
 /// Loads `scenarios/<name>.toml`, panicking with the scenario error if it is bad.
 pub fn load(name: &str) -> Scenario {
@@ -41,28 +26,24 @@ pub struct Run {
 impl Run {
     /// One line per attempt, for assertion messages.
     pub fn describe(&self) -> String {
+        let r = &self.report.metrics;
         let mut s = format!(
             "status {} len {:.2} m, {} collisions, clearance {:.3} m, {:.1} s, {} cycles",
-            self.report.status,
-            self.report.path_length_m,
-            self.report.collisions,
-            self.report.min_clearance_m,
-            self.report.sim_time_s,
-            self.report.cycles
+            r.status, r.path_length_m, r.collisions, r.min_clearance_m, r.sim_time_s, r.cycles
         );
         for (i, a) in self.report.attempts.iter().enumerate() {
-            let last = a.path.last().copied().unwrap_or_default();
+            let (m, last) = (&a.metrics, a.path.last().copied().unwrap_or_default());
             s.push_str(&format!(
                 "\n  attempt {}: {} len {:.2} m, {:.1} s, {} cycles, {} collisions, clearance \
                  {:.3} m, sharp turns {}, ends at ({:.2}, {:.2})",
                 i + 1,
-                a.status,
-                a.path_length_m,
-                a.sim_time_s,
-                a.cycles,
-                a.collisions,
-                a.min_clearance_m,
-                a.sharp_turns,
+                m.status,
+                m.path_length_m,
+                m.sim_time_s,
+                m.cycles,
+                m.collisions,
+                m.min_clearance_m,
+                m.sharp_turns,
                 last.x,
                 last.y
             ));

@@ -51,14 +51,14 @@ fn run_report_has_every_design_key_and_one_object_per_attempt() {
     assert_eq!(path[0], serde_json::json!([10.0, 11.0]));
     assert_eq!(
         v["cycles"].as_u64().unwrap(),
-        r.report.attempts.iter().map(|a| a.cycles).sum::<u64>()
+        r.report.attempts.iter().map(|a| a.metrics.cycles).sum::<u64>()
     );
 }
 
 #[test]
 fn compare_report_adds_the_optimal_length_and_one_object_per_baseline() {
     let sc = load("u-trap");
-    let c = hal_sim::report::compare(&sc).unwrap();
+    let c = hal_sim::compare::compare(&sc).unwrap();
     let v: serde_json::Value = serde_json::from_str(&c.report.to_json()).unwrap();
     let k = keys(&v);
     for key in RUN_KEYS.iter().chain(&["optimal_length_m"]) {
