@@ -63,6 +63,8 @@ const MODULUS: u32 = 7;
 /// Cells per side of the window whose route lengths are kept.
 pub const ROUTE_WINDOW: usize = 28;
 
+const _: () = assert!(ROUTE_WINDOW <= 32, "fix: a window row of local bits is one u32");
+
 /// How far past the cells at the window's centre (where the plan is made) the wave goes
 /// before it stops, units: further than any way round inside the window.
 pub const STOP_SPAN_UNITS: u32 = 4 * ROUTE_WINDOW as u32 * ORTH_COST;
@@ -158,6 +160,11 @@ pub struct RouteField {
     status: RouteStatus,
     work: u32,
     closed: heapless::Vec<(i32, i32), MAX_CLOSED>,
+    /// What the plan's local grid says of the window's cells, one bit a cell per row: seen
+    /// free there (passable, whatever the memory holds) ...
+    local_open: [u32; ROUTE_WINDOW],
+    /// ... or wholly obstacle, inflated by δ + margin (impassable).
+    local_blocked: [u32; ROUTE_WINDOW],
 }
 
 impl Default for RouteField {
@@ -189,6 +196,8 @@ impl RouteField {
             status: RouteStatus::Idle,
             work: 0,
             closed: heapless::Vec::new(),
+            local_open: [0; ROUTE_WINDOW],
+            local_blocked: [0; ROUTE_WINDOW],
         }
     }
 
@@ -215,6 +224,8 @@ impl RouteField {
         };
         self.goal = goal;
         self.passage = passage;
+        self.local_open = [0; ROUTE_WINDOW];
+        self.local_blocked = [0; ROUTE_WINDOW];
         self.open = 0;
         self.stop_at = u32::MAX;
         self.to_centre = false;
@@ -232,6 +243,53 @@ impl RouteField {
                 self.goal_inside = false;
                 self.next_seed = self.min_seed_above(mem, None);
                 self.key = self.next_seed;
+            }
+        }
+    }
+
+    /// Lets the plan's local grid, drawn from the latest scan at its finer resolution, speak
+    /// for the window's memory cells before the wave reaches them: a cell with a free grid
+    /// cell is passable, one whose grid cells are all (inflated) obstacles is not, and the
+    /// memory decides the rest. So the route agrees with what the robot sees right now — a
+    /// far echo's wall, which the memory does not hold, is one the route goes round.
+    pub fn see_local<const W: usize, const H: usize>(
+        &mut self,
+        mem: &Occupancy,
+        grid: &crate::grid::LocalGrid<W, H>,
+    ) {
+        use crate::grid::CellKind;
+        let cell = self.cell_m;
+        let sub = libm::floorf(0.5 * cell / grid.cell_m());
+        let sub = if sub.is_finite() { (sub as i32).clamp(0, 2) } else { 0 };
+        for (wr, (open, blocked)) in
+            self.local_open.iter_mut().zip(self.local_blocked.iter_mut()).enumerate()
+        {
+            for wc in 0..ROUTE_WINDOW {
+                let centre = Vec2::new(
+                    (self.window_origin.0 + wc as i32) as f32 + 0.5,
+                    (self.window_origin.1 + wr as i32) as f32 + 0.5,
+                ) * cell;
+                if mem.cell_at(centre).is_none() {
+                    continue;
+                }
+                let (mut free, mut walls, mut seen) = (false, 0, 0);
+                for i in -sub..=sub {
+                    for j in -sub..=sub {
+                        let p = centre + Vec2::new(i as f32, j as f32) * grid.cell_m();
+                        let Some(c) = grid.cell_at(p) else { continue };
+                        seen += 1;
+                        match grid.kind(c) {
+                            CellKind::Free | CellKind::Fixed => free = true,
+                            CellKind::Obstacle => walls += 1,
+                            CellKind::Unknown => {}
+                        }
+                    }
+                }
+                if free {
+                    *open |= 1 << wc;
+                } else if seen > 0 && walls == seen {
+                    *blocked |= 1 << wc;
+                }
             }
         }
     }
@@ -467,6 +525,20 @@ impl RouteField {
         }
         if self.goal_inside && mem.cell_at(self.goal) == Some(c) {
             return true;
+        }
+        if self.passage == Passage::Optimistic {
+            let o = mem.origin_index();
+            let wc = usize::try_from(o.0 + c.col() as i32 - self.window_origin.0).ok();
+            let wr = usize::try_from(o.1 + c.row() as i32 - self.window_origin.1).ok();
+            if let (Some(wc), Some(wr)) = (wc.filter(|&x| x < ROUTE_WINDOW), wr) {
+                let bit = 1u32 << wc;
+                if self.local_open.get(wr).is_some_and(|w| w & bit != 0) {
+                    return true;
+                }
+                if self.local_blocked.get(wr).is_some_and(|w| w & bit != 0) {
+                    return false;
+                }
+            }
         }
         match self.passage {
             Passage::Optimistic => mem.belief(c) != Belief::Occupied,

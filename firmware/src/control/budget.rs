@@ -164,8 +164,9 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         (0.0, 0.0)
     }
 
-    /// Sets up the next plan if the budget has its cost left (at most the whole budget: a
-    /// set-up always fits in a fresh cycle).
+    /// Sets up the next plan: draws its grid if the budget has the set-up's cost left (at
+    /// most the whole budget: a set-up always fits in a fresh cycle), then (guided) spreads
+    /// the route field it is made by within what is left, then decides.
     fn plan_within<F: Profiler>(
         &mut self,
         budget: &mut Budget,
@@ -173,7 +174,14 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         prof: &mut F,
         report: &mut StepReport,
     ) -> Flow {
-        // Guided: the route field the plan is made by comes first (`guide.rs`).
+        if self.prepared.is_none() {
+            if !budget.take(SETUP_COST_SWEEPS.min(self.cfg.max_sweeps_per_cycle)) {
+                return Flow::Stop;
+            }
+            prof.enter(Phase::Solve);
+            report.phase = Phase::Solve;
+            self.prepared = Some(self.prepare_plan(pose));
+        }
         if let Some(need) = self.wave_needed(pose) {
             prof.enter(Phase::Solve);
             report.phase = Phase::Solve;
@@ -189,12 +197,10 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
             self.wave_done(pose);
             return Flow::Next;
         }
-        if !budget.take(SETUP_COST_SWEEPS.min(self.cfg.max_sweeps_per_cycle)) {
-            return Flow::Stop;
-        }
+        let Some(prepared) = self.prepared.take() else { return Flow::Next };
         prof.enter(Phase::Solve);
         report.phase = Phase::Solve;
-        let event = self.setup_plan(pose);
+        let event = self.decide_plan(prepared, pose);
         report.note(event);
         Flow::Next
     }

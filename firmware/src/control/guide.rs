@@ -153,6 +153,10 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         match need {
             WaveNeed::Begin(aim) => {
                 g.route.begin(&g.occupancy, aim, pose.position, Passage::Optimistic);
+                // The grid of the plan waiting for this wave speaks for its window.
+                if self.prepared.is_some() {
+                    g.route.see_local(&g.occupancy, &self.grid);
+                }
                 g.for_plan = true;
             }
             WaveNeed::Learn if g.route.status() != RouteStatus::Running => {
@@ -179,9 +183,9 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
     /// string-pulled route through cells seen free, or the improvement of the best stored path
     /// (`best_m` long) when that route is no shorter or cannot be walked.
     fn learn_route(&mut self, q_s: Vec2, best_m: f32) {
-        let learned = self.pull_learned_route(q_s);
         self.route.clear();
         self.route.start = q_s;
+        let learned = self.pull_learned_route(q_s);
         match learned.filter(|&(l, _)| l < best_m) {
             Some((length, legs)) => {
                 self.guidance.learned = true;
@@ -214,7 +218,8 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
             return None;
         }
         let mut kept: heapless::Vec<Vec2, MAX_WAYPOINTS> = heapless::Vec::new();
-        let clearance = self.cfg.robot_radius_m;
+        // The clearance the local grid inflates by, so a leg is a corridor there too.
+        let clearance = self.cfg.inflation_m();
         let cells = g.route.walk_from(&g.occupancy, q_s, MAX_LEARN_STEPS);
         let length = pull_string(&g.occupancy, q_s, self.goal, cells, clearance, &mut kept)?;
         self.route.waypoints.clear();
@@ -224,10 +229,10 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         Some((length, kept.len()))
     }
 
-    /// A learned leg found blocked: the world changed, so the rest of the learned route is
+    /// A regional goal found out of reach: the world changed, so the rest of the route is
     /// dropped and the robot plans by the route field to the goal from here.
     pub(super) fn drop_learned_route(&mut self) {
-        log::info!("learned route blocked: the world changed; planning by the route to the goal");
+        log::info!("regional goal out of reach: the world changed; planning by the route to the goal");
         self.route.clear();
         self.route_index = 0;
         self.guidance.learned = false;

@@ -165,6 +165,8 @@ pub struct ControlLoop<const W: usize = 64, const H: usize = 64> {
     stats: LoopStats,
     /// The occupancy memory, the route field and learning through them (`guide.rs`).
     guidance: Guidance,
+    /// The plan whose grid is drawn, waiting for its decision (`plan.rs`).
+    prepared: Option<plan::Prepared>,
 }
 
 impl<const W: usize, const H: usize> ControlLoop<W, H> {
@@ -231,6 +233,7 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
             record_warned: false,
             stats: LoopStats::new(),
             guidance: Guidance::new(),
+            prepared: None,
         }
     }
 
@@ -293,6 +296,7 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         self.masks.forget();
         self.planner.reset();
         self.guidance.restart();
+        self.prepared = None;
     }
 
     /// After an attempt (normally [`Status::Reached`]), with the robot back at its start:

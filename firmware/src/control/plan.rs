@@ -29,6 +29,17 @@ use crate::solver::Start;
 /// Travel behind the robot that does not count as an earlier pass, metres.
 const RECENT_PATH_M: f32 = 2.0;
 
+/// A plan whose grid is drawn, waiting for its decision.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) struct Prepared {
+    /// q_s, where the plan starts, world metres.
+    pub(super) q_s: Vec2,
+    /// What the scan drew.
+    pub(super) raster: RasterReport,
+    /// What happened while preparing (regional goals passed).
+    pub(super) event: Event,
+}
+
 /// What the next plan works toward.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(super) struct Aim {
@@ -74,12 +85,15 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         }
     }
 
-    /// Sets up the next local problem from `pose` (Steps 1–4); returns what happened.
-    pub(super) fn setup_plan(&mut self, pose: Pose) -> Event {
+    /// Step 1 into Ω_s for the next local problem from `pose`: the scan (and the memory)
+    /// drawn into the grid, its reachability known, regional goals already passed or in view
+    /// skipped. The decision follows ([`decide_plan`](Self::decide_plan)), once the route
+    /// field it is made by is ready.
+    pub(super) fn prepare_plan(&mut self, pose: Pose) -> Prepared {
         let q_s = pose.position;
         self.stats.plans = self.stats.plans.saturating_add(1);
         let mut event = self.pass_reached_waypoints(q_s);
-        // Step 1 into Ω_s (after a too-close stop the next segment keeps its distance).
+        // After a too-close stop the next segment keeps its distance.
         let extra = self.extra_inflation_m();
         let aim = self.aim();
         let guide = self.guided().then_some(&self.guidance);
@@ -88,7 +102,14 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         if self.skip_waypoints_in_view() {
             event = Event::WaypointPassed;
         }
-        // Steps 2–4 (or §2.3 case 4 on a corridor leg).
+        Prepared { q_s, raster, event }
+    }
+
+    /// Steps 2–4 on the prepared grid (or §2.3 case 4 on a corridor leg): the decision and
+    /// what it starts; returns what happened.
+    pub(super) fn decide_plan(&mut self, prepared: Prepared, pose: Pose) -> Event {
+        let Prepared { q_s, raster, event } = prepared;
+        let extra = self.extra_inflation_m();
         let aim = self.aim();
         if self.returned_to(q_s) {
             self.planner.note_return();
@@ -100,10 +121,6 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         if let Some(leg) = leg {
             decision = self.planner.decide_corridor(&mut self.grid, &mut self.masks, &input, leg);
             if decision.is_none() {
-                if self.guidance.learned {
-                    self.drop_learned_route();
-                    return event;
-                }
                 if self.guided() {
                     // A stored leg no longer clear: plan to its end by the route field.
                     self.distrust_leg();
@@ -130,6 +147,11 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
             Decision::Arrived => {
                 self.pass_waypoint();
                 Event::WaypointPassed
+            }
+            Decision::Unreachable if !aim.is_goal && self.guided() => {
+                // A regional goal out of reach (the world changed): on to the goal itself.
+                self.drop_learned_route();
+                event
             }
             Decision::Unreachable => {
                 log::info!("goal ({:.2}, {:.2}) unreachable", self.goal.x, self.goal.y);
@@ -179,6 +201,10 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
                 self.mode =
                     Mode::Rotate { heading_rad: wrap_angle(pose.heading_rad + a), cycles: 0 };
                 Event::Rotating
+            }
+            _ if !self.aim().is_goal => {
+                self.drop_learned_route();
+                Event::None
             }
             _ => {
                 log::info!("goal ({:.2}, {:.2}) unreachable", self.goal.x, self.goal.y);
