@@ -742,12 +742,26 @@ mod tests {
         let mut world: Vec<Seg> = boxed(Vec2::new(-20.0, -20.0), Vec2::new(20.0, 20.0));
         world.push(Seg(Vec2::new(2.0, -3.0), Vec2::new(2.0, 3.0)));
         let mut m = memory_at(Vec2::zeros());
+        // Near enough for the echoes to count (NEAR_ECHO_M), from several poses.
+        for y in [-0.6, -0.3, 0.0, 0.3, 0.6] {
+            note_all(&mut m, &scan_of(&cfg, Pose::new(0.8, y, 0.0), &world));
+        }
+        assert_eq!(m.belief_at(Vec2::new(2.05, 0.0)), Some(Belief::Occupied));
+        assert_eq!(m.belief_at(Vec2::new(1.3, 0.0)), Some(Belief::Free));
+        assert_eq!(m.belief_at(Vec2::new(3.5, 0.0)), Some(Belief::Unknown), "behind the wall");
+    }
+
+    #[test]
+    fn a_far_wall_adds_no_occupied_evidence_until_the_robot_comes_near() {
+        let cfg = Config::default();
+        let mut world: Vec<Seg> = boxed(Vec2::new(-20.0, -20.0), Vec2::new(20.0, 20.0));
+        world.push(Seg(Vec2::new(2.5, -3.0), Vec2::new(2.5, 3.0)));
+        let mut m = memory_at(Vec2::zeros());
         for y in [-0.6, -0.3, 0.0, 0.3, 0.6] {
             note_all(&mut m, &scan_of(&cfg, Pose::new(0.0, y, 0.0), &world));
         }
-        assert_eq!(m.belief_at(Vec2::new(2.05, 0.0)), Some(Belief::Occupied));
-        assert_eq!(m.belief_at(Vec2::new(1.0, 0.0)), Some(Belief::Free));
-        assert_eq!(m.belief_at(Vec2::new(3.5, 0.0)), Some(Belief::Unknown), "behind the wall");
+        assert_eq!(m.belief_at(Vec2::new(2.55, 0.0)), Some(Belief::Unknown));
+        assert_eq!(m.belief_at(Vec2::new(1.5, 0.0)), Some(Belief::Free), "its cones are free");
     }
 
     #[test]

@@ -131,14 +131,7 @@ pub(crate) struct Prepared {
 impl Prepared {
     /// The plan input from `start` toward `aim`, arrived within the goal tolerance.
     pub fn input(&self, start: Vec2, aim: Vec2) -> PlanInput<'_> {
-        PlanInput {
-            scan: &self.scan,
-            cfg: &self.cfg,
-            start,
-            aim,
-            aim_tolerance_m: self.cfg.goal_tolerance_m,
-            extra_inflation_m: 0.0,
-        }
+        PlanInput::new(&self.scan, &self.cfg, start, aim, self.cfg.goal_tolerance_m)
     }
 
     /// Steps 2–4 from `start` toward `aim` on this grid.

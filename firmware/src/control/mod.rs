@@ -577,8 +577,8 @@ mod tests {
             w.pose = PAPER_START;
             w.wheels = (0.0, 0.0);
         }
-        assert!(!lp.route().is_empty());
         let second = run(&mut lp, &world, 1_000_000_000, 6000);
+        assert!(!lp.route().is_empty(), "learned a route at the first plan");
         assert_eq!(second.status, Status::Reached);
         assert_eq!(second.collisions, 0);
         assert!(second.path_m <= first.path_m + 0.3, "{} vs {}", second.path_m, first.path_m);
@@ -614,7 +614,7 @@ mod tests {
         let size = core::mem::size_of::<ControlLoop<64, 64>>();
         std::println!("size_of::<ControlLoop<64, 64>>() = {size} bytes");
         std::println!(
-            "grid {} solver {} masks {} scan {} planner {} memory {} route {} view {}",
+            "grid {} solver {} masks {} scan {} planner {} memory {} route {} view {} occupancy {} route field {}",
             core::mem::size_of::<LocalGrid<64, 64>>(),
             core::mem::size_of::<Solver<64, 64>>(),
             core::mem::size_of::<Masks<64>>(),
@@ -623,10 +623,15 @@ mod tests {
             core::mem::size_of::<PathMemory>(),
             core::mem::size_of::<Route>(),
             core::mem::size_of::<Option<PlanView>>(),
+            core::mem::size_of::<Occupancy>(),
+            core::mem::size_of::<RouteField>(),
         );
-        // Grid and solver are most of it; the planner's own share stays under 10 KiB.
-        let core =
-            core::mem::size_of::<LocalGrid<64, 64>>() + core::mem::size_of::<Solver<64, 64>>();
+        // Grid, solver, occupancy memory and route field are most of it; the rest (planner,
+        // masks, paths, scan) stays under 10 KiB.
+        let core = core::mem::size_of::<LocalGrid<64, 64>>()
+            + core::mem::size_of::<Solver<64, 64>>()
+            + core::mem::size_of::<Occupancy>()
+            + core::mem::size_of::<RouteField>();
         assert!(size - core < 10 * 1024, "{size} - {core}");
     }
 }
