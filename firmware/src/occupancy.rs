@@ -74,7 +74,7 @@ pub const FREE_STEP: i8 = 1;
 
 /// Evidence one echo arc adds in all, shared among the cells it crosses (Moravec & Elfes: the
 /// echo lies on one of them).
-pub const ARC_EVIDENCE: u32 = 2;
+pub const ARC_EVIDENCE: u32 = 4;
 
 /// Echoes farther than this add no occupied evidence, metres: a far arc is wide (a 25° cone at
 /// 3 m spans 1.3 m), so it smears over doors it cannot see through; only a near one says

@@ -249,8 +249,8 @@ impl RouteField {
 
     /// Lets the plan's local grid, drawn from the latest scan at its finer resolution, speak
     /// for the window's memory cells before the wave reaches them: a cell with a free grid
-    /// cell is passable, one whose grid cells are all (inflated) obstacles is not, and the
-    /// memory decides the rest. So the route agrees with what the robot sees right now — a
+    /// cell is passable, one whose grid cells are all (inflated) obstacles is not unless the
+    /// memory has seen it free, and the memory decides the rest. So the route agrees with what the robot sees right now — a
     /// far echo's wall, which the memory does not hold, is one the route goes round.
     pub fn see_local<const W: usize, const H: usize>(
         &mut self,
@@ -285,9 +285,13 @@ impl RouteField {
                         }
                     }
                 }
+                // A far echo's arc smears over space the memory has seen free many times (the
+                // robot may have driven there): the grid's walls do not close what the
+                // memory holds free.
+                let known_free = mem.belief_at(centre) == Some(Belief::Free);
                 if free {
                     *open |= 1 << wc;
-                } else if seen > 0 && walls == seen {
+                } else if seen > 0 && walls == seen && !known_free {
                     *blocked |= 1 << wc;
                 }
             }

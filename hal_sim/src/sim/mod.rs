@@ -69,7 +69,7 @@ pub use output::{
     RunOutput, StepTimer, run_digest, run_observed, run_recorded, run_recorded_with, run_timed,
 };
 #[cfg(feature = "std")]
-pub use record::{AttemptLog, PlanRecord, Recorder, Snapshot};
+pub use record::{AttemptLog, MemorySnapshot, PlanRecord, Recorder, Snapshot};
 pub use setup::{PLANT_WHEEL_ACCEL_MPS2, SetupError, SimSetup, plant_for};
 
 /// The paper's single-obstacle world (§III), [`crate::paper::world`]: a 12 m × 12 m room and

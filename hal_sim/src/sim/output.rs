@@ -93,6 +93,10 @@ impl RunOutput {
             if attempts == 1 { "" } else { "s" },
             report.metrics.status
         ));
+        // What the robot knew when its last attempt ended, under everything else.
+        if let Some(m) = run.recorder.attempts.iter().rev().find_map(|a| a.memory.as_ref()) {
+            pic = pic.memory(m.origin, m.cell_m, m.side, m.side, &m.beliefs);
+        }
         let snapshots: Vec<_> =
             run.recorder.attempts.iter().flat_map(|a| a.snapshots.iter()).collect();
         let range = run.setup.config.sonar_range_m + run.setup.config.sonar_mount_radius_m;

@@ -80,6 +80,40 @@ pub struct AttemptLog {
     /// What §2.3 changed in the stored path to make this attempt's route (attempts after
     /// the first).
     pub improve: Option<firmware::improve::ImproveReport>,
+    /// The occupancy memory when the attempt ended.
+    pub memory: Option<MemorySnapshot>,
+}
+
+/// The firmware's occupancy memory at one moment, for pictures.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MemorySnapshot {
+    /// Lower-left corner of cell (0, 0), world metres.
+    pub origin: Vec2,
+    /// Cell size, metres.
+    pub cell_m: f32,
+    /// Cells per side.
+    pub side: usize,
+    /// Row-major, row 0 at the bottom: 0 unknown, 1 free, 2 occupied.
+    pub beliefs: Vec<u8>,
+}
+
+impl MemorySnapshot {
+    /// The memory of `control` as it is now.
+    pub fn of<const W: usize, const H: usize>(control: &ControlLoop<W, H>) -> Self {
+        use firmware::occupancy::{Belief, MEMORY_SIDE};
+        let mem = control.occupancy();
+        let mut beliefs = Vec::with_capacity(MEMORY_SIDE * MEMORY_SIDE);
+        for row in 0..MEMORY_SIDE {
+            for col in 0..MEMORY_SIDE {
+                beliefs.push(match mem.cell(col, row).map(|c| mem.belief(c)) {
+                    Some(Belief::Free) => 1,
+                    Some(Belief::Occupied) => 2,
+                    _ => 0,
+                });
+            }
+        }
+        Self { origin: mem.origin_m(), cell_m: mem.cell_m(), side: MEMORY_SIDE, beliefs }
+    }
 }
 
 impl AttemptLog {
@@ -208,10 +242,13 @@ impl<const W: usize, const H: usize> Observer<W, H> for Recorder {
         }
     }
 
-    fn on_attempt_end(&mut self, summary: &AttemptSummary, _: &ControlLoop<W, H>) {
+    fn on_attempt_end(&mut self, summary: &AttemptSummary, control: &ControlLoop<W, H>) {
         let i = self.ensure(summary.attempt);
         if let Some(log) = self.attempts.get_mut(i) {
             log.summary = Some(*summary);
+            if control.config().mode == firmware::config::PlannerMode::Guided {
+                log.memory = Some(MemorySnapshot::of(control));
+            }
         }
     }
 }

@@ -198,6 +198,33 @@ impl<'a> Picture<'a> {
         self
     }
 
+    /// Adds the occupancy memory at the end of a run (what the robot knew): `beliefs` row-major,
+    /// row 0 at the bottom, cell (0, 0)'s lower-left corner at `origin`; 0 unknown (left
+    /// clear), 1 seen free, 2 seen occupied.
+    pub fn memory(
+        mut self,
+        origin: Vec2,
+        cell_m: f32,
+        width: usize,
+        height: usize,
+        beliefs: &[u8],
+    ) -> Self {
+        let rgba = raster_rgba(width, height, |col, row| match beliefs.get(row * width + col) {
+            Some(1) => [158, 202, 225, 255],
+            Some(2) => [49, 130, 189, 255],
+            _ => [0, 0, 0, 0],
+        });
+        if let Some(rgba) = rgba {
+            self.rasters.push(Raster { origin, cell_m, width, height, rgba, opacity: 0.35 });
+            self.add_legend_once("memory: seen free", Swatch::Fill { colour: "#9ecae1", opacity: 0.35 });
+            self.add_legend_once(
+                "memory: seen occupied",
+                Swatch::Fill { colour: "#3182bd", opacity: 0.35 },
+            );
+        }
+        self
+    }
+
     /// Adds a local potential field as a heat map: `values` row-major, row 0 at the bottom,
     /// cell (0, 0)'s lower-left corner at `origin`; non-finite values (obstacles, unknown) are
     /// left transparent. The colour scale spans the finite values' range.
