@@ -14,8 +14,9 @@
 //! log-odds counter, [`EVIDENCE_MIN`]..=[`EVIDENCE_MAX`] (4 bits; 0 is unknown): every cone
 //! whose free sector holds the cell's centre takes [`FREE_STEP`] off, and every echo arc adds
 //! [`ARC_EVIDENCE`] shared among the cells it crosses (only one of them really holds the
-//! echo), except cells another cone of the same scan sees through; an echo counts again only
-//! from another pose ([`ARC_POSE_STEP_M`], [`ARC_TURN_STEP_RAD`]). A cell is [`Belief::Occupied`] at
+//! echo) — a far one ([`NEAR_ECHO_M`]) less, [`FAR_ARC_EVIDENCE`], and never past
+//! [`CONFIRMED_EVIDENCE`] — except cells another cone of the same scan sees through; an echo
+//! counts again only from another pose ([`ARC_POSE_STEP_M`], [`ARC_TURN_STEP_RAD`]). A cell is [`Belief::Occupied`] at
 //! [`OCCUPIED_EVIDENCE`] or more, [`Belief::Free`] at [`FREE_EVIDENCE`] or less. So one ghost
 //! echo only dents a door seen free many times, walls seen again and again saturate, and a door
 //! that closes (or a person who walks away) turns the cell over after a few readings. A cone
@@ -66,6 +67,14 @@ pub const EVIDENCE_MAX: i8 = 7;
 /// Evidence at or above which a cell is occupied.
 pub const OCCUPIED_EVIDENCE: i8 = 2;
 
+/// Evidence at or above which a cell counts as confirmed occupied: far arcs alone never get it
+/// there (they stop below), near echoes do.
+pub const CONFIRMED_EVIDENCE: i8 = 4;
+
+/// Evidence one far echo's arc adds in all, shared among its cells (never past
+/// [`CONFIRMED_EVIDENCE`]).
+pub const FAR_ARC_EVIDENCE: u32 = 2;
+
 /// Evidence at or below which a cell is free.
 pub const FREE_EVIDENCE: i8 = -2;
 
@@ -76,10 +85,10 @@ pub const FREE_STEP: i8 = 1;
 /// echo lies on one of them).
 pub const ARC_EVIDENCE: u32 = 4;
 
-/// Echoes farther than this add no occupied evidence, metres: a far arc is wide (a 25° cone at
-/// 3 m spans 1.3 m), so it smears over doors it cannot see through; only a near one says
-/// where the obstacle is. Far walls stay unknown to the memory (the route may try them) until
-/// the robot comes close; the local grid still draws every fresh arc.
+/// Echoes farther than this are far, metres: a far arc is wide (a 25° cone at 3 m spans
+/// 1.3 m), so it smears over doors it cannot see through; only a near one says where the
+/// obstacle is. Far arcs add less ([`FAR_ARC_EVIDENCE`]) and never confirm a wall
+/// ([`CONFIRMED_EVIDENCE`]): the route may still try a far wall when nothing else leads on.
 pub const NEAR_ECHO_M: f32 = 1.5;
 
 /// Most cells one echo arc is shared among.
@@ -398,8 +407,8 @@ impl Occupancy {
             distance(q.position, s.pose.position) >= ARC_POSE_STEP_M
                 || wrap_angle(q.heading_rad - s.pose.heading_rad).abs() >= ARC_TURN_STEP_RAD
         });
-        if let Some(r) = echo.filter(|&r| moved && r <= NEAR_ECHO_M) {
-            self.note_arc(scan, k, o, r, axis, half);
+        if let Some(r) = echo.filter(|_| moved) {
+            self.note_arc(scan, k, o, r, axis, half, r <= NEAR_ECHO_M);
             if let Some(slot) = self.arc_poses.get_mut(k) {
                 *slot = Some(s.pose);
             }
@@ -443,6 +452,7 @@ impl Occupancy {
         r: f32,
         axis: f32,
         half: f32,
+        near: bool,
     ) {
         let arc_m = 2.0 * half * r;
         let steps = libm::ceilf(arc_m / (0.5 * self.cell_m));
@@ -460,6 +470,11 @@ impl Occupancy {
         // fraction dithered by a hash of the cell and the reading (so the same on every
         // machine), unless another cone of the scan sees through it.
         let n = cells.len().max(1) as u32;
+        let (total, cap) = if near {
+            (ARC_EVIDENCE, EVIDENCE_MAX)
+        } else {
+            (FAR_ARC_EVIDENCE, CONFIRMED_EVIDENCE - 1)
+        };
         let time = scan.sample(k).map_or(0, |s| s.time_us);
         let o = self.origin;
         for c in cells {
@@ -469,11 +484,12 @@ impl Occupancy {
             let lx = o.0.wrapping_add(c.col() as i32) as u32;
             let ly = o.1.wrapping_add(c.row() as i32) as u32;
             let h = mix(lx, ly, time as u32 ^ (time >> 32) as u32, k as u32);
-            let whole = ARC_EVIDENCE / n;
-            let part = u32::from(h % n < ARC_EVIDENCE % n);
+            let whole = total / n;
+            let part = u32::from(h % n < total % n);
             let add = (whole + part).min(EVIDENCE_MAX as u32) as i8;
-            if add > 0 {
-                self.add(c, add);
+            let e = self.evidence(c);
+            if add > 0 && e < cap {
+                self.set_evidence(c, e.saturating_add(add).min(cap));
             }
         }
     }
@@ -788,9 +804,11 @@ mod tests {
             m.add(c, -FREE_STEP);
         }
         assert_eq!(m.belief(c), Belief::Free);
+        // Each near echo from a new pose shares ARC_EVIDENCE among its arc's cells (two here).
+        let share = (ARC_EVIDENCE / 2) as i8;
         let mut hits = 0;
         while m.belief(c) != Belief::Occupied {
-            m.add(c, ARC_EVIDENCE as i8);
+            m.add(c, share);
             hits += 1;
         }
         assert!((4..=6).contains(&hits), "{hits} echoes to close a door");

@@ -13,11 +13,14 @@
 //! diagonal one (2 : 3 ≈ 1 : √2; a unit is half a cell). What counts as passable is the
 //! [`Passage`]:
 //!
-//! - [`Passage::Optimistic`] (first attempts): every cell not believed occupied — unknown space
-//!   is passable, as D* Lite and frontier exploration assume. Following the field either
-//!   reaches the goal or turns unknown cells into known ones, of which there are finitely
-//!   many; when no cell the robot can reach has a route, no way exists through anything the
-//!   robot has not seen blocked, and the goal is unreachable.
+//! - [`Passage::Believed`] (first attempts): every cell not believed occupied — unknown space
+//!   is passable, as D* Lite and frontier exploration assume; walls seen from afar block.
+//! - [`Passage::Optimistic`] (when nothing believed leads on): only walls confirmed by near
+//!   echoes block, so a door hidden in the smear of far arcs is tried. Following the field
+//!   either reaches the goal or turns unknown and unconfirmed cells into known ones, of which
+//!   there are finitely many; when no cell the robot can reach has a route even so, no way
+//!   exists through anything the robot has not seen blocked from close by, and the goal is
+//!   unreachable.
 //! - [`Passage::KnownFree`] (improved attempts): only cells believed free — a route the robot
 //!   has seen.
 //!
@@ -48,7 +51,7 @@
 //! every other loop is bounded by [`MEMORY_SIDE`], [`ROUTE_WINDOW`] or [`MAX_CLOSED`].
 
 use crate::geometry::{Vec2, distance};
-use crate::occupancy::{Belief, MEMORY_SIDE, MemCell, Occupancy, ROW_BYTES};
+use crate::occupancy::{Belief, CONFIRMED_EVIDENCE, MEMORY_SIDE, MemCell, Occupancy, ROW_BYTES};
 
 /// Cost of a step to an edge neighbour, units (a unit is half a cell).
 pub const ORTH_COST: u32 = 2;
@@ -63,7 +66,6 @@ const MODULUS: u32 = 7;
 /// Cells per side of the window whose route lengths are kept.
 pub const ROUTE_WINDOW: usize = 28;
 
-const _: () = assert!(ROUTE_WINDOW <= 32, "fix: a window row of local bits is one u32");
 
 /// How far past the cells at the window's centre (where the plan is made) the wave goes
 /// before it stops, units: further than any way round inside the window.
@@ -96,7 +98,11 @@ const NEIGHBOURS: [(i32, i32, u32); 8] = [
 /// Which memory cells a route may cross.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Passage {
-    /// Every cell not believed occupied (unknown space too).
+    /// Every cell not believed occupied (unknown space too): what the robot believes.
+    Believed,
+    /// Every cell not confirmed occupied by near echoes ([`CONFIRMED_EVIDENCE`]): walls seen
+    /// only from afar, where a door may hide in the smear of the arcs, may be tried — the
+    /// fallback when nothing believed leads on.
     Optimistic,
     /// Only cells believed free.
     KnownFree,
@@ -160,11 +166,6 @@ pub struct RouteField {
     status: RouteStatus,
     work: u32,
     closed: heapless::Vec<(i32, i32), MAX_CLOSED>,
-    /// What the plan's local grid says of the window's cells, one bit a cell per row: seen
-    /// free there (passable, whatever the memory holds) ...
-    local_open: [u32; ROUTE_WINDOW],
-    /// ... or wholly obstacle, inflated by δ + margin (impassable).
-    local_blocked: [u32; ROUTE_WINDOW],
 }
 
 impl Default for RouteField {
@@ -186,7 +187,7 @@ impl RouteField {
             cell_m: crate::occupancy::DEFAULT_MEMORY_CELL_M,
             goal: Vec2::new(0.0, 0.0),
             goal_inside: false,
-            passage: Passage::Optimistic,
+            passage: Passage::Believed,
             key: 0,
             open: 0,
             next_seed: u32::MAX,
@@ -196,8 +197,6 @@ impl RouteField {
             status: RouteStatus::Idle,
             work: 0,
             closed: heapless::Vec::new(),
-            local_open: [0; ROUTE_WINDOW],
-            local_blocked: [0; ROUTE_WINDOW],
         }
     }
 
@@ -224,8 +223,6 @@ impl RouteField {
         };
         self.goal = goal;
         self.passage = passage;
-        self.local_open = [0; ROUTE_WINDOW];
-        self.local_blocked = [0; ROUTE_WINDOW];
         self.open = 0;
         self.stop_at = u32::MAX;
         self.to_centre = false;
@@ -243,57 +240,6 @@ impl RouteField {
                 self.goal_inside = false;
                 self.next_seed = self.min_seed_above(mem, None);
                 self.key = self.next_seed;
-            }
-        }
-    }
-
-    /// Lets the plan's local grid, drawn from the latest scan at its finer resolution, speak
-    /// for the window's memory cells before the wave reaches them: a cell with a free grid
-    /// cell is passable, one whose grid cells are all (inflated) obstacles is not unless the
-    /// memory has seen it free, and the memory decides the rest. So the route agrees with what the robot sees right now — a
-    /// far echo's wall, which the memory does not hold, is one the route goes round.
-    pub fn see_local<const W: usize, const H: usize>(
-        &mut self,
-        mem: &Occupancy,
-        grid: &crate::grid::LocalGrid<W, H>,
-    ) {
-        use crate::grid::CellKind;
-        let cell = self.cell_m;
-        let sub = libm::floorf(0.5 * cell / grid.cell_m());
-        let sub = if sub.is_finite() { (sub as i32).clamp(0, 2) } else { 0 };
-        for (wr, (open, blocked)) in
-            self.local_open.iter_mut().zip(self.local_blocked.iter_mut()).enumerate()
-        {
-            for wc in 0..ROUTE_WINDOW {
-                let centre = Vec2::new(
-                    (self.window_origin.0 + wc as i32) as f32 + 0.5,
-                    (self.window_origin.1 + wr as i32) as f32 + 0.5,
-                ) * cell;
-                if mem.cell_at(centre).is_none() {
-                    continue;
-                }
-                let (mut free, mut walls, mut seen) = (false, 0, 0);
-                for i in -sub..=sub {
-                    for j in -sub..=sub {
-                        let p = centre + Vec2::new(i as f32, j as f32) * grid.cell_m();
-                        let Some(c) = grid.cell_at(p) else { continue };
-                        seen += 1;
-                        match grid.kind(c) {
-                            CellKind::Free | CellKind::Fixed => free = true,
-                            CellKind::Obstacle => walls += 1,
-                            CellKind::Unknown => {}
-                        }
-                    }
-                }
-                // A far echo's arc smears over space the memory has seen free many times (the
-                // robot may have driven there): the grid's walls do not close what the
-                // memory holds free.
-                let known_free = mem.belief_at(centre) == Some(Belief::Free);
-                if free {
-                    *open |= 1 << wc;
-                } else if seen > 0 && walls == seen && !known_free {
-                    *blocked |= 1 << wc;
-                }
             }
         }
     }
@@ -327,7 +273,7 @@ impl RouteField {
             }
             let corner_ok = dc == 0
                 || dr == 0
-                || self.passage != Passage::Optimistic
+                || self.passage == Passage::KnownFree
                 || (self.at(mem, col + dc, row).is_some_and(|a| self.passable(mem, a))
                     && self.at(mem, col, row + dr).is_some_and(|b| self.passable(mem, b)));
             corner_ok.then_some(n)
@@ -437,7 +383,7 @@ impl RouteField {
             if !self.passable(mem, n) {
                 continue;
             }
-            if dc != 0 && dr != 0 && self.passage == Passage::Optimistic {
+            if dc != 0 && dr != 0 && self.passage != Passage::KnownFree {
                 // No cutting corners: both edge neighbours on the way must be open too. (A
                 // route through cells seen free may: the robot drove there.)
                 let side_a = self.at(mem, col + dc, row).is_some_and(|a| self.passable(mem, a));
@@ -530,22 +476,9 @@ impl RouteField {
         if self.goal_inside && mem.cell_at(self.goal) == Some(c) {
             return true;
         }
-        if self.passage == Passage::Optimistic {
-            let o = mem.origin_index();
-            let wc = usize::try_from(o.0 + c.col() as i32 - self.window_origin.0).ok();
-            let wr = usize::try_from(o.1 + c.row() as i32 - self.window_origin.1).ok();
-            if let (Some(wc), Some(wr)) = (wc.filter(|&x| x < ROUTE_WINDOW), wr) {
-                let bit = 1u32 << wc;
-                if self.local_open.get(wr).is_some_and(|w| w & bit != 0) {
-                    return true;
-                }
-                if self.local_blocked.get(wr).is_some_and(|w| w & bit != 0) {
-                    return false;
-                }
-            }
-        }
         match self.passage {
-            Passage::Optimistic => mem.belief(c) != Belief::Occupied,
+            Passage::Believed => mem.belief(c) != Belief::Occupied,
+            Passage::Optimistic => mem.evidence(c) < CONFIRMED_EVIDENCE,
             Passage::KnownFree => mem.belief(c) == Belief::Free,
         }
     }
@@ -589,6 +522,14 @@ impl RouteField {
         self.status == RouteStatus::Done
             && mem.origin_index() == self.memory_origin
             && mem.changes() == self.memory_changes
+    }
+
+    /// Whether the window's centre is within one cell of `p` (its route lengths are around
+    /// there).
+    pub fn centred_near(&self, p: Vec2) -> bool {
+        let half = (ROUTE_WINDOW / 2) as f32 + 0.5;
+        let centre = self.window_origin_m() + Vec2::new(half, half) * self.cell_m;
+        (p.x - centre.x).abs() <= 1.5 * self.cell_m && (p.y - centre.y).abs() <= 1.5 * self.cell_m
     }
 
     /// Whether the wave began on `mem` as it is now (no change since), done or not.
@@ -637,6 +578,12 @@ impl RouteField {
     /// [`length_units`](Self::length_units)).
     pub fn length_m(&self, p: Vec2) -> Option<f32> {
         self.length_units(p).map(|u| u as f32 * self.unit_m())
+    }
+
+    /// Lower-left corner of the window of kept route lengths, world metres (its side is
+    /// [`ROUTE_WINDOW`] cells of [`cell_m`](Self::cell_m)).
+    pub fn window_origin_m(&self) -> Vec2 {
+        Vec2::new(self.window_origin.0 as f32, self.window_origin.1 as f32) * self.cell_m
     }
 
     /// Size of a memory cell, metres.

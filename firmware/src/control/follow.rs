@@ -26,9 +26,13 @@ use super::report::{Event, StepReport};
 use super::{ControlLoop, Mode, Status};
 use crate::error::Error;
 use crate::geometry::{Pose, Vec2, angle_of, distance, norm, polyline_length, within, wrap_angle};
+use crate::planner::PlanCase;
 
 /// Streamline points searched ahead of the last closest one each cycle.
 const FOLLOW_WINDOW: usize = 40;
+
+/// How near the end of a segment to the goal the robot drives before planning again, metres.
+const FINAL_ARRIVE_M: f32 = 0.02;
 
 /// Cycles without getting [`PROGRESS_STEP_M`] nearer the end of the segment before it is
 /// given up.
@@ -120,8 +124,13 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         let end = pts.get(last).copied().unwrap_or(view.target);
         let remaining: f32 = distance(p, pts.get(best.0).copied().unwrap_or(end))
             + polyline_length(pts.get(best.0..).unwrap_or(&[]));
-        // Arrived within the tracer's tolerance, and at least half a cell.
-        let arrive = self.cfg.trace.arrive_m.max(0.5 * self.cfg.cell_m);
+        // Arrived within the tracer's tolerance, and at least half a cell; the last piece to
+        // the goal is driven to its end (Step 5 ends it on the way).
+        let arrive = if view.case == PlanCase::Goal {
+            FINAL_ARRIVE_M
+        } else {
+            self.cfg.trace.arrive_m.max(0.5 * self.cfg.cell_m)
+        };
         if distance(p, end) <= arrive {
             log::info!("segment {} done at ({:.2}, {:.2})", view.index, p.x, p.y);
             self.mode = Mode::Plan;

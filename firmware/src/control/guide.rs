@@ -50,9 +50,17 @@ pub(super) struct Guidance {
     pub(super) learned: bool,
     /// Where the last too-close stop fired: no tight approach into it again.
     pub(super) last_stop: Option<Vec2>,
+    /// Whether the plan being set up routes through walls seen only from afar (nothing
+    /// believed led on).
+    pub(super) relaxed: bool,
 }
 
 impl Guidance {
+    /// What the next wave lets through.
+    fn passage(&self) -> Passage {
+        if self.relaxed { Passage::Optimistic } else { Passage::Believed }
+    }
+
     /// Nothing sensed, nothing planned; a `const fn` for a loop in a `static`.
     pub(super) const fn new() -> Self {
         Self {
@@ -63,6 +71,7 @@ impl Guidance {
             learn_from_m: None,
             learned: false,
             last_stop: None,
+            relaxed: false,
         }
     }
 
@@ -79,6 +88,7 @@ impl Guidance {
         self.learn_from_m = None;
         self.learned = false;
         self.last_stop = None;
+        self.relaxed = false;
     }
 }
 
@@ -137,10 +147,15 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
             return None;
         }
         let aim = self.aim().position;
-        let current = g.route.goal() == aim && g.route.passage() == Passage::Optimistic;
+        let current = g.route.goal() == aim && g.route.passage() == g.passage();
         match g.route.status() {
             RouteStatus::Running if current => Some(WaveNeed::Continue),
-            RouteStatus::Done if current && (g.for_plan || g.route.is_current(&g.occupancy)) => {
+            RouteStatus::Done
+                if current
+                    && (g.for_plan
+                        || (g.route.is_current(&g.occupancy)
+                            && g.route.centred_near(pose.position))) =>
+            {
                 None
             }
             _ => Some(WaveNeed::Begin(aim)),
@@ -152,11 +167,8 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         let g = &mut self.guidance;
         match need {
             WaveNeed::Begin(aim) => {
-                g.route.begin(&g.occupancy, aim, pose.position, Passage::Optimistic);
-                // The grid of the plan waiting for this wave speaks for its window.
-                if self.prepared.is_some() {
-                    g.route.see_local(&g.occupancy, &self.grid);
-                }
+                let passage = g.passage();
+                g.route.begin(&g.occupancy, aim, pose.position, passage);
                 g.for_plan = true;
             }
             WaveNeed::Learn if g.route.status() != RouteStatus::Running => {

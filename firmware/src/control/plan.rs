@@ -21,7 +21,7 @@ use crate::config::Config;
 use crate::field::{self, TraceOutcome};
 use crate::geometry::{Pose, Vec2, distance, polyline_length, wrap_angle};
 use crate::grid::GridError;
-use crate::planner::{Choice, Decision, Leg, PlanInput, Planner};
+use crate::planner::{Choice, Decision, Leg, PlanCase, PlanInput, Planner};
 use crate::route::RouteStatus;
 use crate::sensing::{RasterReport, Scan};
 use crate::solver::Start;
@@ -178,6 +178,12 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
                 let again = self.planner.no_exit(self.scan.len());
                 self.conclude_no_way(again, pose)
             }
+            Decision::Relax => {
+                log::info!("nothing believed leads on: trying walls seen only from afar");
+                self.guidance.relaxed = true;
+                self.mode = Mode::Plan;
+                event
+            }
         }
     }
 
@@ -280,13 +286,20 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         aim: Vec2,
         raster: RasterReport,
     ) -> Option<Event> {
-        let placed = self.grid.cell_at(q_s).ok_or(GridError::OutOfGrid).and_then(|s| {
-            if s == c.cell {
-                return Err(GridError::Blocked);
-            }
-            self.grid.place_source(s)?;
-            self.grid.place_sink(c.cell)
-        });
+        // Step 3's last piece: a goal nearer than a segment is worth solving for is driven to
+        // straight (both ends reachable, the way between them open): no field to solve.
+        let direct = c.case == PlanCase::Goal && distance(q_s, c.target) < self.cfg.min_segment_m;
+        let placed = if direct {
+            Ok(())
+        } else {
+            self.grid.cell_at(q_s).ok_or(GridError::OutOfGrid).and_then(|s| {
+                if s == c.cell {
+                    return Err(GridError::Blocked);
+                }
+                self.grid.place_source(s)?;
+                self.grid.place_sink(c.cell)
+            })
+        };
         if let Err(e) = placed {
             log::warn!("cannot place q_s/q_p ({e}); planning again");
             self.planner.penalise(c.target, &self.cfg);
@@ -319,7 +332,19 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
             raster,
         });
         self.after_too_close = false;
+        self.guidance.relaxed = false;
         self.mode = Mode::Solve { start: Start::Cold };
+        if direct {
+            if let Some(v) = self.view.as_mut() {
+                let _ = v.points.push(q_s);
+                let _ = v.points.push(c.target);
+                v.outcome = Some(TraceOutcome::Arrived);
+                v.converged = true;
+            }
+            self.stats.segments = self.stats.segments.saturating_add(1);
+            self.follow = Follow::new();
+            self.mode = Mode::Follow;
+        }
         Some(Event::PlanStarted(c.case))
     }
 

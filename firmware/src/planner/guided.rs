@@ -104,6 +104,11 @@ impl Planner {
                 None => self.no_exit(input.scan.len()),
             },
             Guided::Stalled(Some(gap)) => Decision::Close(gap),
+            Guided::Stalled(None) | Guided::NoRoute
+                if route.passage() == crate::route::Passage::Believed =>
+            {
+                Decision::Relax
+            }
             Guided::Stalled(None) | Guided::NoRoute => {
                 log::info!(
                     "planner: no reachable cell nearer by the route from ({:.2}, {:.2})",

@@ -122,6 +122,9 @@ pub enum Decision {
     /// Guided: the goal lies in the clearance margin next to an obstacle: draw the grid again
     /// with δ alone ([`PlanInput::tight`]) and decide again.
     Tighten,
+    /// Guided: nothing the robot believes leads on: compute the route again letting it try
+    /// walls seen only from afar ([`crate::route::Passage::Optimistic`]), and decide again.
+    Relax,
 }
 
 /// What one plan is prepared and decided from, besides the grid and its masks: the scan, the
