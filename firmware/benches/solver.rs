@@ -1,37 +1,21 @@
-//! Criterion benchmarks of the numerical core: the multigrid solve, one red-black sweep
-//! and plain lexicographic Gauss–Seidel (the reference) on the benchmark problem — a grid
-//! of free cells with a wall two cells thick across the middle three quarters of its
-//! height, the source a quarter of the way in and the sink three quarters.
+//! Criterion benchmarks of the numerical core: the multigrid solve, one red-black sweep, the
+//! residual and plain lexicographic Gauss–Seidel (the reference) on the benchmark problem,
+//! [`firmware::solver::problems::wall_problem`].
 //!
 //! `cargo bench -p firmware`. The same problems, with the speedup worked out, come as JSON
 //! from `ehpf-sim bench solver --json FILE` (`hal_sim::bench`).
 
 use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_main};
-use firmware::grid::{CellKind, LocalGrid};
+use firmware::solver::problems::wall_problem;
 use firmware::solver::{Solver, SolverConfig, Start, gauss_seidel, max_residual};
 use std::hint::black_box;
-
-/// The benchmark problem.
-fn wall_problem<const W: usize, const H: usize>() -> LocalGrid<W, H> {
-    let mut g = LocalGrid::<W, H>::new(0.1).expect("cell size");
-    for row in 0..H {
-        for col in 0..W {
-            let c = g.cell(col, row).expect("in range");
-            let wall = (col == W / 2 || col == W / 2 - 1) && row >= H / 8 && row < H - H / 8;
-            g.set_kind(c, if wall { CellKind::Obstacle } else { CellKind::Free });
-        }
-    }
-    g.place_source(g.cell(W / 4, H / 2).expect("in range")).expect("free");
-    g.place_sink(g.cell(3 * W / 4, H / 2).expect("in range")).expect("free");
-    g
-}
 
 fn problem<const W: usize, const H: usize>(c: &mut Criterion, gauss_seidel_samples: usize) {
     let name = format!("{W}x{H}");
     let cfg = SolverConfig::default();
     let mut group = c.benchmark_group(format!("solver/{name}"));
     let mut solver = Box::new(Solver::<W, H>::new());
-    let start = wall_problem::<W, H>();
+    let start = wall_problem::<W, H>().expect("the benchmark sizes fit the wall");
 
     group.bench_function("multigrid solve to 1e-5", |b| {
         b.iter_batched_ref(

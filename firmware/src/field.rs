@@ -372,17 +372,9 @@ mod tests {
     extern crate std;
     use proptest::prelude::*;
 
+    /// The benchmark wall problem, solved.
     fn wall_problem<const W: usize, const H: usize>() -> LocalGrid<W, H> {
-        let mut g = LocalGrid::<W, H>::new(0.1).unwrap();
-        for row in 0..H {
-            for col in 0..W {
-                let c = g.cell(col, row).unwrap();
-                let wall = (col == W / 2 || col == W / 2 - 1) && row >= H / 8 && row < H - H / 8;
-                g.set_kind(c, if wall { CellKind::Obstacle } else { CellKind::Free });
-            }
-        }
-        g.place_source(g.cell(W / 4, H / 2).unwrap()).unwrap();
-        g.place_sink(g.cell(3 * W / 4, H / 2).unwrap()).unwrap();
+        let mut g = crate::solver::problems::wall_problem::<W, H>().unwrap();
         Solver::<W, H>::new().solve(&mut g, &SolverConfig::default(), Start::Cold).unwrap();
         g
     }

@@ -1,15 +1,14 @@
 //! The machine-readable benchmark suite behind `ehpf-sim bench`.
 //!
 //! [`solver_suite`] times the firmware's multigrid solve of Eq. 3 against plain
-//! lexicographic Gauss–Seidel on the same problems in the same run: 32×32 and 64×64 local
-//! grids of free cells with a wall two cells thick across the middle three quarters of the
-//! height, the source a quarter of the way across and the sink three quarters. Both stop
+//! lexicographic Gauss–Seidel on the same problems in the same run: the 32×32 and 64×64
+//! [`firmware::solver::problems::wall_problem`]. Both stop
 //! on the firmware's one residual test, max |mean of open neighbours − V| ≤ 1e-5.
 //!
 //! Timings are the fastest of several batches (each batch's mean), so a busy machine
 //! inflates them less; criterion's view of the same problems is `cargo bench -p firmware`.
 
-use firmware::grid::{CellKind, LocalGrid};
+use firmware::solver::problems::wall_problem;
 use firmware::solver::{Solver, SolverConfig, Start, gauss_seidel};
 use std::time::{Duration, Instant};
 
@@ -48,25 +47,6 @@ const GAUSS_SEIDEL_MAX_SWEEPS: u32 = 1_000_000;
 /// Red-black sweeps per timed smoothing call.
 const TIMED_SWEEPS: u32 = 64;
 
-/// The benchmark problem: free cells, a wall two cells thick across the middle three
-/// quarters of the height, the source at (W/4, H/2) and the sink at (3W/4, H/2).
-///
-/// # Panics
-/// Never for the sizes the suite uses (at least 8×8); a grid too small for the wall panics.
-pub fn wall_problem<const W: usize, const H: usize>() -> LocalGrid<W, H> {
-    let mut g = LocalGrid::<W, H>::new(firmware::grid::DEFAULT_CELL_M).expect("valid cell size");
-    for row in 0..H {
-        for col in 0..W {
-            let c = g.cell(col, row).expect("cell in range");
-            let wall = (col == W / 2 || col == W / 2 - 1) && row >= H / 8 && row < H - H / 8;
-            g.set_kind(c, if wall { CellKind::Obstacle } else { CellKind::Free });
-        }
-    }
-    g.place_source(g.cell(W / 4, H / 2).expect("cell in range")).expect("free cell");
-    g.place_sink(g.cell(3 * W / 4, H / 2).expect("cell in range")).expect("free cell");
-    g
-}
-
 /// The 32×32 and 64×64 wall problems, multigrid against Gauss–Seidel.
 pub fn solver_suite() -> Vec<SolverBench> {
     vec![solver_bench::<32, 32>(), solver_bench::<64, 64>()]
@@ -93,7 +73,7 @@ fn fastest(mut f: impl FnMut()) -> Duration {
 
 fn solver_bench<const W: usize, const H: usize>() -> SolverBench {
     let cfg = SolverConfig::default();
-    let start = wall_problem::<W, H>();
+    let start = wall_problem::<W, H>().expect("the suite's sizes fit the wall");
     let mut solver = Box::new(Solver::<W, H>::new());
 
     let mut solved = start.clone();

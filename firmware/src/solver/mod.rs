@@ -32,11 +32,13 @@
 //!   V-cycle;
 //! - `residual.rs`: the residual of the discrete equation, the one stopping test
 //!   ([`max_residual`]);
-//! - `reference.rs`: plain Gauss–Seidel ([`gauss_seidel`]), the benchmark reference.
+//! - `reference.rs`: plain Gauss–Seidel ([`gauss_seidel`]), the benchmark reference;
+//! - [`problems`]: the standard benchmark problem every bench and test solves.
 
 use crate::grid::{CellKind, LocalGrid};
 
 mod multigrid;
+pub mod problems;
 mod reference;
 mod residual;
 mod sor;

@@ -1,6 +1,7 @@
 //! The solver's behaviour as a whole: against dense f64 solves and known fields, its bounds,
 //! errors and the maximum principle.
 
+use super::problems::wall_problem;
 use super::*;
 extern crate std;
 use proptest::prelude::*;
@@ -39,22 +40,6 @@ fn drawn<const W: usize, const H: usize>(rows: &[&str]) -> LocalGrid<W, H> {
             }
         }
     }
-    g
-}
-
-/// All free, a wall two cells thick across the middle three quarters of the height,
-/// source and sink on either side of it: the benchmark problem.
-fn wall_problem<const W: usize, const H: usize>() -> LocalGrid<W, H> {
-    let mut g = LocalGrid::<W, H>::new(0.1).unwrap();
-    for row in 0..H {
-        for col in 0..W {
-            let c = g.cell(col, row).unwrap();
-            let wall = (col == W / 2 || col == W / 2 - 1) && row >= H / 8 && row < H - H / 8;
-            g.set_kind(c, if wall { CellKind::Obstacle } else { CellKind::Free });
-        }
-    }
-    g.place_source(g.cell(W / 4, H / 2).unwrap()).unwrap();
-    g.place_sink(g.cell(3 * W / 4, H / 2).unwrap()).unwrap();
     g
 }
 
@@ -245,7 +230,7 @@ fn matches_a_dense_f64_solve_on_a_small_grid_with_obstacles() {
 fn every_value_obeys_the_maximum_principle() {
     for budget in [1, 2, 5, 9, 14, 30, 200] {
         let cfg = SolverConfig { max_sweeps: budget, ..SolverConfig::default() };
-        let mut a = wall_problem::<64, 64>();
+        let mut a = wall_problem::<64, 64>().unwrap();
         let mut b = disc_problem::<64, 64>();
         Solver::<64, 64>::new().solve(&mut a, &cfg, Start::Cold).unwrap();
         Solver::<64, 64>::new().solve(&mut b, &cfg, Start::Cold).unwrap();
@@ -307,7 +292,7 @@ fn max_sweeps_is_never_exceeded() {
             assert_eq!(r.residual, max_residual(&g));
         }
     }
-    let mut g = wall_problem::<32, 32>();
+    let mut g = wall_problem::<32, 32>().unwrap();
     let r = Solver::<32, 32>::new()
         .smooth(&mut g, &SolverConfig { max_sweeps: 7, ..SolverConfig::default() });
     assert_eq!(r.map(|r| r.sweeps), Ok(7));
@@ -315,7 +300,7 @@ fn max_sweeps_is_never_exceeded() {
 
 #[test]
 fn bad_settings_are_errors_naming_the_field() {
-    let mut g = wall_problem::<16, 16>();
+    let mut g = wall_problem::<16, 16>().unwrap();
     let mut s = Solver::<16, 16>::new();
     for omega in [0.0, -1.0, 2.0, 2.5, f32::NAN] {
         let cfg = SolverConfig { omega, ..SolverConfig::default() };
@@ -361,7 +346,7 @@ fn a_source_inside_an_obstacle_is_refused() {
 fn every_omega_converges_within_the_default_budget() {
     for omega in [0.3, 0.7, 1.0, 1.2, 1.5, 1.7, 1.9, 1.99] {
         let cfg = SolverConfig { omega, ..SolverConfig::default() };
-        let mut a = wall_problem::<64, 64>();
+        let mut a = wall_problem::<64, 64>().unwrap();
         let mut b = disc_problem::<64, 64>();
         let ra = Solver::<64, 64>::new().solve(&mut a, &cfg, Start::Cold).unwrap();
         let rb = Solver::<64, 64>::new().solve(&mut b, &cfg, Start::Cold).unwrap();
@@ -375,7 +360,7 @@ fn every_omega_converges_within_the_default_budget() {
 
 #[test]
 fn multigrid_beats_gauss_seidel_by_far_in_work_and_error() {
-    let mut mg = wall_problem::<32, 32>();
+    let mut mg = wall_problem::<32, 32>().unwrap();
     let mut gs = mg.clone();
     let exact = dense_solution(&mg);
     let r = Solver::<32, 32>::new().solve(&mut mg, &SolverConfig::default(), Start::Cold).unwrap();
@@ -420,7 +405,7 @@ fn grids_too_big_for_the_coarse_scratch_fall_back_to_sor() {
     assert_eq!(Solver::<4, 4>::new().coarse_levels(), 0);
     let mut s = Solver::<80, 80>::new();
     assert_eq!(s.coarse_levels(), 0);
-    let mut g = wall_problem::<80, 80>();
+    let mut g = wall_problem::<80, 80>().unwrap();
     let cfg = SolverConfig { omega: 1.95, max_sweeps: 3000, tolerance: 1e-5 };
     let r = s.solve(&mut g, &cfg, Start::Cold).unwrap();
     assert!(r.converged, "{r:?}");
@@ -447,7 +432,7 @@ fn grids_too_big_for_the_coarse_scratch_fall_back_to_sor() {
 
 #[test]
 fn odd_sizes_solve_like_even_ones() {
-    let mut g = wall_problem::<37, 23>();
+    let mut g = wall_problem::<37, 23>().unwrap();
     let exact = dense_solution(&g);
     let r = Solver::<37, 23>::new().solve(&mut g, &tight(), Start::Cold).unwrap();
     assert!(r.converged, "{r:?}");
