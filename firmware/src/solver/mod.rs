@@ -21,7 +21,7 @@
 //! **Bounds.** Every call's work is at most [`SolverConfig::max_sweeps`] fine-grid sweep
 //! equivalents, coarse work counted by its share of the fine cells and every residual pass
 //! as a sweep; a cycle starts only if it and the check after it fit. Free potentials are
-//! clamped into the range of the fixed values in every residual pass, so the maximum
+//! clamped into the range of the fixed values before every residual pass, so the maximum
 //! principle holds for whatever field a call returns. Inside the solver wall cells hold
 //! potential 0, so a neighbour sum needs no mask.
 //!
@@ -31,7 +31,7 @@
 //! - `multigrid.rs`: the coarse levels, their operator, restriction, prolongation and the
 //!   V-cycle;
 //! - `residual.rs`: the residual of the discrete equation, the one stopping test
-//!   ([`max_residual`]);
+//!   ([`max_residual`]), with the restriction to the first coarse grid fused in;
 //! - `reference.rs`: plain Gauss–Seidel ([`gauss_seidel`]), the benchmark reference;
 //! - [`problems`]: the standard benchmark problem every bench and test solves.
 
@@ -275,8 +275,9 @@ impl<const W: usize, const H: usize> Solver<W, H> {
             // multigrid cycle that the budget still affords, with the check after it, gets
             // restricted in the same pass.
             let multigrid = multigrid_ok && budget.affords(cycle + 2 * fine);
+            clamp_free(kinds, pots, lo, hi);
             let b = if multigrid { self.first_rhs_mut() } else { None };
-            report.residual = residual::residual_pass(kinds, pots, Some((lo, hi)), b);
+            report.residual = residual::residual::<W, H, false>(kinds, pots, b);
             budget.spend(fine);
             if report.residual <= cfg.tolerance {
                 break;
@@ -340,7 +341,8 @@ impl<const W: usize, const H: usize> Solver<W, H> {
         let sweeps = usize::try_from(cfg.max_sweeps).unwrap_or(usize::MAX);
         let max_update =
             sor::red_black_sweeps::<W, H, true>(kinds, pots, cfg.omega, sweeps, &mut self.coarse);
-        let residual = residual::residual_pass(kinds, pots, Some((lo, hi)), None);
+        clamp_free(kinds, pots, lo, hi);
+        let residual = residual::residual::<W, H, false>(kinds, pots, None);
         Ok(SolveReport {
             sweeps: cfg.max_sweeps,
             max_update,
@@ -369,6 +371,24 @@ fn prepare<const W: usize, const H: usize>(
                     Start::Warm if pot.is_nan() => lo,
                     Start::Warm => clamp_into(*pot, lo, hi),
                 };
+            }
+        }
+    }
+}
+
+/// Clamps every free potential into [lo, hi], NaN kept (the maximum principle, before each
+/// residual pass; a no-op on the exact solution).
+fn clamp_free<const W: usize, const H: usize>(
+    kinds: &[[CellKind; W]; H],
+    pots: &mut [[f32; W]; H],
+    lo: f32,
+    hi: f32,
+) {
+    // Row by row: zipped `flatten`s cost a row-end test per cell on the chip.
+    for (kind_row, pot_row) in kinds.iter().zip(pots.iter_mut()) {
+        for (kind, pot) in kind_row.iter().zip(pot_row.iter_mut()) {
+            if *kind as u8 == CellKind::Free as u8 {
+                *pot = clamp_into(*pot, lo, hi);
             }
         }
     }

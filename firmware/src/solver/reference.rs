@@ -2,7 +2,7 @@
 //! solve against, on the same stencil and the same stopping test.
 
 use super::SolveReport;
-use super::residual::{residual_pass, row_counts};
+use super::residual::{residual, row_counts};
 use super::sor::relax;
 use crate::grid::{CellKind, LocalGrid};
 
@@ -27,7 +27,7 @@ pub fn gauss_seidel<const W: usize, const H: usize>(
     let mut report = SolveReport {
         sweeps: 0,
         max_update: 0.0,
-        residual: residual_pass(kinds, pots, None, None),
+        residual: residual::<W, H, false>(kinds, pots, None),
         converged: false,
     };
     for sweep in 0..max_sweeps {
@@ -57,15 +57,16 @@ pub fn gauss_seidel<const W: usize, const H: usize>(
         report.sweeps += 1;
         report.max_update = max_update;
         if max_update <= 8.0 * tolerance || sweep % 64 == 63 || sweep + 1 == max_sweeps {
-            report.residual = residual_pass(kinds, pots, None, None);
+            report.residual = residual::<W, H, false>(kinds, pots, None);
         }
     }
-    report.residual = residual_pass(kinds, pots, None, None);
+    report.residual = residual::<W, H, false>(kinds, pots, None);
     report.converged = report.residual <= tolerance;
     report
 }
 
-/// Sum of the four neighbours' potentials (walls hold 0 inside the solver; 0 beyond the edge).
+/// Sum of the four neighbours' potentials, east + west + north + south (walls hold 0 here;
+/// 0 beyond the edge).
 #[inline]
 fn neighbour_sum<const W: usize, const H: usize>(
     pots: &[[f32; W]; H],

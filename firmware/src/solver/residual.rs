@@ -1,66 +1,42 @@
-//! The residual of the discrete equation: the one stopping test of every solver here, and
-//! the helpers for one row of the stencil (open-neighbour counts, neighbour sums) that the
-//! SOR weights and the Gauss–Seidel reference use too.
+//! The residual of the discrete equation: the one stopping test of every solver here.
+//!
+//! At a free cell c with n_c open (free or fixed) neighbours the residual is
+//!
+//! ```text
+//! r_c = Σ_{open k} V_k − n_c V_c,      the test:  max_c |r_c / n_c| = max_c |mean_c − V_c|
+//! ```
+//!
+//! over the free cells with an open neighbour. [`residual`] is the one place it is computed:
+//! for the solver, whose walls hold 0, it also sums r_c over 2×2 blocks onto the first
+//! coarse grid (the multigrid's restriction, in the same pass); [`max_residual`] gives the
+//! same numbers on any grid, whatever its walls hold. The row helpers here (open-neighbour
+//! counts, neighbour sums) are the stencil the SOR weights and the Gauss–Seidel reference
+//! use too.
 
-use super::clamp_into;
 use crate::grid::{CellKind, LocalGrid};
 
 /// Largest |residual| of the discrete equation, `|mean of open neighbours − V_c|`, over the
 /// free cells that have an open neighbour: the one stopping test of every solver here.
 /// Wall potentials never enter (they are mirrors), whatever they hold; a NaN gives infinity.
 pub fn max_residual<const W: usize, const H: usize>(grid: &LocalGrid<W, H>) -> f32 {
-    let (kinds, pots) = (grid.kinds(), grid.potentials());
-    let zero = [0.0f32; W];
-    let walls = [CellKind::Unknown; W];
-    let mut worst_bits = 0i32;
-    for row in 0..H {
-        let (Some(mid), Some(km)) = (pots.get(row), kinds.get(row)) else { break };
-        let down = row.checked_sub(1).and_then(|r| pots.get(r)).unwrap_or(&zero);
-        let up = pots.get(row + 1).unwrap_or(&zero);
-        let kd = row.checked_sub(1).and_then(|r| kinds.get(r)).unwrap_or(&walls);
-        let ku = kinds.get(row + 1).unwrap_or(&walls);
-        // The neighbours' values with walls read as 0, then the solvers' own formula.
-        let open = |v: &[f32; W], k: &[CellKind; W]| -> [f32; W] {
-            core::array::from_fn(|c| match (v.get(c), k.get(c)) {
-                (Some(v), Some(k)) if !k.is_wall() => *v,
-                _ => 0.0,
-            })
-        };
-        let (mid_open, up_open, down_open) = (open(mid, km), open(up, ku), open(down, kd));
-        let mut counts = [0u8; W];
-        let mut res = [0.0f32; W];
-        row_counts(km, ku, kd, &mut counts);
-        row_sums(&mid_open, &up_open, &down_open, &mut res);
-        worst_bits = worst_bits.max(row_residuals(&mut res, mid, km, &counts));
-    }
-    let worst = f32::from_bits(worst_bits as u32);
-    if worst.is_nan() { f32::INFINITY } else { worst }
+    residual::<W, H, true>(grid.kinds(), grid.potentials(), None)
 }
 
-/// The one residual computation of the solvers (walls at 0): returns the largest
-/// |residual| `|(Σ_k V_k − n_c V_c) / n_c|` over the free cells with an open neighbour
-/// (the mean of the open neighbours minus V_c), and with `restrict = Some((b, w))` also sums
-/// each 2×2 block's `Σ_k V_k − n_c V_c` into `b`, a coarse grid `w` cells wide. With
-/// `clamp = Some((lo, hi))` free potentials are first clamped into [lo, hi] (the maximum
-/// principle; a no-op on the exact solution). A NaN anywhere gives infinity.
-/// [`max_residual`] computes the same numbers on any grid.
-pub(super) fn residual_pass<const W: usize, const H: usize>(
+/// The residual: returns the largest `|r_c / n_c|` (see the module doc), a NaN anywhere
+/// giving infinity, and with `restrict = Some((b, w))` also sums each 2×2 block's r_c into
+/// `b`, a coarse grid `w` cells wide. With `MASK_WALLS` wall neighbours read as 0 whatever
+/// they hold; without, the caller promises they hold 0 (the solver's invariant), which saves
+/// the masking.
+///
+/// Kept out of line: inlined into the solve loop it costs the chip about 1 % more
+/// instructions (`numeric_core`'s solve: 15.52 M against 15.32 M), the two loops' registers
+/// fighting.
+#[inline(never)]
+pub(super) fn residual<const W: usize, const H: usize, const MASK_WALLS: bool>(
     kinds: &[[CellKind; W]; H],
-    pots: &mut [[f32; W]; H],
-    clamp: Option<(f32, f32)>,
+    pots: &[[f32; W]; H],
     mut restrict: Option<(&mut [f32], usize)>,
 ) -> f32 {
-    if let Some((lo, hi)) = clamp {
-        // Row by row: zipped `flatten`s cost a row-end test per cell on the chip.
-        for (kind_row, pot_row) in kinds.iter().zip(pots.iter_mut()) {
-            for (kind, pot) in kind_row.iter().zip(pot_row.iter_mut()) {
-                if *kind as u8 == CellKind::Free as u8 {
-                    *pot = clamp_into(*pot, lo, hi);
-                }
-            }
-        }
-    }
-    let pots = &*pots;
     if let Some((b, _)) = restrict.as_mut() {
         b.fill(0.0);
     }
@@ -76,7 +52,18 @@ pub(super) fn residual_pass<const W: usize, const H: usize>(
         let mut counts = [0u8; W];
         let mut res = [0.0f32; W];
         row_counts(km, ku, kd, &mut counts);
-        row_sums(mid, up, down, &mut res);
+        if MASK_WALLS {
+            // The neighbours' values with walls read as 0, then the same sums.
+            let open = |v: &[f32; W], k: &[CellKind; W]| -> [f32; W] {
+                core::array::from_fn(|c| match (v.get(c), k.get(c)) {
+                    (Some(v), Some(k)) if !k.is_wall() => *v,
+                    _ => 0.0,
+                })
+            };
+            row_sums(&open(mid, km), &open(up, ku), &open(down, kd), &mut res);
+        } else {
+            row_sums(mid, up, down, &mut res);
+        }
         worst_bits = worst_bits.max(row_residuals(&mut res, mid, km, &counts));
         if let Some((b, coarse_w)) = restrict.as_mut() {
             let Some(dst) = b.get_mut((row / 2) * *coarse_w..(row / 2 + 1) * *coarse_w) else {
@@ -113,7 +100,7 @@ fn row_residuals<const W: usize>(
     worst
 }
 
-/// Open-neighbour count (free or fixed) of every cell of a row, with the rows above and
+/// Open-neighbour count n (free or fixed) of every cell of a row, with the rows above and
 /// below (walls beyond the grid edge).
 #[inline]
 pub(super) fn row_counts<const W: usize>(
@@ -164,4 +151,50 @@ fn row_sums<const W: usize>(mid: &[f32; W], up: &[f32; W], down: &[f32; W], sums
 #[inline(always)]
 pub(super) fn abs_bits(x: f32) -> i32 {
     (x.to_bits() & 0x7fff_ffff) as i32
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::solver::problems::wall_problem;
+
+    #[test]
+    fn the_solvers_pass_measures_max_residual_and_restricts_block_sums() {
+        let mut g = wall_problem::<16, 12>().unwrap();
+        for row in 0..12 {
+            for col in 0..16 {
+                let c = g.cell(col, row).unwrap();
+                if g.kind(c) == CellKind::Free {
+                    g.set_potential(c, ((col * 7 + row * 3) % 11) as f32 / 11.0);
+                }
+            }
+        }
+        let mut b = [0.0f32; 8 * 6];
+        let worst = residual::<16, 12, false>(g.kinds(), g.potentials(), Some((&mut b, 8)));
+        // Walls hold 0 here, so trusting them gives what masking them does.
+        assert_eq!(worst.to_bits(), max_residual(&g).to_bits());
+        // Each coarse cell holds the sum of Σ_open V_k − n V over the free cells of its block.
+        let open = |col: i32, row: i32| {
+            let c = g.cell(usize::try_from(col).ok()?, usize::try_from(row).ok()?)?;
+            (!g.kind(c).is_wall()).then(|| f64::from(g.potential(c)))
+        };
+        for (i, got) in b.iter().enumerate() {
+            let (bx, by) = ((i % 8) as i32, (i / 8) as i32);
+            let mut want = 0.0;
+            for (col, row) in
+                [(0, 0), (1, 0), (0, 1), (1, 1)].map(|(x, y)| (2 * bx + x, 2 * by + y))
+            {
+                let cell = g.cell(col as usize, row as usize).unwrap();
+                if g.kind(cell) != CellKind::Free {
+                    continue;
+                }
+                let nbrs =
+                    [(1, 0), (-1, 0), (0, 1), (0, -1)].map(|(dx, dy)| open(col + dx, row + dy));
+                let n = nbrs.iter().flatten().count() as f64;
+                let v = f64::from(g.potential(cell));
+                want += nbrs.iter().flatten().sum::<f64>() - n * v;
+            }
+            assert!((f64::from(*got) - want).abs() < 1e-5, "block {bx},{by}: {got} vs {want}");
+        }
+    }
 }
