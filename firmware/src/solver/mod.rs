@@ -27,7 +27,8 @@
 //!
 //! **Where things are.** This file: the settings, the report, the errors and the solve loop
 //! ([`Solver::solve`], [`Solver::smooth`]). Beside it:
-//! - `sor.rs`: the red-black SOR sweeps of the fine grid;
+//! - `sor.rs`: the red-black SOR update of the fine grid — the formula, its one row kernel
+//!   and the pipelined sweep schedule;
 //! - `multigrid.rs`: the coarse levels, their operator, restriction, prolongation and the
 //!   V-cycle;
 //! - `residual.rs`: the residual of the discrete equation, the one stopping test
@@ -291,13 +292,8 @@ impl<const W: usize, const H: usize> Solver<W, H> {
             if multigrid && report.residual <= MULTIGRID_MAX_GROWTH * best_residual {
                 best_residual = best_residual.min(report.residual);
                 self.coarse_correction(kinds, pots, mg_omega, &mut budget);
-                report.max_update = sor::red_black_sweeps::<W, H, true>(
-                    kinds,
-                    pots,
-                    mg_omega,
-                    FINE_SWEEPS,
-                    &mut self.coarse,
-                );
+                report.max_update =
+                    sor::red_black_sweeps(kinds, pots, mg_omega, FINE_SWEEPS, &mut self.coarse);
                 budget.spend(FINE_SWEEPS * fine);
                 continue;
             }
@@ -308,13 +304,8 @@ impl<const W: usize, const H: usize> Solver<W, H> {
             if sweeps == 0 {
                 break;
             }
-            report.max_update = sor::red_black_sweeps::<W, H, true>(
-                kinds,
-                pots,
-                cfg.omega,
-                sweeps,
-                &mut self.coarse,
-            );
+            report.max_update =
+                sor::red_black_sweeps(kinds, pots, cfg.omega, sweeps, &mut self.coarse);
             budget.spend(sweeps * fine);
         }
         report.sweeps = budget.sweeps();
@@ -339,8 +330,7 @@ impl<const W: usize, const H: usize> Solver<W, H> {
         let (kinds, pots) = grid.split_mut();
         prepare(kinds, pots, Start::Warm, lo, hi);
         let sweeps = usize::try_from(cfg.max_sweeps).unwrap_or(usize::MAX);
-        let max_update =
-            sor::red_black_sweeps::<W, H, true>(kinds, pots, cfg.omega, sweeps, &mut self.coarse);
+        let max_update = sor::red_black_sweeps(kinds, pots, cfg.omega, sweeps, &mut self.coarse);
         clamp_free(kinds, pots, lo, hi);
         let residual = residual::residual::<W, H, false>(kinds, pots, None);
         Ok(SolveReport {
