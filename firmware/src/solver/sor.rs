@@ -88,11 +88,7 @@ fn passes<const W: usize, const H: usize>(
         done += s;
         // Exactly the weight rows of s sweeps, which is how the pass knows it does s.
         let Some(rows) = buf.get_mut(..4 * s * W) else { break };
-        max_update = if done == sweeps {
-            pass::<W, H, true>(kinds, pots, omega, rows)
-        } else {
-            pass::<W, H, false>(kinds, pots, omega, rows)
-        };
+        max_update = pass(kinds, pots, omega, rows, done == sweeps);
     }
     max_update
 }
@@ -100,12 +96,13 @@ fn passes<const W: usize, const H: usize>(
 /// One pass of s pipelined sweeps (see the module doc), s = ⌊len / 4W⌋ of `buf`, at most
 /// [`MAX_PIPELINE_SWEEPS`]. Slot k of `buf` holds the counts n of row t, t mod 2s = k, at
 /// `buf[2kW..(2k+1)W]` and its weights w after them. Returns the largest change of the last
-/// sweep when `TRACK`, else 0.
-fn pass<const W: usize, const H: usize, const TRACK: bool>(
+/// sweep with `track`, else 0.
+fn pass<const W: usize, const H: usize>(
     kinds: &[[CellKind; W]; H],
     pots: &mut [[f32; W]; H],
     omega: f32,
     buf: &mut [f32],
+    track: bool,
 ) -> f32 {
     let walls = [CellKind::Unknown; W];
     let zero = [0.0f32; W];
@@ -131,9 +128,9 @@ fn pass<const W: usize, const H: usize, const TRACK: bool>(
         // Sweep j relaxes rows step − 2j, all of the parity of step, which the kernel takes
         // as a constant so that its column and slot arithmetic folds.
         let m = if step & 1 == 1 {
-            relax_step::<W, H, 1, TRACK>(pots, buf, &zero, step, s)
+            relax_step::<W, H, 1>(pots, buf, &zero, step, s, track)
         } else {
-            relax_step::<W, H, 0, TRACK>(pots, buf, &zero, step, s)
+            relax_step::<W, H, 0>(pots, buf, &zero, step, s, track)
         };
         max_bits = max_bits.max(m);
     }
@@ -142,23 +139,24 @@ fn pass<const W: usize, const H: usize, const TRACK: bool>(
 
 /// Step `step` of a pass of `s` sweeps: sweep j relaxes red row step − 2j with black row
 /// step − 2j − 1 (sweeps that have not started yet do nothing), columns of parity `FIRST`;
-/// the last sweep tracks its largest change when `TRACK`.
+/// with `track` the last sweep tracks its largest change.
 #[inline(always)]
-fn relax_step<const W: usize, const H: usize, const FIRST: usize, const TRACK: bool>(
+fn relax_step<const W: usize, const H: usize, const FIRST: usize>(
     pots: &mut [[f32; W]; H],
     buf: &[f32],
     zero: &[f32; W],
     step: usize,
     s: usize,
+    track: bool,
 ) -> i32 {
-    let (slots, last) = (2 * s, s.saturating_sub(1));
+    let (slots, untracked) = (2 * s, if track { s.saturating_sub(1) } else { s });
     let mut max_bits = 0i32;
-    for j in 0..last {
+    for j in 0..untracked {
         let Some(r) = step.checked_sub(2 * j) else { break };
         max_bits = max_bits.max(relax_rows::<W, H, FIRST, false>(pots, buf, slots, r, zero));
     }
-    if let Some(r) = step.checked_sub(2 * last) {
-        max_bits = max_bits.max(relax_rows::<W, H, FIRST, TRACK>(pots, buf, slots, r, zero));
+    if let Some(r) = step.checked_sub(2 * untracked).filter(|_| track) {
+        max_bits = max_bits.max(relax_rows::<W, H, FIRST, true>(pots, buf, slots, r, zero));
     }
     max_bits
 }
@@ -175,7 +173,9 @@ fn relax_rows<const W: usize, const H: usize, const FIRST: usize, const TRACK: b
     r: usize,
     zero: &[f32; W],
 ) -> i32 {
-    if r == 0 {
+    // Row 0 is even, and row H − 1 is black in the columns of parity H: the two edge steps
+    // exist for one parity each, which the constants say so that the other's code goes.
+    if FIRST == 0 && r == 0 {
         // Row 0: nothing below it.
         let Some((row, above)) = pots.split_first_mut() else { return 0 };
         let Some(mut red) = Row::new(row, buf, 0) else { return 0 };
@@ -192,7 +192,7 @@ fn relax_rows<const W: usize, const H: usize, const FIRST: usize, const TRACK: b
         };
         let (up, down) = (upper.first().unwrap_or(zero), lower.last().unwrap_or(zero));
         relax_pair::<W, FIRST, TRACK>(&mut red, &mut black, up, down)
-    } else if r == H {
+    } else if r == H && H % 2 == FIRST {
         // Row H − 1: nothing above it.
         let Some((row, below)) = pots.split_last_mut() else { return 0 };
         let Some(mut black) = Row::new(row, buf, (r - 1) % slots) else { return 0 };
@@ -337,7 +337,10 @@ impl Cells for Edge {
 /// SOR weight `w` = ω/n (0 unless free with an open neighbour), even columns first (slot j
 /// is column 2j) and odd columns from slot ⌈W/2⌉ (column 2j + 1), so the cells one colour
 /// updates in a row sit next to each other.
-#[inline]
+///
+/// Out of line: inlined into the pass it costs the chip about 1 % more instructions
+/// (`numeric_core`'s solve: 15.29 M against 15.13 M).
+#[inline(never)]
 fn fill_weights<const W: usize>(
     n_out: &mut [f32; W],
     w_out: &mut [f32; W],
