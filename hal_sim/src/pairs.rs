@@ -364,6 +364,26 @@ impl MapSetData {
     ///
     /// # Errors
     /// A [`PairError`] for an unreadable or malformed `.scen`, or a map with too few pairs
+    /// Pair `index` of this set's draw with `seed`, its heading drawn from `rng`.
+    fn pair(
+        &self,
+        index: usize,
+        seed: u64,
+        (start, goal): (Vec2, Vec2),
+        origin: PairOrigin,
+        rng: &mut Rng,
+    ) -> Pair {
+        Pair {
+            set: self.set.name,
+            index,
+            seed: self.pair_seed(seed, index),
+            start,
+            heading_deg: (rng.next_u64() % 360) as u32,
+            goal,
+            origin,
+        }
+    }
+
     /// that satisfy the rules.
     pub fn sample(&self, n: usize, seed: u64, rules: &PairRules) -> Result<Vec<Pair>, PairError> {
         let mut rng = Rng::new(seed ^ name_hash(self.set.name));
@@ -446,14 +466,9 @@ impl MapSetData {
             .into_iter()
             .take(n)
             .enumerate()
-            .map(|(index, (line, start, goal, optimal_m))| Pair {
-                set: self.set.name,
-                index,
-                seed: self.pair_seed(seed, index),
-                start,
-                heading_deg: (rng.next_u64() % 360) as u32,
-                goal,
-                origin: PairOrigin::Scen { line, optimal_m },
+            .map(|(index, (line, start, goal, optimal_m))| {
+                let origin = PairOrigin::Scen { line, optimal_m };
+                self.pair(index, seed, (start, goal), origin, rng)
             })
             .collect())
     }
@@ -502,15 +517,8 @@ impl MapSetData {
                 }
             }
             let goal = goal.ok_or_else(too_few)?;
-            pairs.push(Pair {
-                set: self.set.name,
-                index,
-                seed: self.pair_seed(seed, index),
-                start,
-                heading_deg: (rng.next_u64() % 360) as u32,
-                goal,
-                origin: PairOrigin::Component { cells: size },
-            });
+            let origin = PairOrigin::Component { cells: size };
+            pairs.push(self.pair(index, seed, (start, goal), origin, rng));
         }
         Ok(pairs)
     }
@@ -520,7 +528,7 @@ impl MapSetData {
     ///
     /// # Errors
     /// A [`ScenarioError`] if the map or the pair does not validate.
-    pub fn scenario(&self, pair: &Pair) -> Result<Scenario, ScenarioError> {
+    pub fn scenario(&self, pair: &Pair, max_time_s: f32) -> Result<Scenario, ScenarioError> {
         let mut s = Scenario::on_map(
             &self.map_path,
             self.set.resolution_m(),
@@ -529,15 +537,16 @@ impl MapSetData {
         )?;
         s.name = pair.name();
         s.run.seed = pair.seed;
+        s.run.max_time_s = max_time_s;
         Ok(s)
     }
 
-    /// The `ehpf-sim run` command that runs `pair` alone.
-    pub fn command(&self, pair: &Pair) -> String {
+    /// The `ehpf-sim run` command that runs `pair` alone, `max_time_s` per attempt.
+    pub fn command(&self, pair: &Pair, max_time_s: f32) -> String {
         let res =
             self.set.resolution_m().map(|r| format!(" --map-resolution {r}")).unwrap_or_default();
         format!(
-            "ehpf-sim run --map {}{res} --start {},{},{} --goal {},{}",
+            "ehpf-sim run --map {}{res} --start {},{},{} --goal {},{} --max-time {max_time_s}",
             self.map_path.display(),
             pair.start.x,
             pair.start.y,
@@ -601,7 +610,7 @@ mod tests {
                 }
                 let run = theta_star(&data.raster, pair.start, pair.goal);
                 assert_eq!(run.outcome, Outcome::Reached, "{}: {}", pair.name(), run.note);
-                assert!(data.scenario(&pair).is_ok(), "{pair:?}");
+                assert!(data.scenario(&pair, 600.0).is_ok(), "{pair:?}");
             }
         }
     }

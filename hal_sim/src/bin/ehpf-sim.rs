@@ -66,6 +66,9 @@ struct RunArgs {
     /// Write the SVG picture of the run here.
     #[arg(long, value_name = "FILE")]
     svg: Option<PathBuf>,
+    /// Simulated seconds each attempt may take, instead of the scenario's `run.max_time`.
+    #[arg(long, value_name = "S", allow_hyphen_values = true)]
+    max_time: Option<f64>,
 }
 
 #[derive(Debug, clap::Args)]
@@ -246,18 +249,29 @@ macro_rules! outln {
 
 /// The scenario `run` was asked for: a file, a map with start and goal, or the paper's case.
 fn run_scenario(args: &RunArgs) -> Result<Scenario, Failure> {
-    if let Some(map) = &args.map {
+    let mut scenario = if let Some(map) = &args.map {
         let start = parse_numbers("--start", args.start.as_deref().unwrap_or(""), 2, 3)?;
         let goal = parse_numbers("--goal", args.goal.as_deref().unwrap_or(""), 2, 2)?;
         let heading = start.get(2).copied().unwrap_or(0.0).to_radians();
         let pose = firmware::Pose::new(start[0], start[1], heading);
         let goal = firmware::Vec2::new(goal[0], goal[1]);
-        return Ok(Scenario::on_map(map, args.map_resolution, pose, goal)?);
+        Scenario::on_map(map, args.map_resolution, pose, goal)?
+    } else {
+        match &args.scenario {
+            Some(path) => Scenario::load(path)?,
+            None => Scenario::paper_single_obstacle(),
+        }
+    };
+    if let Some(t) = args.max_time {
+        if !(t.is_finite() && t > 0.0 && t <= hal_sim::scenario::MAX_TIME_S) {
+            return Err(Failure::bad_input(format_args!(
+                "<command line>: --max-time: expected seconds above 0 and at most {}, got {t}",
+                hal_sim::scenario::MAX_TIME_S
+            )));
+        }
+        scenario.run.max_time_s = t as f32;
     }
-    match &args.scenario {
-        Some(path) => Ok(Scenario::load(path)?),
-        None => Ok(Scenario::paper_single_obstacle()),
-    }
+    Ok(scenario)
 }
 
 /// `X,Y[,Z]`: between `min` and `max` finite numbers separated by commas.
