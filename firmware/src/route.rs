@@ -66,7 +66,6 @@ const MODULUS: u32 = 7;
 /// Cells per side of the window whose route lengths are kept.
 pub const ROUTE_WINDOW: usize = 28;
 
-
 /// How far past the cells at the window's centre (where the plan is made) the wave goes
 /// before it stops, units: further than any way round inside the window.
 pub const STOP_SPAN_UNITS: u32 = 4 * ROUTE_WINDOW as u32 * ORTH_COST;
@@ -422,7 +421,8 @@ impl RouteField {
         let class = (key % MODULUS) as u8;
         self.set_state(c, OPEN + class);
         self.open = self.open.saturating_add(1);
-        if let Some(n) = self.open_in_row.get_mut(c.row()).and_then(|r| r.get_mut(usize::from(class)))
+        if let Some(n) =
+            self.open_in_row.get_mut(c.row()).and_then(|r| r.get_mut(usize::from(class)))
         {
             *n = n.saturating_add(1);
         }
@@ -611,9 +611,7 @@ impl RouteField {
                 best = Some((v, nx, ny));
             }
         }
-        best.map(|(v, nx, ny)| {
-            (Vec2::new(nx as f32 + 0.5, ny as f32 + 0.5) * cell, u32::from(v))
-        })
+        best.map(|(v, nx, ny)| (Vec2::new(nx as f32 + 0.5, ny as f32 + 0.5) * cell, u32::from(v)))
     }
 
     /// Whether any window cell has a route.
@@ -820,7 +818,12 @@ mod tests {
     #[test]
     fn an_enclosed_goal_has_no_route_from_outside() {
         let mut mem = memory();
-        for (a, b) in [((6.0, 4.0), (8.0, 4.0)), ((8.0, 4.0), (8.0, 6.0)), ((8.0, 6.0), (6.0, 6.0)), ((6.0, 6.0), (6.0, 4.0))] {
+        for (a, b) in [
+            ((6.0, 4.0), (8.0, 4.0)),
+            ((8.0, 4.0), (8.0, 6.0)),
+            ((8.0, 6.0), (6.0, 6.0)),
+            ((6.0, 6.0), (6.0, 4.0)),
+        ] {
             wall(&mut mem, Vec2::new(a.0, a.1), Vec2::new(b.0, b.1));
         }
         let mut r = RouteField::new();

@@ -1,13 +1,17 @@
 //! EHPF against the baselines on one world: what `ehpf-sim compare` runs, reports and prints.
 //!
 //! Where it sits: on top of the closed loop ([`crate::sim`]) and the baselines
-//! ([`crate::baseline`]). [`compare`] runs every attempt of EHPF on a scenario, then every
+//! ([`crate::baseline`]). [`compare`] runs every attempt of EHPF on a scenario — in its own
+//! planner mode, then in the other (`guided` and `paper`, reported as `ehpf_paper` or
+//! `ehpf_guided`) — then every
 //! baseline of [`baseline::ALL`] on the same world with the settings for the same robot
 //! ([`BaselineConfig::for_setup`]), timing each; [`crate::report`] measures all of them alike
 //! into the [`CompareReport`] (`--json`), and [`compare_table`] prints them. The benchmark
 //! ([`crate::bench`]) runs its baselines through the same [`run_baselines`].
 
 use std::time::Instant;
+
+use firmware::config::{Config, PlannerMode};
 
 use crate::baseline::{self, Baseline, BaselineConfig, BaselineRun};
 use crate::report::{AttemptReport, CompareReport, Outcome, path_length_m};
@@ -20,6 +24,9 @@ use crate::world::World;
 pub struct Comparison {
     /// The `--json` report.
     pub report: CompareReport,
+    /// EHPF run again with the other planner mode (`paper` for a guided scenario, `guided`
+    /// for a paper one), as the key it is reported under and its report.
+    pub other_mode: (String, crate::report::RunReport),
     /// Each baseline's run (with its note), in table order.
     pub baselines: Vec<BaselineRun>,
     /// Wall time of the EHPF run and of each baseline, seconds, in table order.
@@ -84,23 +91,48 @@ pub fn compare(scenario: &Scenario) -> Result<Comparison, String> {
     let run = sim::run_recorded(&world, &setup).map_err(|e| format!("{}: {e}", scenario.source))?;
     let mut wall_s = vec![("EHPF".to_string(), t.elapsed().as_secs_f64())];
     let run_report = run.report(&world);
+    // The same robot with the other planner: the paper's Steps alone, or guided.
+    let other = match setup.config.mode {
+        PlannerMode::Guided => PlannerMode::Paper,
+        PlannerMode::Paper => PlannerMode::Guided,
+    };
+    let other_setup = SimSetup { config: Config { mode: other, ..setup.config }, ..setup };
+    let other_key = format!("ehpf_{}", mode_name(other));
+    let t = Instant::now();
+    let other_run =
+        sim::run_recorded(&world, &other_setup).map_err(|e| format!("{}: {e}", scenario.source))?;
+    wall_s.push((other_key.clone(), t.elapsed().as_secs_f64()));
+    let other_report = other_run.report(&world);
     let timed = run_baselines(&world, &setup, |_| true);
     wall_s.extend(timed.iter().map(|t| (t.run.name.to_string(), t.wall_s)));
     let baselines: Vec<BaselineRun> = timed.into_iter().map(|t| t.run).collect();
     let optimal_length_m = optimal_length_m(&baselines);
     let speed = setup.config.max_speed_mps;
-    let by_name = baselines
+    let mut by_name: std::collections::BTreeMap<String, AttemptReport> = baselines
         .iter()
         .map(|b| (b.name.to_string(), b.report(&world, setup.config.robot_radius_m, speed)))
         .collect();
+    if let Some(last) = other_report.attempts.last() {
+        by_name.insert(other_key.clone(), last.clone());
+    }
     Ok(Comparison {
         report: CompareReport { run: run_report, optimal_length_m, baselines: by_name },
+        other_mode: (other_key, other_report),
         baselines,
         wall_s,
     })
 }
 
-/// The compare table: one row for each EHPF attempt and each baseline, then the notes.
+/// The scenario name of a planner mode.
+fn mode_name(mode: PlannerMode) -> &'static str {
+    match mode {
+        PlannerMode::Guided => "guided",
+        PlannerMode::Paper => "paper",
+    }
+}
+
+/// The compare table: one row for each EHPF attempt (in both planner modes) and each
+/// baseline, then the notes.
 pub fn compare_table(name: &str, c: &Comparison) -> String {
     use std::fmt::Write as _;
     let opt = c.report.optimal_length_m;
@@ -146,6 +178,12 @@ pub fn compare_table(name: &str, c: &Comparison) -> String {
     for (i, a) in c.report.run.attempts.iter().enumerate() {
         let w = if i + 1 == n { wall("EHPF") } else { String::new() };
         row(&format!("EHPF attempt {}", i + 1), a, w);
+    }
+    let (key, other) = &c.other_mode;
+    let m = other.attempts.len();
+    for (i, a) in other.attempts.iter().enumerate() {
+        let w = if i + 1 == m { wall(key) } else { String::new() };
+        row(&format!("{key} attempt {}", i + 1), a, w);
     }
     for b in &c.baselines {
         if let Some(a) = c.report.baselines.get(b.name) {

@@ -111,6 +111,22 @@ fn bad_cases() -> Vec<(&'static str, String, &'static str, &'static str)> {
         ),
         ("negative seed", edit("seed = 1", "seed = -1"), "run.seed", "invalid value"),
         (
+            "unknown planner mode",
+            p(
+                "name = \"x\"\n[world]\nsize = [5.0, 5.0]\n[robot]\nstart = [1.0, 1.0]\ngoal = [4.0, 3.0]\n[planner]\nmode = \"greedy\"\n",
+            ),
+            "planner.mode",
+            "must be \"guided\" or \"paper\"",
+        ),
+        (
+            "unknown planner key",
+            p(
+                "name = \"x\"\n[world]\nsize = [5.0, 5.0]\n[robot]\nstart = [1.0, 1.0]\ngoal = [4.0, 3.0]\n[planner]\nspeed = 1\n",
+            ),
+            "planner.speed",
+            "unknown",
+        ),
+        (
             "start too short",
             edit("start = [10.0, 11.0, 0.0]", "start = [10.0]"),
             "robot.start",

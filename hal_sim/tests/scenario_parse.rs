@@ -54,6 +54,18 @@ fn built_in_matches_the_paper_and_builds() {
 }
 
 #[test]
+fn the_planner_is_guided_unless_the_file_says_paper() {
+    use firmware::config::PlannerMode;
+    assert_eq!(parse(MINIMAL).unwrap().planner.mode, PlannerMode::Guided);
+    let paper = format!("{MINIMAL}[planner]\nmode = \"paper\"\n");
+    assert_eq!(parse(&paper).unwrap().planner.mode, PlannerMode::Paper);
+    let guided = format!("{MINIMAL}[planner]\nmode = \"guided\"\n");
+    assert_eq!(parse(&guided).unwrap().planner.mode, PlannerMode::Guided);
+    let setup = hal_sim::sim::SimSetup::from_scenario(&parse(&paper).unwrap()).unwrap();
+    assert_eq!(setup.config.mode, PlannerMode::Paper);
+}
+
+#[test]
 fn omitted_fields_take_their_documented_defaults() {
     let s = parse(MINIMAL).unwrap();
     assert_eq!(s.robot.radius_m, 0.2);

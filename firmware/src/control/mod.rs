@@ -70,11 +70,11 @@ use crate::geometry::{Pose, Vec2, distance};
 use crate::grid::{GridError, LocalGrid};
 use crate::improve::{self, ImproveReport, Route};
 use crate::memory::{PathMemory, PathPoint};
+use crate::occupancy::Occupancy;
 use crate::planner::{Masks, Planner};
+use crate::route::RouteField;
 use crate::sensing::Scan;
 use crate::solver::{Solver, Start};
-use crate::occupancy::Occupancy;
-use crate::route::RouteField;
 use follow::Follow;
 use guide::Guidance;
 

@@ -14,8 +14,8 @@
 //! streamline's.
 
 use super::follow::Follow;
-use super::report::{Event, PlanView, STREAMLINE_POINTS};
 use super::guide::Guidance;
+use super::report::{Event, PlanView, STREAMLINE_POINTS};
 use super::{ControlLoop, Mode, Status};
 use crate::config::Config;
 use crate::field::{self, TraceOutcome};
@@ -61,9 +61,9 @@ fn plan_input<'a>(
     extra_m: f32,
     guide: Option<&'a Guidance>,
 ) -> PlanInput<'a> {
-    let route = guide.map(|g| &g.route).filter(|r| {
-        r.goal() == aim.position && r.status() == RouteStatus::Done
-    });
+    let route = guide
+        .map(|g| &g.route)
+        .filter(|r| r.goal() == aim.position && r.status() == RouteStatus::Done);
     PlanInput {
         extra_inflation_m: extra_m,
         memory: guide.map(|g| &g.occupancy),
@@ -194,7 +194,8 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
             return Decision::Tighten;
         }
         let guide = self.guided().then_some(&self.guidance);
-        let input = PlanInput { tight: true, ..plan_input(&self.scan, &self.cfg, q_s, aim, extra, guide) };
+        let input =
+            PlanInput { tight: true, ..plan_input(&self.scan, &self.cfg, q_s, aim, extra, guide) };
         Planner::prepare(&mut self.grid, &mut self.masks, &input);
         self.planner.decide(&self.grid, &self.masks, &input)
     }

@@ -35,6 +35,7 @@
 //! | `run.rate_hz` | no | 10 | > 0 and ≤ [`MAX_RATE_HZ`] |
 //! | `run.max_time` | no | 600 s | > 0 and ≤ [`MAX_TIME_S`] |
 //! | `run.seed` | no | 1 | any unsigned 64-bit integer |
+//! | `planner.mode` | no | `"guided"` | `"guided"` (the route field over the occupancy memory) or `"paper"` (the paper's Steps 2–4) |
 //!
 //! Every number must be finite (TOML allows `nan` and `inf`; a scenario does not). A map
 //! larger than [`crate::map::MAX_MAP_CELLS`] cells is rejected by the loader.
@@ -58,12 +59,14 @@
 
 mod check;
 mod error;
+mod planner;
 mod robot;
 mod run;
 mod sonar;
 mod world;
 
 pub use error::ScenarioError;
+pub use planner::PlannerSpec;
 pub use robot::RobotSpec;
 pub use run::RunSpec;
 pub use sonar::SonarSpec;
@@ -79,6 +82,7 @@ use crate::paper;
 use crate::world::World;
 use check::Checker;
 use error::toml_error;
+use planner::RawPlanner;
 use robot::RawRobot;
 use run::RawRun;
 use sonar::RawSonar;
@@ -129,6 +133,8 @@ pub struct Scenario {
     pub sonar: SonarSpec,
     /// Run limits and seed.
     pub run: RunSpec,
+    /// How the firmware plans.
+    pub planner: PlannerSpec,
 }
 
 /// The scenario files (`*.toml`) in `dir`, sorted by name: what `ehpf-sim bench scenarios`
@@ -227,6 +233,7 @@ impl Scenario {
             },
             sonar: RawSonar::default(),
             run: RawRun::default(),
+            planner: RawPlanner::default(),
         };
         raw.check("<command line>", Path::new("."))
     }
@@ -253,6 +260,7 @@ impl Scenario {
             },
             sonar: SonarSpec::default(),
             run: RunSpec::default(),
+            planner: PlannerSpec::default(),
         }
     }
 
@@ -351,6 +359,8 @@ struct RawScenario {
     sonar: RawSonar,
     #[serde(default)]
     run: RawRun,
+    #[serde(default)]
+    planner: RawPlanner,
 }
 
 impl RawScenario {
@@ -364,9 +374,17 @@ impl RawScenario {
         let robot = self.robot.check(&c)?;
         let sonar = self.sonar.check(&c)?;
         let run = self.run.check(&c)?;
+        let planner = self.planner.check(&c)?;
         let world = self.world.check(&c, base_dir)?;
-        let scenario =
-            Scenario { name: self.name, source: file.to_owned(), world, robot, sonar, run };
+        let scenario = Scenario {
+            name: self.name,
+            source: file.to_owned(),
+            world,
+            robot,
+            sonar,
+            run,
+            planner,
+        };
         let world = scenario.world()?;
         scenario.check_endpoints(&world)?;
         drop(world);

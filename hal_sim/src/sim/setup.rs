@@ -194,6 +194,7 @@ impl SimSetup {
             sonar_beam_rad: s.beam_rad,
             sonar_range_m: s.range_m,
             rate_hz: rate as u32,
+            mode: scenario.planner.mode,
             ..robot_config(r.radius_m, r.max_speed_m_s)
         };
         let (drive, sonar) = plant_for(&config);

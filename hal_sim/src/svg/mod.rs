@@ -216,7 +216,10 @@ impl<'a> Picture<'a> {
         });
         if let Some(rgba) = rgba {
             self.rasters.push(Raster { origin, cell_m, width, height, rgba, opacity: 0.35 });
-            self.add_legend_once("memory: seen free", Swatch::Fill { colour: "#9ecae1", opacity: 0.35 });
+            self.add_legend_once(
+                "memory: seen free",
+                Swatch::Fill { colour: "#9ecae1", opacity: 0.35 },
+            );
             self.add_legend_once(
                 "memory: seen occupied",
                 Swatch::Fill { colour: "#3182bd", opacity: 0.35 },
