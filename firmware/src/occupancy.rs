@@ -304,7 +304,8 @@ impl Occupancy {
     /// The cell at `col`, `row`, if it lies in the memory.
     #[inline]
     pub fn cell(&self, col: usize, row: usize) -> Option<MemCell> {
-        (col < MEMORY_SIDE && row < MEMORY_SIDE).then(|| MemCell { col: col as u8, row: row as u8 })
+        (col < MEMORY_SIDE && row < MEMORY_SIDE)
+            .then_some(MemCell { col: col as u8, row: row as u8 })
     }
 
     /// The cell at world-lattice index (`x`, `y`), if it lies in the memory.
@@ -388,8 +389,7 @@ impl Occupancy {
     /// drawn like the sensing model from the robot centre out to the range plus the mount
     /// radius less half a cell, and its echo arc within ε. Invalid readings add nothing.
     pub fn note_reading<const N: usize>(&mut self, scan: &Scan<N>, k: usize) {
-        let (Some(s), Some(axis), Some(o)) = (scan.sample(k), scan.axis_rad(k), scan.origin(k))
-        else {
+        let (Some(s), Some(axis)) = (scan.sample(k), scan.axis_rad(k)) else {
             return;
         };
         let (free_r, echo) = match s.reading {
@@ -408,7 +408,7 @@ impl Occupancy {
                 || wrap_angle(q.heading_rad - s.pose.heading_rad).abs() >= ARC_TURN_STEP_RAD
         });
         if let Some(r) = echo.filter(|_| moved) {
-            self.note_arc(scan, k, o, r, axis, half, r <= NEAR_ECHO_M);
+            self.note_arc(scan, k, r);
             if let Some(slot) = self.arc_poses.get_mut(k) {
                 *slot = Some(s.pose);
             }
@@ -444,16 +444,10 @@ impl Occupancy {
     /// cone `axis` ± `half`, each cell once — except cells another transducer of the latest
     /// scan sees through (a cone's free claim is certain, an arc only says "somewhere on
     /// here": the sensing model's carving).
-    fn note_arc<const N: usize>(
-        &mut self,
-        scan: &Scan<N>,
-        k: usize,
-        o: Vec2,
-        r: f32,
-        axis: f32,
-        half: f32,
-        near: bool,
-    ) {
+    fn note_arc<const N: usize>(&mut self, scan: &Scan<N>, k: usize, r: f32) {
+        let (Some(o), Some(axis)) = (scan.origin(k), scan.axis_rad(k)) else { return };
+        let half = scan.half_beam_rad();
+        let near = r <= NEAR_ECHO_M;
         let arc_m = 2.0 * half * r;
         let steps = libm::ceilf(arc_m / (0.5 * self.cell_m));
         let steps = if steps.is_finite() { (steps as usize).clamp(1, MAX_ARC_SAMPLES) } else { 1 };
