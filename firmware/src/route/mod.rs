@@ -53,6 +53,9 @@
 use crate::geometry::{Vec2, distance};
 use crate::occupancy::{Belief, CONFIRMED_EVIDENCE, MEMORY_SIDE, MemCell, Occupancy, ROW_BYTES};
 
+mod seeds;
+use seeds::EdgeSeeds;
+
 /// Cost of a step to an edge neighbour, units (a unit is half a cell).
 pub const ORTH_COST: u32 = 2;
 
@@ -93,6 +96,10 @@ const NEIGHBOURS: [(i32, i32, u32); 8] = [
     (1, -1, DIAG_COST),
     (-1, -1, DIAG_COST),
 ];
+
+/// For each diagonal of [`NEIGHBOURS`] (from index 4 on), the indices of the two edge
+/// neighbours it passes between.
+const CORNER_SIDES: [(usize, usize); 4] = [(0, 2), (1, 2), (0, 3), (1, 3)];
 
 /// Which memory cells a route may cross.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -140,8 +147,8 @@ pub enum RouteStatus {
 #[derive(Clone, Debug)]
 pub struct RouteField {
     state: [[u8; ROW_BYTES]; MEMORY_SIDE],
-    /// Open cells per row and key class.
-    open_in_row: [[u8; MODULUS as usize]; MEMORY_SIDE],
+    /// Open cells per row (any key class).
+    open_in_row: [u8; MEMORY_SIDE],
     window: [[u16; ROUTE_WINDOW]; ROUTE_WINDOW],
     /// World-lattice index of window cell (0, 0).
     window_origin: (i32, i32),
@@ -156,6 +163,10 @@ pub struct RouteField {
     key: u32,
     open: u32,
     next_seed: u32,
+    /// The edge cells still to seed, in key order.
+    seeds: EdgeSeeds,
+    /// The goal's cell, if it lies in the memory.
+    goal_cell: Option<MemCell>,
     /// With the goal inside: the first edge cell the wave settled (centre, key), where a route
     /// may leave the memory and come back in elsewhere through the unknown world beyond.
     exit: Option<(Vec2, u32)>,
@@ -178,7 +189,7 @@ impl RouteField {
     pub const fn new() -> Self {
         Self {
             state: [[0; ROW_BYTES]; MEMORY_SIDE],
-            open_in_row: [[0; MODULUS as usize]; MEMORY_SIDE],
+            open_in_row: [0; MEMORY_SIDE],
             window: [[NO_ROUTE; ROUTE_WINDOW]; ROUTE_WINDOW],
             window_origin: (0, 0),
             memory_origin: (0, 0),
@@ -190,6 +201,8 @@ impl RouteField {
             key: 0,
             open: 0,
             next_seed: u32::MAX,
+            seeds: EdgeSeeds::none(),
+            goal_cell: None,
             exit: None,
             stop_at: u32::MAX,
             to_centre: false,
@@ -209,7 +222,7 @@ impl RouteField {
     /// window centred on `centre` (where the next plan will be made).
     pub fn begin(&mut self, mem: &Occupancy, goal: Vec2, centre: Vec2, passage: Passage) {
         self.state = [[UNREACHED; ROW_BYTES]; MEMORY_SIDE];
-        self.open_in_row = [[0; MODULUS as usize]; MEMORY_SIDE];
+        self.open_in_row = [0; MEMORY_SIDE];
         self.window = [[NO_ROUTE; ROUTE_WINDOW]; ROUTE_WINDOW];
         self.cell_m = mem.cell_m();
         self.memory_origin = mem.origin_index();
@@ -228,16 +241,19 @@ impl RouteField {
         self.exit = None;
         self.work = 0;
         self.status = RouteStatus::Running;
-        match mem.cell_at(goal) {
+        self.goal_cell = mem.cell_at(goal);
+        match self.goal_cell {
             Some(g) => {
                 self.goal_inside = true;
                 self.key = 0;
+                self.seeds = EdgeSeeds::none();
                 self.next_seed = u32::MAX;
                 self.open_cell(g, 0);
             }
             None => {
                 self.goal_inside = false;
-                self.next_seed = self.min_seed_above(mem, None);
+                self.seeds = EdgeSeeds::new(mem, goal, 0, self.unit_m());
+                self.next_seed = self.seeds.next_key(mem);
                 self.key = self.next_seed;
             }
         }
@@ -299,7 +315,7 @@ impl RouteField {
         let mut spent = 0u32;
         while spent < budget {
             if self.key == self.next_seed {
-                self.seed_edges(mem);
+                spent = spent.saturating_add(self.seed_edges(mem));
             }
             if self.open == 0 {
                 if self.next_seed == u32::MAX {
@@ -320,23 +336,35 @@ impl RouteField {
         self.status
     }
 
-    /// Settles every open cell whose key is the current one; returns the work done.
+    /// Settles every open cell whose key is the current one; returns the work done (one unit
+    /// per row searched and per cell settled).
     fn settle_key(&mut self, mem: &Occupancy) -> u32 {
         let class = (self.key % MODULUS) as usize;
+        // Eight states a word: a word holding the wanted one has a zero nibble after the XOR.
+        let wanted = u32::from(OPEN + class as u8) * 0x1111_1111;
         let mut work = 1;
         for row in 0..MEMORY_SIDE {
-            let waiting = self.open_in_row.get(row).and_then(|r| r.get(class)).copied();
+            let waiting = self.open_in_row.get(row).copied();
             if waiting.unwrap_or(0) == 0 {
                 continue;
             }
             work += 1;
-            for col in 0..MEMORY_SIDE {
-                let Some(c) = mem.cell(col, row) else { continue };
-                if self.state_of(c) != OPEN + class as u8 {
+            for word in 0..ROW_BYTES / 4 {
+                let bytes = self.state.get(row).and_then(|r| r.get(4 * word..4 * word + 4));
+                let Some(bytes) = bytes.and_then(|b| <[u8; 4]>::try_from(b).ok()) else {
+                    continue;
+                };
+                let x = u32::from_le_bytes(bytes) ^ wanted;
+                if x.wrapping_sub(0x1111_1111) & !x & 0x8888_8888 == 0 {
                     continue;
                 }
-                self.settle(mem, c);
-                work += 1;
+                for col in 8 * word..8 * word + 8 {
+                    let Some(c) = mem.cell(col, row) else { continue };
+                    if self.state_of(c) == OPEN + class as u8 {
+                        self.settle(mem, c);
+                        work += 1;
+                    }
+                }
             }
         }
         work
@@ -347,9 +375,7 @@ impl RouteField {
         let key = self.key;
         self.set_state(c, SETTLED + (key % MODULUS) as u8);
         self.open = self.open.saturating_sub(1);
-        if let Some(n) =
-            self.open_in_row.get_mut(c.row()).and_then(|r| r.get_mut((key % MODULUS) as usize))
-        {
+        if let Some(n) = self.open_in_row.get_mut(c.row()) {
             *n = n.saturating_sub(1);
         }
         let last = MEMORY_SIDE - 1;
@@ -357,7 +383,10 @@ impl RouteField {
         if on_edge && self.goal_inside && self.exit.is_none() {
             // Beyond the edge lies unknown world: the route may come back in anywhere.
             self.exit = Some((mem.centre(c), key));
-            self.next_seed = self.min_seed_above(mem, Some(key));
+            self.seeds = EdgeSeeds::new(mem, mem.centre(c), key, self.unit_m());
+            // Cells as near as the exit itself are the wave's already.
+            while self.seeds.take_at_most(mem, key).is_some() {}
+            self.next_seed = self.seeds.next_key(mem);
         }
         if let Some(slot) = self.window_slot(mem, c) {
             *slot = key.min(u32::from(NO_ROUTE - 1)) as u16;
@@ -377,17 +406,20 @@ impl RouteField {
             }
         }
         let (col, row) = (c.col() as i32, c.row() as i32);
-        for (dc, dr, cost) in NEIGHBOURS {
-            let Some(n) = self.at(mem, col + dc, row + dr) else { continue };
-            if !self.passable(mem, n) {
-                continue;
-            }
-            if dc != 0 && dr != 0 && self.passage != Passage::KnownFree {
+        // Each neighbour's passability once: the edge ones also decide the diagonals.
+        let mut open = [None; 8];
+        for (slot, &(dc, dr, _)) in open.iter_mut().zip(NEIGHBOURS.iter()) {
+            *slot = self.at(mem, col + dc, row + dr).filter(|&n| self.passable(mem, n));
+        }
+        let cuts_corners = self.passage == Passage::KnownFree;
+        for (i, (n, &(_, _, cost))) in open.iter().zip(NEIGHBOURS.iter()).enumerate() {
+            let Some(n) = *n else { continue };
+            if let Some(&(a, b)) = i.checked_sub(4).and_then(|d| CORNER_SIDES.get(d)) {
                 // No cutting corners: both edge neighbours on the way must be open too. (A
                 // route through cells seen free may: the robot drove there.)
-                let side_a = self.at(mem, col + dc, row).is_some_and(|a| self.passable(mem, a));
-                let side_b = self.at(mem, col, row + dr).is_some_and(|b| self.passable(mem, b));
-                if !(side_a && side_b) {
+                let sides_open = open.get(a).is_some_and(Option::is_some)
+                    && open.get(b).is_some_and(Option::is_some);
+                if !(cuts_corners || sides_open) {
                     continue;
                 }
             }
@@ -405,9 +437,7 @@ impl RouteField {
                 let class = u32::from(s - OPEN);
                 let now = self.key + (class + MODULUS - self.key % MODULUS) % MODULUS;
                 if t < now {
-                    if let Some(n) =
-                        self.open_in_row.get_mut(c.row()).and_then(|r| r.get_mut(class as usize))
-                    {
+                    if let Some(n) = self.open_in_row.get_mut(c.row()) {
                         *n = n.saturating_sub(1);
                     }
                     self.open = self.open.saturating_sub(1);
@@ -421,48 +451,24 @@ impl RouteField {
         let class = (key % MODULUS) as u8;
         self.set_state(c, OPEN + class);
         self.open = self.open.saturating_add(1);
-        if let Some(n) =
-            self.open_in_row.get_mut(c.row()).and_then(|r| r.get_mut(usize::from(class)))
-        {
+        if let Some(n) = self.open_in_row.get_mut(c.row()) {
             *n = n.saturating_add(1);
         }
     }
 
     /// Opens the passable, unreached edge cells whose seed key is the current one, and finds
-    /// the next seed key.
-    fn seed_edges(&mut self, mem: &Occupancy) {
+    /// the next seed key; returns the work done (a cell looked at each).
+    fn seed_edges(&mut self, mem: &Occupancy) -> u32 {
         let key = self.key;
-        for c in edge_cells(mem) {
-            if self.state_of(c) < SETTLED
-                && self.passable(mem, c)
-                && self.seed_key(mem, c) == Some(key)
-            {
+        let mut work = 1u32;
+        while let Some((c, _)) = self.seeds.take_at_most(mem, key) {
+            work = work.saturating_add(1);
+            if self.state_of(c) < SETTLED && self.passable(mem, c) {
                 self.offer(c, key);
             }
         }
-        self.next_seed = self.min_seed_above(mem, Some(key));
-    }
-
-    /// The smallest seed key of a passable edge cell above `after` (any with `None`).
-    fn min_seed_above(&self, mem: &Occupancy, after: Option<u32>) -> u32 {
-        edge_cells(mem)
-            .filter(|&c| self.passable(mem, c))
-            .filter_map(|c| self.seed_key(mem, c))
-            .filter(|&k| after.is_none_or(|a| k > a))
-            .min()
-            .unwrap_or(u32::MAX)
-    }
-
-    /// The key an edge cell starts the wave at: its straight-line distance to the goal beyond
-    /// the memory, or (goal inside) to where the wave first left the memory plus that key.
-    fn seed_key(&self, mem: &Occupancy, c: MemCell) -> Option<u32> {
-        let (from, base) = match (self.goal_inside, self.exit) {
-            (false, _) => (self.goal, 0),
-            (true, Some((p, k))) => (p, k),
-            (true, None) => return None,
-        };
-        let units = libm::roundf(distance(mem.centre(c), from) / self.unit_m());
-        (units.is_finite() && units < 1e9).then(|| base.saturating_add(units as u32))
+        self.next_seed = self.seeds.next_key(mem);
+        work
     }
 
     /// Whether a route may cross `c`.
@@ -473,7 +479,7 @@ impl RouteField {
                 return false;
             }
         }
-        if self.goal_inside && mem.cell_at(self.goal) == Some(c) {
+        if self.goal_cell == Some(c) {
             return true;
         }
         match self.passage {
@@ -726,16 +732,6 @@ pub fn pull_string<const N: usize>(
     }
     out.push(goal).ok()?;
     Some(length + distance(anchor, goal))
-}
-
-/// The memory's edge cells, each once.
-fn edge_cells(mem: &Occupancy) -> impl Iterator<Item = MemCell> + '_ {
-    let last = MEMORY_SIDE - 1;
-    let south = (0..MEMORY_SIDE).filter_map(move |c| mem.cell(c, 0));
-    let north = (0..MEMORY_SIDE).filter_map(move |c| mem.cell(c, last));
-    let west = (1..last).filter_map(move |r| mem.cell(0, r));
-    let east = (1..last).filter_map(move |r| mem.cell(last, r));
-    south.chain(north).chain(west).chain(east)
 }
 
 #[cfg(test)]
