@@ -16,13 +16,13 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 /// The phases of a control cycle, as the board names them.
-pub const PHASES: [&str; 4] = ["sense", "solve", "trace", "follow"];
+pub const PHASES: [&str; 6] = ["sense", "setup", "route", "solve", "trace", "follow"];
 
 /// One control cycle's instruction counts.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Cycle {
     /// Instructions per phase, in [`PHASES`] order.
-    pub phases: [u64; 4],
+    pub phases: [u64; 6],
     /// SOR sweeps of the solve phase.
     pub sweeps: u64,
 }
@@ -301,8 +301,8 @@ mod tests {
     const SAMPLE: &str = "\
 calibrate instructions=20000000 ticks=500000
 log INFO firmware::control: segment 1
-cycle index=0 sense=100 solve=9000 trace=400 follow=50 sweeps=12
-cycle index=1 sense=120 solve=7000 trace=300 follow=40 sweeps=9
+cycle index=0 sense=100 setup=700 route=300 solve=9000 trace=400 follow=50 sweeps=12
+cycle index=1 sense=120 setup=0 route=0 solve=7000 trace=300 follow=40 sweeps=9
 point index=0 x=41200000 y=41300000
 point index=1 x=3f800000 y=bf800000 h=40490fdb
 digest value=952eb134a219f963 cycles=2
@@ -315,7 +315,7 @@ result reached=1 cycles=2
         let run = parse(SAMPLE).unwrap();
         assert_eq!(run.calibration, Some((20_000_000, 500_000)));
         assert_eq!(run.cycles.len(), 2);
-        assert_eq!(run.cycles[0], Cycle { phases: [100, 9000, 400, 50], sweeps: 12 });
+        assert_eq!(run.cycles[0], Cycle { phases: [100, 700, 300, 9000, 400, 50], sweeps: 12 });
         assert_eq!(run.cycles[1].total(), 7460);
         assert_eq!(
             run.points,
@@ -336,7 +336,8 @@ result reached=1 cycles=2
 
     #[test]
     fn malformed_records_name_the_line_and_field() {
-        let e = parse("cycle index=0 sense=1 solve=x trace=0 follow=0 sweeps=0").unwrap_err();
+        let e = parse("cycle index=0 sense=1 setup=0 route=0 solve=x trace=0 follow=0 sweeps=0")
+            .unwrap_err();
         assert!(e.contains("line 1") && e.contains("solve=x"), "{e}");
         let e = parse("point index=0 x=zz y=0").unwrap_err();
         assert!(e.contains("x=zz"), "{e}");
@@ -347,7 +348,7 @@ result reached=1 cycles=2
     #[test]
     fn an_overrun_cycle_fails_the_timing_check() {
         let mut run = parse(SAMPLE).unwrap();
-        run.cycles[1].phases[1] = CYCLE_INSTRUCTIONS_HARD;
+        run.cycles[1].phases[3] = CYCLE_INSTRUCTIONS_HARD;
         let e = check_timing(&run).unwrap_err();
         assert!(e.contains("1 control cycles exceed the budget") && e.contains("cycle 1,"), "{e}");
     }

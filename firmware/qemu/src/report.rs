@@ -5,7 +5,7 @@
 //!
 //! ```text
 //! calibrate instructions=20000000 ticks=500000
-//! cycle index=0 sense=1200 solve=900000 trace=40000 follow=800 sweeps=120
+//! cycle index=0 sense=1200 setup=300000 route=200000 solve=900000 trace=40000 follow=800 sweeps=120
 //! point index=0 x=41200000 y=41300000 h=00000000   (f32 bits, hex: bit-exact)
 //! digest value=952eb134a219f963 cycles=1205
 //! stack used_bytes=5120 size_bytes=4190208 run_bytes=4096
@@ -19,8 +19,10 @@ pub use firmware::control::{Phase, Profiler};
 
 /// The phases a `cycle` record counts, in cycle order, with their field names.
 /// ([`Phase::Idle`], the rest of a step, is not counted: on the board it is the simulator's.)
-pub const PHASES: [(Phase, &str); 4] = [
+pub const PHASES: [(Phase, &str); 6] = [
     (Phase::Sense, "sense"),
+    (Phase::Setup, "setup"),
+    (Phase::Route, "route"),
     (Phase::Solve, "solve"),
     (Phase::Trace, "trace"),
     (Phase::Follow, "follow"),
@@ -101,12 +103,14 @@ pub fn calibration(c: &Calibration) {
     hprintln!("calibrate instructions={} ticks={}", c.instructions, c.ticks);
 }
 
-/// `cycle index=K sense=.. solve=.. trace=.. follow=.. sweeps=..`.
+/// `cycle index=K sense=.. setup=.. route=.. solve=.. trace=.. follow=.. sweeps=..`.
 pub fn cycle(index: u32, c: &CycleCounts) {
     hprintln!(
-        "cycle index={} sense={} solve={} trace={} follow={} sweeps={}",
+        "cycle index={} sense={} setup={} route={} solve={} trace={} follow={} sweeps={}",
         index,
         c.get(Phase::Sense),
+        c.get(Phase::Setup),
+        c.get(Phase::Route),
         c.get(Phase::Solve),
         c.get(Phase::Trace),
         c.get(Phase::Follow),

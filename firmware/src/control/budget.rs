@@ -3,9 +3,10 @@
 //!
 //! Where it sits in DESIGN.md's flow: inside `firmware::control`, between sensing and
 //! driving. Each cycle may spend `max_sweeps_per_cycle` SOR sweeps of Eq. 3 in all
-//! ([`Budget`]); a plan set-up (rasterising the scan, the flood fills, choosing q_p; paper
-//! Steps 1–4) costs [`SETUP_COST_SWEEPS`] and a trace [`TRACE_COST_SWEEPS`]. A plan spans as
-//! many cycles as it needs, `Start::Cold` first and `Start::Warm` after, and a cycle never
+//! ([`Budget`]); a plan set-up (rasterising the scan, the flood fills; paper Step 1) costs
+//! [`SETUP_COST_SWEEPS`], deciding (Steps 2–4) [`DECIDE_COST_SWEEPS`], the route field's
+//! wave one sweep per [`ROUTE_WORK_PER_SWEEP`] units of its work and a trace
+//! [`TRACE_COST_SWEEPS`]. A plan spans as many cycles as it needs, `Start::Cold` first and `Start::Warm` after, and a cycle never
 //! does more than its budget. This is the one place the budget is spent.
 //!
 //! Time is an argument: the loop keeps its own deadline (previous deadline + period); a call
@@ -24,15 +25,21 @@ use crate::geometry::{Pose, within};
 use crate::route::RouteStatus;
 use crate::solver::Start;
 
-/// Work of setting up one plan (rasterising the scan, the flood fill, choosing q_p), counted
-/// against the cycle's budget in SOR sweep equivalents: measured on the emulated Cortex-M4F
-/// at up to ~6 M instructions, against ~0.23 M for one sweep of the 64 × 64 multigrid. A
-/// set-up costing the whole budget or more gets a cycle of its own.
-pub const SETUP_COST_SWEEPS: u32 = 24;
+/// Work of drawing one plan's grid (rasterising the scan and the memory, the flood fills;
+/// paper Step 1), counted against the cycle's budget in SOR sweep equivalents: measured on
+/// the emulated Cortex-M4F at up to ~5.9 M instructions, against ~0.17 M for one sweep of
+/// the 64 × 64 multigrid. A set-up costing the whole budget or more gets a cycle of its own.
+pub const SETUP_COST_SWEEPS: u32 = 32;
+
+/// Work of deciding on a drawn grid (Steps 2–4: the candidates, q_p, the wall case), in
+/// SOR sweep equivalents; with [`SETUP_COST_SWEEPS`] it makes one default cycle (measured:
+/// set-up and decision together up to ~7.1 M instructions on the emulated Cortex-M4F).
+pub const DECIDE_COST_SWEEPS: u32 = 8;
 
 /// Route-field work (cells settled or rows searched, [`crate::route::RouteField::step`])
-/// counted as one SOR sweep of the cycle's budget.
-pub const ROUTE_WORK_PER_SWEEP: u32 = 400;
+/// counted as one SOR sweep of the cycle's budget: measured on the emulated Cortex-M4F at
+/// ~930 instructions per unit, against ~0.17 M for one sweep.
+pub const ROUTE_WORK_PER_SWEEP: u32 = 180;
 
 /// Work of tracing one streamline, in SOR sweep equivalents.
 pub const TRACE_COST_SWEEPS: u32 = 2;
@@ -178,13 +185,13 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
             if !budget.take(SETUP_COST_SWEEPS.min(self.cfg.max_sweeps_per_cycle)) {
                 return Flow::Stop;
             }
-            prof.enter(Phase::Solve);
-            report.phase = Phase::Solve;
+            prof.enter(Phase::Setup);
+            report.phase = Phase::Setup;
             self.prepared = Some(self.prepare_plan(pose));
         }
         if let Some(need) = self.wave_needed(pose) {
-            prof.enter(Phase::Solve);
-            report.phase = Phase::Solve;
+            prof.enter(Phase::Route);
+            report.phase = Phase::Route;
             self.begin_wave(need, pose);
             let g = &mut self.guidance;
             let work = budget.left().saturating_mul(ROUTE_WORK_PER_SWEEP);
@@ -197,9 +204,15 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
             self.wave_done(pose);
             return Flow::Next;
         }
+        if self.prepared.is_none() {
+            return Flow::Next;
+        }
+        if !budget.take(DECIDE_COST_SWEEPS.min(self.cfg.max_sweeps_per_cycle)) {
+            return Flow::Stop;
+        }
         let Some(prepared) = self.prepared.take() else { return Flow::Next };
-        prof.enter(Phase::Solve);
-        report.phase = Phase::Solve;
+        prof.enter(Phase::Setup);
+        report.phase = Phase::Setup;
         let event = self.decide_plan(prepared, pose);
         report.note(event);
         Flow::Next

@@ -57,7 +57,9 @@ mod guide;
 mod plan;
 mod report;
 
-pub use budget::{MAX_TRANSITIONS, SETUP_COST_SWEEPS, TRACE_COST_SWEEPS};
+pub use budget::{
+    DECIDE_COST_SWEEPS, MAX_TRANSITIONS, ROUTE_WORK_PER_SWEEP, SETUP_COST_SWEEPS, TRACE_COST_SWEEPS,
+};
 pub use devices::{Drive, Hardware, MotorDrive, PoseSource, Ranger};
 pub use report::{
     Event, LoopStats, Phase, PlanView, Profiler, STREAMLINE_POINTS, Status, StepReport,

@@ -18,7 +18,12 @@ pub const STREAMLINE_POINTS: usize = 160;
 pub enum Phase {
     /// Sonar collect/fire, path recording, too-close check.
     Sense,
-    /// Plan set-up and SOR sweeps of Eq. 3.
+    /// A plan's set-up and decision (paper Steps 1–4 but the solve): rasterising the scan and
+    /// the memory, the reachability fills, choosing q_p.
+    Setup,
+    /// The route field's wave over the occupancy memory (guided mode).
+    Route,
+    /// SOR sweeps of Eq. 3.
     Solve,
     /// Streamline tracing.
     Trace,
@@ -250,7 +255,15 @@ mod tests {
             lp.step_profiled(i * cfg.period_us(), &mut hw, &mut log).unwrap();
             world.borrow_mut().advance(cfg.period_s());
         }
-        for p in [Phase::Sense, Phase::Solve, Phase::Trace, Phase::Follow, Phase::Idle] {
+        for p in [
+            Phase::Sense,
+            Phase::Setup,
+            Phase::Route,
+            Phase::Solve,
+            Phase::Trace,
+            Phase::Follow,
+            Phase::Idle,
+        ] {
             assert!(log.0.contains(&p), "{p:?} never entered");
         }
         assert_eq!(log.0.first(), Some(&Phase::Sense));

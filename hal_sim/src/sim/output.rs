@@ -193,7 +193,7 @@ impl Profiler for StepTimer {
                     self.steps_ns.push(ns);
                 }
             }
-            Phase::Solve | Phase::Trace | Phase::Follow => {}
+            Phase::Setup | Phase::Route | Phase::Solve | Phase::Trace | Phase::Follow => {}
         }
     }
 }
