@@ -46,7 +46,7 @@ pub trait Drive {
     fn stop(&mut self) -> Result<(), Error>;
 }
 
-/// Where the robot is: odometry or localisation (the simulator gives the true pose).
+/// Where the robot is: odometry ([`Odometry`](super::Odometry)) or localisation.
 pub trait PoseSource {
     /// The robot's pose now.
     fn pose(&mut self) -> Pose;

@@ -3,8 +3,8 @@
 //! Where it sits in DESIGN.md's flow: the last box before the motors, and the one that runs
 //! all the others. The loop talks to the robot only through three small traits —
 //! [`Ranger`] (the sonar ring), [`Drive`] (the wheels) and [`PoseSource`] (odometry or
-//! localisation; the simulator gives the true pose) — gathered in a [`Hardware`]
-//! (`devices.rs`).
+//! localisation: [`Odometry`] over the wheel encoders, `odometry.rs`) — gathered in a
+//! [`Hardware`] (`devices.rs`).
 //!
 //! # One cycle
 //!
@@ -54,11 +54,13 @@ mod devices;
 mod follow;
 mod guard;
 mod guide;
+mod odometry;
 mod plan;
 mod report;
 
 pub use budget::{MAX_TRANSITIONS, SETUP_COST_SWEEPS, TRACE_COST_SWEEPS};
 pub use devices::{Drive, Hardware, MotorDrive, PoseSource, Ranger};
+pub use odometry::{Odometry, OdometryConfig, OdometryError};
 pub use report::{
     Event, LoopStats, Phase, PlanView, Profiler, STREAMLINE_POINTS, Status, StepReport,
 };
@@ -70,11 +72,11 @@ use crate::geometry::{Pose, Vec2, distance};
 use crate::grid::{GridError, LocalGrid};
 use crate::improve::{self, ImproveReport, Route};
 use crate::memory::{PathMemory, PathPoint};
+use crate::occupancy::Occupancy;
 use crate::planner::{Masks, Planner};
+use crate::route::RouteField;
 use crate::sensing::Scan;
 use crate::solver::{Solver, Start};
-use crate::occupancy::Occupancy;
-use crate::route::RouteField;
 use follow::Follow;
 use guide::Guidance;
 

@@ -6,6 +6,8 @@
 //! wheel fractions from `control` into PWM duty and H-bridge direction pins. Both own their
 //! bus or pins (`new` → `release`), put the device in a documented safe state in `new`, never
 //! block, never panic, and turn hardware faults into values (an `Invalid` reading, an error
-//! naming the failed part).
+//! naming the failed part). [`encoder::Encoder`] is the wheel counter a quadrature timer
+//! gives, read by the odometry ([`crate::control::Odometry`]).
+pub mod encoder;
 pub mod motor;
 pub mod sonar;
