@@ -1,15 +1,27 @@
-//! The simulated world: outer bounds, rectangles, polygons and occupancy maps; ray casts, clearance and collision queries.
+//! The simulated world: outer bounds, rectangles, polygons, occupancy maps and movers; ray casts, clearance and collision queries.
 //!
 //! Where it sits: the firmware never sees this. [`crate::devices::SimCore`] ray casts it to
-//! answer the sonar's bus transactions ([`World::ray_cast`]) and checks the robot's disk
-//! against it after every kinematic sub-step ([`World::disk_collides`]); metrics use
-//! [`World::clearance`]. Obstacles are: everything outside the outer box `min()..max()`
-//! (a wall), filled rectangles, filled simple polygons and the occupied cells of an optional
-//! [`OccupancyMap`] (outside the map counts as obstacle too).
+//! answer the sonar's bus transactions ([`World::ray_hit_at`]) and checks the robot's disk
+//! against it after every kinematic sub-step ([`World::disk_collides_at`]); metrics use
+//! [`World::clearance_at`]. Obstacles are: everything outside the outer box `min()..max()`
+//! (a wall), filled rectangles, filled simple polygons, the occupied cells of an optional
+//! [`OccupancyMap`] (outside the map counts as obstacle too) and [`Mover`]s.
 //!
-//! Capacities are fixed ([`MAX_RECTS`], [`MAX_POLYGONS`], [`MAX_POLYGON_POINTS`]); adding
-//! past them is an error, never a truncation. Shapes are checked once when added; after
-//! that no query panics, and every loop is bounded by those capacities or the map size.
+//! # A world that changes
+//!
+//! Every query takes a [`When`]: the attempt (from 1) and the simulated seconds since that
+//! attempt began. A rectangle or polygon may be present only then ([`Presence`]: from and
+//! until an attempt, from and until a second of the attempt — a door that closes before
+//! attempt 2, a box dropped mid-run); a [`Mover`] is a disk walking its points back and forth
+//! at its speed, starting again from its first point at every attempt. The queries without
+//! `_at` (`ray_cast`, `clearance`, `disk_collides`, `is_occupied`) ask about the world as it
+//! stands at [`When::START`] (attempt 1, second 0): what the whole-map baselines and the
+//! scenario's start/goal checks see.
+//!
+//! Capacities are fixed ([`MAX_RECTS`], [`MAX_POLYGONS`], [`MAX_POLYGON_POINTS`],
+//! [`MAX_MOVERS`], [`MAX_MOVER_POINTS`]); adding past them is an error, never a truncation.
+//! Shapes are checked once when added; after that no query panics, and every loop is bounded
+//! by those capacities or the map size.
 #![deny(clippy::indexing_slicing, clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 use core::fmt;
@@ -24,6 +36,142 @@ pub const MAX_RECTS: usize = 64;
 pub const MAX_POLYGONS: usize = 32;
 /// Most vertices one polygon has.
 pub const MAX_POLYGON_POINTS: usize = 32;
+/// Most movers a world holds.
+pub const MAX_MOVERS: usize = 8;
+/// Most points one mover's track has.
+pub const MAX_MOVER_POINTS: usize = 16;
+
+/// A moment of a run as the world sees it: which attempt, and how far into it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct When {
+    /// The attempt, from 1.
+    pub attempt: u32,
+    /// Simulated seconds since the attempt began.
+    pub time_s: f32,
+}
+
+impl When {
+    /// The start of the run: attempt 1, second 0.
+    pub const START: Self = Self { attempt: 1, time_s: 0.0 };
+}
+
+/// When a rectangle or polygon is in the world: attempts `from_attempt..=until_attempt`, and
+/// within each of them the seconds `from_s..until_s` of the attempt (from included, until
+/// not). [`Presence::ALWAYS`] is every attempt, every second.
+///
+/// ```
+/// use hal_sim::world::{Presence, When};
+/// // A door that closes before attempt 2 (present from attempt 2 on):
+/// let door = Presence { from_attempt: 2, ..Presence::ALWAYS };
+/// assert!(!door.at(When { attempt: 1, time_s: 5.0 }));
+/// assert!(door.at(When { attempt: 2, time_s: 0.0 }));
+/// // A box dropped 30 s into every attempt:
+/// let dropped = Presence { from_s: 30.0, ..Presence::ALWAYS };
+/// assert!(!dropped.at(When { attempt: 1, time_s: 29.9 }) && dropped.at(When { attempt: 3, time_s: 30.0 }));
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Presence {
+    /// First attempt it is in (attempts count from 1).
+    pub from_attempt: u32,
+    /// Last attempt it is in (included).
+    pub until_attempt: u32,
+    /// Second of the attempt it appears at (included).
+    pub from_s: f32,
+    /// Second of the attempt it is gone at (excluded).
+    pub until_s: f32,
+}
+
+impl Presence {
+    /// Always there.
+    pub const ALWAYS: Self =
+        Self { from_attempt: 1, until_attempt: u32::MAX, from_s: 0.0, until_s: f32::INFINITY };
+
+    /// Whether the shape is there at `when`.
+    pub fn at(&self, when: When) -> bool {
+        (self.from_attempt..=self.until_attempt).contains(&when.attempt)
+            && when.time_s >= self.from_s
+            && when.time_s < self.until_s
+    }
+
+    /// Whether it is there at every moment (not a timed shape).
+    pub fn is_always(&self) -> bool {
+        self.from_attempt <= 1
+            && self.until_attempt == u32::MAX
+            && self.from_s <= 0.0
+            && self.until_s == f32::INFINITY
+    }
+
+    /// Whether its fields make sense: attempts from 1 with from ≤ until, seconds not NaN,
+    /// from ≥ 0 and from < until.
+    fn is_valid(&self) -> bool {
+        self.from_attempt >= 1
+            && self.from_attempt <= self.until_attempt
+            && self.from_s.is_finite()
+            && self.from_s >= 0.0
+            && !self.until_s.is_nan()
+            && self.from_s < self.until_s
+    }
+}
+
+/// A disk walking its track back and forth: from the first point to the last at
+/// `speed_mps`, back to the first, and so on, starting from the first point at second 0 of
+/// every attempt. It walks regardless of the robot (a person not looking): a mover walking
+/// into a standing robot passes through it, the robot driving into a mover is a collision.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Mover {
+    radius_m: f32,
+    speed_mps: f32,
+    points: heapless::Vec<Vec2, MAX_MOVER_POINTS>,
+    length_m: f32,
+}
+
+impl Mover {
+    /// The disk's radius, metres.
+    pub fn radius_m(&self) -> f32 {
+        self.radius_m
+    }
+
+    /// Walking speed, m/s.
+    pub fn speed_mps(&self) -> f32 {
+        self.speed_mps
+    }
+
+    /// The track's points, in walking order.
+    pub fn points(&self) -> &[Vec2] {
+        &self.points
+    }
+
+    /// Where the disk's centre is `time_s` seconds into an attempt.
+    pub fn position_at(&self, time_s: f32) -> Vec2 {
+        let first = self.points.first().copied().unwrap_or_else(Vec2::zeros);
+        let len = f64::from(self.length_m);
+        let walked = f64::from(self.speed_mps) * f64::from(time_s.max(0.0));
+        if !(len > 0.0 && walked.is_finite()) {
+            return first;
+        }
+        // Back and forth: arc length along the track, folded into [0, len].
+        let folded = libm::fmod(walked, 2.0 * len);
+        let mut s = (if folded > len { 2.0 * len - folded } else { folded }) as f32;
+        for (a, b) in self.points.iter().copied().zip(self.points.iter().copied().skip(1)) {
+            let seg = libm::sqrtf((b - a).dot(&(b - a)));
+            if s <= seg && seg > 0.0 {
+                return a + (b - a) * (s / seg);
+            }
+            s -= seg;
+        }
+        self.points.last().copied().unwrap_or(first)
+    }
+}
+
+/// Where a ray met a surface: how far, and how squarely.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Hit {
+    /// Distance along the ray, metres.
+    pub distance_m: f32,
+    /// Cosine of the incidence: the angle between the ray and the surface's normal (1 = head
+    /// on, 0 = grazing).
+    pub cos_incidence: f32,
+}
 
 /// A filled rectangle: from its start `corner`, `length_m` along `heading_rad` and
 /// `width_m` to the left of that direction.
@@ -110,6 +258,15 @@ pub enum WorldError {
     NotSimple,
     /// Already [`MAX_POLYGONS`] polygons.
     TooManyPolygons,
+    /// A [`Presence`] with attempts not from 1 with from ≤ until, or seconds not with
+    /// 0 ≤ from < until.
+    BadPresence,
+    /// A mover's radius is not finite and above zero, or its speed not finite and ≥ 0.
+    BadMover,
+    /// A mover has no points, or more than [`MAX_MOVER_POINTS`], or one not finite.
+    BadTrack,
+    /// Already [`MAX_MOVERS`] movers.
+    TooManyMovers,
 }
 
 impl fmt::Display for WorldError {
@@ -130,6 +287,17 @@ impl fmt::Display for WorldError {
                 )
             }
             Self::TooManyPolygons => write!(f, "more than {MAX_POLYGONS} polygons"),
+            Self::BadPresence => write!(
+                f,
+                "timing needs attempts from 1 with from <= until and seconds with 0 <= from < until"
+            ),
+            Self::BadMover => {
+                write!(f, "mover needs a finite radius above zero and a finite speed of at least 0")
+            }
+            Self::BadTrack => {
+                write!(f, "mover needs 1..={MAX_MOVER_POINTS} finite points")
+            }
+            Self::TooManyMovers => write!(f, "more than {MAX_MOVERS} movers"),
         }
     }
 }
@@ -142,7 +310,10 @@ pub struct World<'m> {
     min: Vec2,
     max: Vec2,
     rects: heapless::Vec<Rect, MAX_RECTS>,
+    rect_presence: heapless::Vec<Presence, MAX_RECTS>,
     polygons: heapless::Vec<Polygon, MAX_POLYGONS>,
+    polygon_presence: heapless::Vec<Presence, MAX_POLYGONS>,
+    movers: heapless::Vec<Mover, MAX_MOVERS>,
     map: Option<OccupancyMap<'m>>,
 }
 
@@ -157,6 +328,39 @@ fn cross(a: Vec2, b: Vec2) -> f32 {
 /// The closed chain of edges of a polygon, last point back to the first.
 fn edges(points: &[Vec2]) -> impl Iterator<Item = (Vec2, Vec2)> + '_ {
     points.iter().copied().zip(points.iter().copied().cycle().skip(1))
+}
+
+/// Cosine of the incidence of unit ray direction `d` on segment a–b (|sin| of the angle
+/// between them).
+fn cos_on_segment(d: Vec2, a: Vec2, b: Vec2) -> f32 {
+    let e = b - a;
+    let len = libm::sqrtf(e.dot(&e));
+    if len > 0.0 { (cross(d, e) / len).abs().min(1.0) } else { 1.0 }
+}
+
+/// Distance along the ray `o + t·d` (|d| = 1, t ≥ 0) to the circle of radius `r` about `c`
+/// (`o` outside it), and the cosine of the incidence there.
+fn ray_disk(o: Vec2, d: Vec2, c: Vec2, r: f32) -> Option<Hit> {
+    let oc = o - c;
+    let b = d.dot(&oc);
+    let q = oc.dot(&oc) - r * r;
+    let disc = b * b - q;
+    if !(disc >= 0.0) {
+        return None;
+    }
+    let t = -b - libm::sqrtf(disc);
+    if !(t >= 0.0) {
+        return None;
+    }
+    let n = (o + d * t - c) / r.max(f32::MIN_POSITIVE);
+    Some(Hit { distance_m: t, cos_incidence: d.dot(&n).abs().min(1.0) })
+}
+
+/// Keeps the hit at `t` in `best` if it is nearer (its incidence computed only then).
+fn nearer(best: &mut Hit, t: f32, cos_incidence: impl FnOnce() -> f32) {
+    if t < best.distance_m {
+        *best = Hit { distance_m: t, cos_incidence: cos_incidence() };
+    }
 }
 
 /// Distance along the ray `o + t·d` (|d| = 1, t ≥ 0) to segment a–b, if it hits.
@@ -255,7 +459,10 @@ impl<'m> World<'m> {
             min: Vec2::zeros(),
             max: size,
             rects: heapless::Vec::new(),
+            rect_presence: heapless::Vec::new(),
             polygons: heapless::Vec::new(),
+            polygon_presence: heapless::Vec::new(),
+            movers: heapless::Vec::new(),
             map: None,
         })
     }
@@ -266,7 +473,10 @@ impl<'m> World<'m> {
             min: map.origin(),
             max: map.far_corner(),
             rects: heapless::Vec::new(),
+            rect_presence: heapless::Vec::new(),
             polygons: heapless::Vec::new(),
+            polygon_presence: heapless::Vec::new(),
+            movers: heapless::Vec::new(),
             map: Some(map),
         }
     }
@@ -277,6 +487,17 @@ impl<'m> World<'m> {
     /// [`WorldError::BadRect`] for non-finite values or a side not above zero,
     /// [`WorldError::TooManyRects`] when full.
     pub fn add_rect(&mut self, r: Rect) -> Result<(), WorldError> {
+        self.add_rect_timed(r, Presence::ALWAYS)
+    }
+
+    /// Adds a filled rectangle that is there only as `presence` says.
+    ///
+    /// # Errors
+    /// As [`World::add_rect`], and [`WorldError::BadPresence`].
+    pub fn add_rect_timed(&mut self, r: Rect, presence: Presence) -> Result<(), WorldError> {
+        if !presence.is_valid() {
+            return Err(WorldError::BadPresence);
+        }
         let ok = finite(r.corner)
             && r.heading_rad.is_finite()
             && r.length_m.is_finite()
@@ -287,7 +508,9 @@ impl<'m> World<'m> {
         if !ok {
             return Err(WorldError::BadRect);
         }
-        self.rects.push(r).map_err(|_| WorldError::TooManyRects)
+        self.rects.push(r).map_err(|_| WorldError::TooManyRects)?;
+        // Same capacity as `rects`, so it has room.
+        self.rect_presence.push(presence).map_err(|_| WorldError::TooManyRects)
     }
 
     /// Adds a filled simple polygon with at least 3 finite points, in either winding.
@@ -296,6 +519,21 @@ impl<'m> World<'m> {
     /// The [`WorldError`] naming what is wrong with the points, or
     /// [`WorldError::TooManyPolygons`] when full.
     pub fn add_polygon(&mut self, points: &[Vec2]) -> Result<(), WorldError> {
+        self.add_polygon_timed(points, Presence::ALWAYS)
+    }
+
+    /// Adds a filled simple polygon that is there only as `presence` says.
+    ///
+    /// # Errors
+    /// As [`World::add_polygon`], and [`WorldError::BadPresence`].
+    pub fn add_polygon_timed(
+        &mut self,
+        points: &[Vec2],
+        presence: Presence,
+    ) -> Result<(), WorldError> {
+        if !presence.is_valid() {
+            return Err(WorldError::BadPresence);
+        }
         if points.len() < 3 {
             return Err(WorldError::TooFewPoints);
         }
@@ -306,7 +544,54 @@ impl<'m> World<'m> {
         if !is_simple(points) {
             return Err(WorldError::NotSimple);
         }
-        self.polygons.push(Polygon { points: stored }).map_err(|_| WorldError::TooManyPolygons)
+        self.polygons.push(Polygon { points: stored }).map_err(|_| WorldError::TooManyPolygons)?;
+        self.polygon_presence.push(presence).map_err(|_| WorldError::TooManyPolygons)
+    }
+
+    /// Adds a mover: a disk of `radius_m` walking `points` back and forth at `speed_mps`
+    /// (one point, or speed 0: it stands there).
+    ///
+    /// # Errors
+    /// [`WorldError::BadMover`] for a radius not above zero or a negative speed (or either not
+    /// finite), [`WorldError::BadTrack`] for no points, too many or one not finite,
+    /// [`WorldError::TooManyMovers`] when full.
+    ///
+    /// ```
+    /// use firmware::geometry::Vec2;
+    /// use hal_sim::world::{When, World, WorldError};
+    /// let mut w = World::new(Vec2::new(12.0, 12.0)).unwrap();
+    /// w.add_mover(0.25, 1.0, &[Vec2::new(2.0, 1.0), Vec2::new(2.0, 5.0)]).unwrap();
+    /// // Two seconds in, the person is 2 m along; after 6 s they are walking back.
+    /// assert!(w.is_occupied_at(Vec2::new(2.0, 3.0), When { attempt: 1, time_s: 2.0 }));
+    /// assert!(w.is_occupied_at(Vec2::new(2.0, 3.0), When { attempt: 2, time_s: 6.0 }));
+    /// assert!(!w.is_occupied_at(Vec2::new(2.0, 3.0), When { attempt: 1, time_s: 4.0 }));
+    /// assert_eq!(w.add_mover(0.0, 1.0, &[Vec2::new(1.0, 1.0)]), Err(WorldError::BadMover));
+    /// ```
+    pub fn add_mover(
+        &mut self,
+        radius_m: f32,
+        speed_mps: f32,
+        points: &[Vec2],
+    ) -> Result<(), WorldError> {
+        let ok =
+            radius_m.is_finite() && radius_m > 0.0 && speed_mps.is_finite() && speed_mps >= 0.0;
+        if !ok {
+            return Err(WorldError::BadMover);
+        }
+        if points.is_empty() || points.iter().any(|&p| !finite(p)) {
+            return Err(WorldError::BadTrack);
+        }
+        let stored = heapless::Vec::from_slice(points).map_err(|_| WorldError::BadTrack)?;
+        let length_m = stored
+            .iter()
+            .zip(stored.iter().skip(1))
+            .map(|(&a, &b)| libm::sqrtf((b - a).dot(&(b - a))))
+            .sum::<f32>();
+        if !length_m.is_finite() {
+            return Err(WorldError::BadTrack);
+        }
+        let mover = Mover { radius_m, speed_mps, points: stored, length_m };
+        self.movers.push(mover).map_err(|_| WorldError::TooManyMovers)
     }
 
     /// Lower-left corner of the outer wall box.
@@ -329,6 +614,46 @@ impl<'m> World<'m> {
         &self.polygons
     }
 
+    /// When each rectangle is there, in the order of [`World::rects`].
+    pub fn rect_presence(&self) -> &[Presence] {
+        &self.rect_presence
+    }
+
+    /// When each polygon is there, in the order of [`World::polygons`].
+    pub fn polygon_presence(&self) -> &[Presence] {
+        &self.polygon_presence
+    }
+
+    /// The movers, in the order added.
+    pub fn movers(&self) -> &[Mover] {
+        &self.movers
+    }
+
+    /// Whether anything in the world changes over time (a timed shape or a mover).
+    pub fn changes(&self) -> bool {
+        !self.movers.is_empty()
+            || self.rect_presence.iter().chain(&self.polygon_presence).any(|p| !p.is_always())
+    }
+
+    /// The rectangles there at `when`.
+    fn rects_at(&self, when: When) -> impl Iterator<Item = &Rect> + '_ {
+        self.rects.iter().zip(&self.rect_presence).filter(move |(_, p)| p.at(when)).map(|(r, _)| r)
+    }
+
+    /// The polygons there at `when`.
+    fn polygons_at(&self, when: When) -> impl Iterator<Item = &Polygon> + '_ {
+        self.polygons
+            .iter()
+            .zip(&self.polygon_presence)
+            .filter(move |(_, p)| p.at(when))
+            .map(|(g, _)| g)
+    }
+
+    /// Each mover's centre and radius at `when`.
+    fn movers_at(&self, when: When) -> impl Iterator<Item = (Vec2, f32)> + '_ {
+        self.movers.iter().map(move |m| (m.position_at(when.time_s), m.radius_m))
+    }
+
     /// The occupancy map, if the world was made from one.
     pub fn map(&self) -> Option<&OccupancyMap<'m>> {
         self.map.as_ref()
@@ -338,50 +663,88 @@ impl<'m> World<'m> {
         p.x >= self.min.x && p.x <= self.max.x && p.y >= self.min.y && p.y <= self.max.y
     }
 
-    /// Whether `p` is inside an obstacle (outside the box, in a shape or an occupied cell).
+    /// Whether `p` is inside an obstacle at [`When::START`].
     pub fn is_occupied(&self, p: Vec2) -> bool {
-        !finite(p)
-            || !self.inside_box(p)
-            || self.rects.iter().any(|r| r.contains(p))
-            || self.polygons.iter().any(|g| g.contains(p))
-            || self.map.as_ref().is_some_and(|m| m.is_occupied_at(p))
+        self.is_occupied_at(p, When::START)
     }
 
-    /// Distance from `origin` along `angle_rad` to the first obstacle surface, or `None` if
-    /// there is none within `max_range_m`. A ray starting inside an obstacle hits at 0.
+    /// Whether `p` is inside an obstacle at `when` (outside the box, in a shape there then, in
+    /// an occupied cell or in a mover).
+    pub fn is_occupied_at(&self, p: Vec2, when: When) -> bool {
+        !finite(p)
+            || !self.inside_box(p)
+            || self.rects_at(when).any(|r| r.contains(p))
+            || self.polygons_at(when).any(|g| g.contains(p))
+            || self.map.as_ref().is_some_and(|m| m.is_occupied_at(p))
+            || self.movers_at(when).any(|(c, r)| (p - c).dot(&(p - c)) <= r * r)
+    }
+
+    /// Distance from `origin` along `angle_rad` to the first obstacle surface at
+    /// [`When::START`], or `None` if there is none within `max_range_m`. A ray starting inside
+    /// an obstacle hits at 0.
     pub fn ray_cast(&self, origin: Vec2, angle_rad: f32, max_range_m: f32) -> Option<f32> {
+        self.ray_hit_at(origin, angle_rad, max_range_m, When::START).map(|h| h.distance_m)
+    }
+
+    /// [`World::ray_hit_at`]'s distance.
+    pub fn ray_cast_at(
+        &self,
+        origin: Vec2,
+        angle_rad: f32,
+        max_range_m: f32,
+        when: When,
+    ) -> Option<f32> {
+        self.ray_hit_at(origin, angle_rad, max_range_m, when).map(|h| h.distance_m)
+    }
+
+    /// The first obstacle surface from `origin` along `angle_rad` at `when` — its distance and
+    /// the incidence of the ray on it — or `None` if there is none within `max_range_m`. A ray
+    /// starting inside an obstacle hits at 0, head on.
+    pub fn ray_hit_at(
+        &self,
+        origin: Vec2,
+        angle_rad: f32,
+        max_range_m: f32,
+        when: When,
+    ) -> Option<Hit> {
         if !(finite(origin) && angle_rad.is_finite()) || max_range_m.is_nan() {
             return None;
         }
-        if self.is_occupied(origin) {
-            return (max_range_m >= 0.0).then_some(0.0);
+        if self.is_occupied_at(origin, when) {
+            return (max_range_m >= 0.0).then_some(Hit { distance_m: 0.0, cos_incidence: 1.0 });
         }
         let d = unit(angle_rad);
         let mut best = self.box_exit(origin, d);
-        for r in &self.rects {
+        for r in self.rects_at(when) {
             for (a, b) in edges(&r.corners()) {
                 if let Some(t) = ray_segment(origin, d, a, b) {
-                    best = best.min(t);
+                    nearer(&mut best, t, || cos_on_segment(d, a, b));
                 }
             }
         }
-        for g in &self.polygons {
+        for g in self.polygons_at(when) {
             for (a, b) in edges(g.points()) {
                 if let Some(t) = ray_segment(origin, d, a, b) {
-                    best = best.min(t);
+                    nearer(&mut best, t, || cos_on_segment(d, a, b));
                 }
+            }
+        }
+        for (c, r) in self.movers_at(when) {
+            if let Some(h) = ray_disk(origin, d, c, r) {
+                nearer(&mut best, h.distance_m, || h.cos_incidence);
             }
         }
         if let Some(m) = &self.map {
-            if let Some(t) = map_ray(m, origin, d, best.min(max_range_m)) {
-                best = best.min(t);
+            if let Some((t, x_face)) = map_ray(m, origin, d, best.distance_m.min(max_range_m)) {
+                nearer(&mut best, t, || if x_face { d.x.abs() } else { d.y.abs() });
             }
         }
-        (best <= max_range_m).then_some(best)
+        (best.distance_m <= max_range_m).then_some(best)
     }
 
-    /// Distance along unit `d` from `o` (inside the box) to the box edge.
-    fn box_exit(&self, o: Vec2, d: Vec2) -> f32 {
+    /// Distance along unit `d` from `o` (inside the box) to the box edge, and the incidence
+    /// on the side it meets.
+    fn box_exit(&self, o: Vec2, d: Vec2) -> Hit {
         // Along one axis: the time to the side the direction points at.
         let exit = |o: f32, d: f32, lo: f32, hi: f32| {
             if d > 0.0 {
@@ -394,57 +757,73 @@ impl<'m> World<'m> {
         };
         let tx = exit(o.x, d.x, self.min.x, self.max.x);
         let ty = exit(o.y, d.y, self.min.y, self.max.y);
-        tx.min(ty).max(0.0)
+        let cos_incidence = if tx < ty { d.x.abs() } else { d.y.abs() };
+        Hit { distance_m: tx.min(ty).max(0.0), cos_incidence }
     }
 
-    /// Distance from `p` to the nearest obstacle surface; 0 inside an obstacle.
+    /// Distance from `p` to the nearest obstacle surface at [`When::START`]; 0 inside one.
     pub fn clearance(&self, p: Vec2) -> f32 {
-        self.clearance_capped(p, f32::INFINITY)
+        self.clearance_at(p, When::START)
     }
 
-    /// [`World::clearance`], but any answer above `cap` may come back as `cap` (cheaper on
+    /// Distance from `p` to the nearest obstacle surface at `when`; 0 inside an obstacle.
+    pub fn clearance_at(&self, p: Vec2, when: When) -> f32 {
+        self.clearance_capped(p, f32::INFINITY, when)
+    }
+
+    /// [`World::clearance_at`], but any answer above `cap` may come back as `cap` (cheaper on
     /// maps, where the search stops once nothing nearer than `cap` can exist).
-    fn clearance_capped(&self, p: Vec2, cap: f32) -> f32 {
-        if self.is_occupied(p) {
+    fn clearance_capped(&self, p: Vec2, cap: f32, when: When) -> f32 {
+        if self.is_occupied_at(p, when) {
             return 0.0;
         }
         let walls =
             (p.x - self.min.x).min(self.max.x - p.x).min(p.y - self.min.y).min(self.max.y - p.y);
         let mut best = walls.min(cap);
-        for r in &self.rects {
+        for r in self.rects_at(when) {
             for (a, b) in edges(&r.corners()) {
                 best = best.min(point_segment(p, a, b));
             }
         }
-        for g in &self.polygons {
+        for g in self.polygons_at(when) {
             for (a, b) in edges(g.points()) {
                 best = best.min(point_segment(p, a, b));
             }
         }
+        for (c, r) in self.movers_at(when) {
+            best = best.min(libm::sqrtf((p - c).dot(&(p - c))) - r);
+        }
         if let Some(m) = &self.map {
             best = best.min(map_clearance(m, p, best));
         }
-        best
+        best.max(0.0)
     }
 
-    /// Whether a disk of `radius_m` centred at `centre` touches or overlaps any obstacle
-    /// (contact counts).
+    /// Whether a disk of `radius_m` centred at `centre` touches or overlaps any obstacle at
+    /// [`When::START`] (contact counts).
     pub fn disk_collides(&self, centre: Vec2, radius_m: f32) -> bool {
+        self.disk_collides_at(centre, radius_m, When::START)
+    }
+
+    /// Whether a disk of `radius_m` centred at `centre` touches or overlaps any obstacle at
+    /// `when` (contact counts).
+    pub fn disk_collides_at(&self, centre: Vec2, radius_m: f32, when: When) -> bool {
         if !(finite(centre) && radius_m.is_finite()) {
             return true;
         }
         let cap = radius_m.max(0.0) * 1.001 + 1e-6;
-        self.clearance_capped(centre, cap) <= radius_m
+        self.clearance_capped(centre, cap, when) <= radius_m
     }
 }
 
 /// First occupied (or outside) cell along the ray from `o` (in a free cell) within `limit`
-/// metres, by grid traversal (Amanatides–Woo). At most width + height + 2 cells are visited.
-fn map_ray(m: &OccupancyMap<'_>, o: Vec2, d: Vec2, limit: f32) -> Option<f32> {
+/// metres, by grid traversal (Amanatides–Woo), and whether the ray entered it through a face
+/// across x (`true`) or across y. At most width + height + 2 cells are visited.
+fn map_ray(m: &OccupancyMap<'_>, o: Vec2, d: Vec2, limit: f32) -> Option<(f32, bool)> {
     let res = m.resolution_m();
     let (mut col, mut row) = m.cell_of(o);
     if m.is_occupied_signed(col, row) {
-        return Some(0.0);
+        return Some((0.0, true));
     }
     let origin = m.origin();
     let step = |dir: f32| -> i64 { if dir > 0.0 { 1 } else { -1 } };
@@ -463,7 +842,8 @@ fn map_ray(m: &OccupancyMap<'_>, o: Vec2, d: Vec2, limit: f32) -> Option<f32> {
     };
     let bound = m.width().saturating_add(m.height()).saturating_add(2);
     for _ in 0..bound {
-        let t = if t_max_x < t_max_y {
+        let x_face = t_max_x < t_max_y;
+        let t = if x_face {
             col += sx;
             let t = t_max_x;
             t_max_x += t_delta_x;
@@ -478,7 +858,7 @@ fn map_ray(m: &OccupancyMap<'_>, o: Vec2, d: Vec2, limit: f32) -> Option<f32> {
             return None;
         }
         if m.is_occupied_signed(col, row) {
-            return Some(t.max(0.0));
+            return Some((t.max(0.0), x_face));
         }
     }
     None
