@@ -1,12 +1,16 @@
-//! Simulated devices behind embedded-hal 1.0: SRF08 rangers on an I2C bus, H-bridge motor channels, clock and delay.
+//! Simulated devices behind embedded-hal 1.0: SRF08 rangers on an I2C bus, H-bridge motor channels, wheel encoders, clock and delay.
 //!
 //! Where it sits: this is the whole of the robot the firmware can see. Its `drivers` talk to
 //! these devices exactly as to hardware: the sonar ring over [`SimI2c`], the wheels through
-//! [`SimPwm`] duty cycles and [`SimPin`] direction inputs, time through [`SimClock`] and
-//! [`SimDelay`]. Behind them one [`SimCore`] — owned by the caller in a
-//! `core::cell::RefCell`, shared by reference, no allocation — integrates the kinematics
-//! ([`crate::robot`]), checks collisions against the [`World`], and answers rangings by ray
-//! casting ([`crate::sonar`]) with seeded noise and dropouts.
+//! [`SimPwm`] duty cycles and [`SimPin`] direction inputs, the wheel travel through
+//! [`SimEncoder`] counters, time through [`SimClock`] and [`SimDelay`]. Behind them one
+//! [`SimCore`] — owned by the caller in a `core::cell::RefCell`, shared by reference, no
+//! allocation — integrates the kinematics ([`crate::robot`]), checks collisions against the
+//! [`World`] as it stands at that moment of the attempt ([`SimCore::when`]), and answers
+//! rangings by ray casting ([`crate::sonar`]) with seeded noise and dropouts, and with the
+//! echo and wheel faults of [`crate::faults`] that belong to the world (crosstalk, specular
+//! misses, ghosts, wheel slip); the bus, motor and encoder faults are middleware around these
+//! devices, in [`crate::faults`].
 //!
 //! The simulator's work happens while simulated time passes ([`SimCore::advance`]), never
 //! inside a bus transaction: a ranging command only records the pose, the time and the
@@ -53,6 +57,12 @@
 //!   on data (`NoAcknowledge(Data)`) until its next ranging, as a faulty transducer would.
 //! - Bus transfers take no simulated time.
 //!
+//! # Encoders
+//! Each wheel's [`SimEncoder`] is a 16-bit quadrature counter of [`ENCODER_TICKS_PER_M`]
+//! ticks per metre the wheel turns (up forward, down back, wrapping): the floor of the
+//! wheel's whole turned travel since power-on. A slipping wheel turns more than the ground
+//! moves, and the encoder counts the turn.
+//!
 //! # Motors (TB6612-style, per channel)
 //! IN1 = H, IN2 = L: forward; L, H: reverse; H, H: short brake (target 0 at the full
 //! acceleration limit); L, L: coast (target 0, decelerating at [`COAST_DECEL_FRACTION`] of
@@ -71,12 +81,14 @@ use embedded_hal::digital::{self, OutputPin, StatefulOutputPin};
 use embedded_hal::i2c::{self, I2c, NoAcknowledgeSource, Operation, SevenBitAddress};
 use embedded_hal::pwm::{self, SetDutyCycle};
 use firmware::config::MAX_SONARS;
+use firmware::drivers::encoder::{self, Encoder};
 use firmware::geometry::Pose;
 
+use crate::faults::{EchoDraw, Faults, Stream};
 use crate::rng::Rng;
 use crate::robot::{DiffDrive, RobotState};
 use crate::sonar::{Draw, Measurement, SonarModel};
-use crate::world::World;
+use crate::world::{When, World};
 
 /// Kinematic sub-step of [`SimCore::advance`], µs (collisions are checked after each).
 pub const SUBSTEP_US: u32 = 2_000;
@@ -96,6 +108,11 @@ pub const COAST_DECEL_FRACTION: f32 = 0.25;
 pub const CONTACT_RELEASE_M: f32 = 0.005;
 /// Speed of sound used for µs results (command 0x52), m/s.
 pub const SPEED_OF_SOUND_MPS: f32 = 343.0;
+/// Ticks of a [`SimEncoder`] per metre of wheel travel: a 1000-line quadrature encoder
+/// (4000 counts per revolution) on a wheel of 0.4 m circumference.
+pub const ENCODER_TICKS_PER_M: f32 = 10_000.0;
+/// How often wheel slip is drawn anew when the setup does not say, µs (a 10 Hz cycle).
+pub const DEFAULT_SLIP_PERIOD_US: u64 = 100_000;
 
 /// Bisection steps used to stop the robot at the point of contact.
 const CONTACT_BISECTIONS: usize = 12;
@@ -142,18 +159,42 @@ enum Result16 {
 struct Pending {
     /// The robot's pose when the command arrived (the echo is taken there).
     pose: Pose,
+    /// The moment the command arrived (the world as it stood then).
+    when: When,
     /// Reach from the range register, metres.
     reach_m: f32,
     /// The command's unit.
     unit: Unit,
     /// Dropout and noise, drawn when the command arrived (keeps the random stream's order).
     draw: Draw,
+    /// Crosstalk and ghost, drawn then too (from their own stream).
+    echo: EchoDraw,
+}
+
+/// What a ranging is measured against: the sonar, its faults and the world.
+#[derive(Clone, Copy)]
+struct Acoustics<'a, 'w, 'm> {
+    sonar: &'a SonarModel,
+    faults: &'a Faults,
+    world: &'w World<'m>,
 }
 
 impl Pending {
     /// Ray casts the ranging of transducer `index` and converts it to register contents.
-    fn resolve(&self, sonar: &SonarModel, world: &World<'_>, index: usize) -> Result16 {
-        match sonar.resolve(world, self.pose, index, self.reach_m, self.draw) {
+    fn resolve(&self, a: Acoustics<'_, '_, '_>, index: usize) -> Result16 {
+        let (sonar, world, when, pose) = (a.sonar, a.world, self.when, self.pose);
+        let reach = sonar.reach_m(self.reach_m);
+        let own = sonar.resolve_with(
+            world,
+            when,
+            pose,
+            index,
+            self.reach_m,
+            self.draw,
+            a.faults.specular_cos(),
+        );
+        let heard = a.faults.resolve_echo(sonar, world, when, pose, index, reach, self.echo, own);
+        match heard {
             Measurement::Dropped => Result16::Dropped,
             Measurement::NoEcho => Result16::Value(0),
             Measurement::Echo(d) => {
@@ -180,9 +221,9 @@ enum Echo {
 
 impl Echo {
     /// The register contents, ray casting now if still pending.
-    fn settle(self, sonar: &SonarModel, world: &World<'_>, index: usize) -> Result16 {
+    fn settle(self, a: Acoustics<'_, '_, '_>, index: usize) -> Result16 {
         match self {
-            Self::Pending(p) => p.resolve(sonar, world, index),
+            Self::Pending(p) => p.resolve(a, index),
             Self::Measured(r) => r,
         }
     }
@@ -240,7 +281,7 @@ impl MotorChannel {
     }
 }
 
-/// The shared simulation behind every device: world, robot, sonar, motors and time.
+/// The shared simulation behind every device: world, robot, sonar, motors, encoders and time.
 #[derive(Debug)]
 pub struct SimCore<'w, 'm> {
     world: &'w World<'m>,
@@ -254,11 +295,25 @@ pub struct SimCore<'w, 'm> {
     rng: Rng,
     collisions: u32,
     in_contact: bool,
+    /// The attempt (from 1) and when it began, µs.
+    attempt: u32,
+    attempt_start_us: u64,
+    /// The faults that belong to the world (echoes, slip); the others wrap the devices.
+    faults: Faults,
+    echo_rng: Rng,
+    slip_rng: Rng,
+    /// Fraction of each wheel's travel (left, right) lost until `next_slip_us`.
+    slip: [f32; 2],
+    next_slip_us: u64,
+    slip_period_us: u64,
+    /// Travel each wheel (left, right) has turned since power-on, metres.
+    turned_m: [f64; 2],
 }
 
 impl<'w, 'm> SimCore<'w, 'm> {
-    /// The robot standing at `start` in `world` at time 0, motors coasting, rangers idle,
-    /// noise and dropouts drawn from `seed`. Transducers past [`MAX_SONARS`] do not exist.
+    /// The robot standing at `start` in `world` at time 0 of attempt 1, motors coasting,
+    /// rangers idle, encoders at 0, noise and dropouts drawn from `seed`, no faults (see
+    /// [`SimCore::with_faults`]). Transducers past [`MAX_SONARS`] do not exist.
     pub fn new(
         world: &'w World<'m>,
         drive: DiffDrive,
@@ -278,7 +333,51 @@ impl<'w, 'm> SimCore<'w, 'm> {
             rng: Rng::new(seed),
             collisions: 0,
             in_contact: false,
+            attempt: 1,
+            attempt_start_us: 0,
+            faults: Faults::NONE,
+            echo_rng: Stream::Echo.rng(seed),
+            slip_rng: Stream::Slip.rng(seed),
+            slip: [0.0; 2],
+            next_slip_us: 0,
+            slip_period_us: DEFAULT_SLIP_PERIOD_US,
+            turned_m: [0.0; 2],
         }
+    }
+
+    /// The same core with the world's faults of `faults` (crosstalk, specular misses, ghosts,
+    /// wheel slip drawn anew every `slip_period_us`), their streams seeded from `seed`. The
+    /// bus, motor and encoder faults are middleware around the devices
+    /// ([`crate::faults::FaultyI2c`], [`crate::faults::FaultyPwm`],
+    /// [`crate::faults::DriftingEncoder`]).
+    pub fn with_faults(mut self, faults: &Faults, slip_period_us: u64, seed: u64) -> Self {
+        self.faults = *faults;
+        self.echo_rng = Stream::Echo.rng(seed);
+        self.slip_rng = Stream::Slip.rng(seed);
+        self.slip_period_us = slip_period_us.max(1);
+        self
+    }
+
+    /// The moment of the run the world is at now: the attempt and its seconds.
+    pub fn when(&self) -> When {
+        let since_us = self.time_us.saturating_sub(self.attempt_start_us);
+        When { attempt: self.attempt, time_s: since_us as f32 * 1e-6 }
+    }
+
+    /// The attempt, from 1.
+    pub fn attempt(&self) -> u32 {
+        self.attempt
+    }
+
+    /// The travel the `side` wheel has turned since power-on, metres (what its encoder
+    /// counts; more than the ground moved when it slips).
+    pub fn turned_m(&self, side: Side) -> f64 {
+        self.turned_m.get(side as usize).copied().unwrap_or(0.0)
+    }
+
+    /// The faults of the world in use.
+    pub fn faults(&self) -> &Faults {
+        &self.faults
     }
 
     /// The world the robot lives in.
@@ -326,8 +425,17 @@ impl<'w, 'm> SimCore<'w, 'm> {
         self.motors.get(side as usize).copied().unwrap_or_default()
     }
 
-    /// Puts the robot at `pose`, standing still, for a new attempt: rangings in flight are
-    /// cancelled; time, motor inputs, the collision count and the random stream go on.
+    /// Starts the next attempt now with the robot at `pose` ([`SimCore::reset_pose`]): the
+    /// world's timed shapes and movers start over at second 0 of it.
+    pub fn begin_attempt(&mut self, pose: Pose) {
+        self.reset_pose(pose);
+        self.attempt = self.attempt.saturating_add(1);
+        self.attempt_start_us = self.time_us;
+    }
+
+    /// Puts the robot at `pose`, standing still (carried there): rangings in flight are
+    /// cancelled; time, the attempt, motor inputs, encoders, the collision count and the
+    /// random streams go on.
     pub fn reset_pose(&mut self, pose: Pose) {
         self.state = RobotState::at(pose);
         self.in_contact = false;
@@ -373,36 +481,70 @@ impl<'w, 'm> SimCore<'w, 'm> {
 
     /// Ray casts every ranging started on the bus and not measured yet.
     fn measure_pending(&mut self) {
-        let (sonar, world) = (&self.sonar, self.world);
+        let (sonar, faults, world) = (&self.sonar, &self.faults, self.world);
+        let a = Acoustics { sonar, faults, world };
         for (index, rg) in self.rangers.iter_mut().enumerate() {
             if let Phase::Ranging { done_us, echo: Echo::Pending(p) } = rg.phase {
-                let echo = Echo::Measured(p.resolve(sonar, world, index));
+                let echo = Echo::Measured(p.resolve(a, index));
                 rg.phase = Phase::Ranging { done_us, echo };
             }
         }
     }
 
+    /// Draws each wheel's slip anew once per slip period (nothing drawn without slip).
+    fn draw_slip(&mut self) {
+        if self.faults.wheel_slip <= 0.0 || self.time_us < self.next_slip_us {
+            return;
+        }
+        let most = self.faults.wheel_slip;
+        self.slip = [self.slip_rng.uniform() * most, self.slip_rng.uniform() * most];
+        while self.next_slip_us <= self.time_us {
+            self.next_slip_us = self.next_slip_us.saturating_add(self.slip_period_us);
+        }
+    }
+
+    /// Adds the travel the wheels turned going from `from` to `to` in `dt` seconds.
+    fn count_turns(&mut self, from: &RobotState, to: &RobotState, dt: f32) {
+        let left = 0.5 * (from.left_mps + to.left_mps) * dt;
+        let right = 0.5 * (from.right_mps + to.right_mps) * dt;
+        let [l, r] = &mut self.turned_m;
+        *l += f64::from(left);
+        *r += f64::from(right);
+    }
+
     fn substep(&mut self, h_us: u64) {
+        self.draw_slip();
         self.time_us = self.time_us.saturating_add(h_us);
+        let when = self.when();
         let dt = h_us as f32 * 1e-6;
         let (lt, la) = self.motor(Side::Left).target(&self.drive);
         let (rt, ra) = self.motor(Side::Right).target(&self.drive);
-        let next = self.drive.step_limited(&self.state, lt, rt, la, ra, dt);
+        let keep = [1.0 - self.slip[0], 1.0 - self.slip[1]];
+        let step = |drive: &DiffDrive, s: &RobotState, dt: f32| {
+            drive.step_slipping(s, [lt, rt], [la, ra], dt, keep)
+        };
+        let next = step(&self.drive, &self.state, dt);
         let r = self.drive.radius_m;
+        let world = self.world;
         let moved = next.pose.position != self.state.pose.position;
-        if !moved || !self.world.disk_collides(next.pose.position, r) {
+        if !moved || !world.disk_collides_at(next.pose.position, r, when) {
+            let before = self.state;
             self.state = next;
+            self.count_turns(&before, &next, dt);
             if self.in_contact
-                && !self.world.disk_collides(self.state.pose.position, r + CONTACT_RELEASE_M)
+                && !world.disk_collides_at(self.state.pose.position, r + CONTACT_RELEASE_M, when)
             {
                 self.in_contact = false;
             }
-        } else if self.world.disk_collides(self.state.pose.position, r)
-            && self.world.clearance(next.pose.position)
-                > self.world.clearance(self.state.pose.position)
+        } else if world.disk_collides_at(self.state.pose.position, r, when)
+            && world.clearance_at(next.pose.position, when)
+                > world.clearance_at(self.state.pose.position, when)
         {
-            // Starting in contact (e.g. placed there): moving out is allowed.
+            // Starting in contact (placed there, or a mover walked into the robot): moving
+            // out is allowed.
+            let before = self.state;
             self.state = next;
+            self.count_turns(&before, &next, dt);
         } else {
             if !self.in_contact {
                 self.collisions = self.collisions.saturating_add(1);
@@ -419,22 +561,25 @@ impl<'w, 'm> SimCore<'w, 'm> {
             let mut best = self.state;
             for _ in 0..CONTACT_BISECTIONS {
                 let mid = 0.5 * (lo + hi);
-                let cand = self.drive.step_limited(&self.state, lt, rt, la, ra, dt * mid);
-                if self.world.disk_collides(cand.pose.position, r) {
+                let cand = step(&self.drive, &self.state, dt * mid);
+                if world.disk_collides_at(cand.pose.position, r, when) {
                     hi = mid;
                 } else {
                     lo = mid;
                     best = cand;
                 }
             }
+            let before = self.state;
+            self.count_turns(&before, &best, dt * lo);
             self.state = RobotState { pose: best.pose, left_mps: 0.0, right_mps: 0.0 };
         }
         let now = self.time_us;
-        let (sonar, world) = (&self.sonar, self.world);
+        let (sonar, faults) = (&self.sonar, &self.faults);
+        let a = Acoustics { sonar, faults, world };
         for (index, rg) in self.rangers.iter_mut().enumerate() {
             if let Phase::Ranging { done_us, echo } = rg.phase {
                 if now >= done_us {
-                    rg.phase = Phase::Ready(echo.settle(sonar, world, index));
+                    rg.phase = Phase::Ready(echo.settle(a, index));
                 }
             }
         }
@@ -455,7 +600,9 @@ impl<'w, 'm> SimCore<'w, 'm> {
         };
         let reach_m = (f32::from(range_reg) + 1.0) * 0.043;
         let draw = self.sonar.draw(&mut self.rng);
-        let pending = Pending { pose: self.state.pose, reach_m, unit, draw };
+        let echo = self.faults.draw_echo(&mut self.echo_rng);
+        let when = self.when();
+        let pending = Pending { pose: self.state.pose, when, reach_m, unit, draw, echo };
         let done_us = self.time_us.saturating_add(u64::from(self.sonar.ranging_time_us));
         if let Some(r) = self.rangers.get_mut(index) {
             r.phase = Phase::Ranging { done_us, echo: Echo::Pending(pending) };
@@ -496,14 +643,15 @@ impl<'w, 'm> SimCore<'w, 'm> {
 
     fn i2c_read(&mut self, index: usize, buf: &mut [u8]) -> Result<(), i2c::ErrorKind> {
         let now = self.time_us;
-        let (sonar, world) = (&self.sonar, self.world);
+        let (sonar, faults, world) = (&self.sonar, &self.faults, self.world);
+        let a = Acoustics { sonar, faults, world };
         let Some(r) = self.rangers.get_mut(index) else {
             return Err(i2c::ErrorKind::NoAcknowledge(NoAcknowledgeSource::Address));
         };
         if let Phase::Ranging { done_us, echo } = r.phase {
             if now >= done_us {
                 // Measured already unless no time passed since the command.
-                r.phase = Phase::Ready(echo.settle(sonar, world, index));
+                r.phase = Phase::Ready(echo.settle(a, index));
             }
         }
         let value = match r.phase {
@@ -692,6 +840,42 @@ impl<'a, 'w, 'm> SimClock<'a, 'w, 'm> {
     }
 }
 
+impl crate::faults::Clock for SimClock<'_, '_, '_> {
+    fn now_us(&self) -> u64 {
+        SimClock::now_us(self)
+    }
+}
+
+/// One wheel's quadrature encoder: a 16-bit counter of [`ENCODER_TICKS_PER_M`] ticks per
+/// metre the wheel turned (see the module docs).
+#[derive(Debug, Clone, Copy)]
+pub struct SimEncoder<'a, 'w, 'm> {
+    core: &'a RefCell<SimCore<'w, 'm>>,
+    side: Side,
+}
+
+impl<'a, 'w, 'm> SimEncoder<'a, 'w, 'm> {
+    /// The encoder of the `side` wheel.
+    pub fn new(core: &'a RefCell<SimCore<'w, 'm>>, side: Side) -> Self {
+        Self { core, side }
+    }
+}
+
+impl encoder::ErrorType for SimEncoder<'_, '_, '_> {
+    type Error = encoder::ErrorKind;
+}
+
+impl Encoder for SimEncoder<'_, '_, '_> {
+    /// The counter; `ErrorKind::Other` if the core is borrowed elsewhere.
+    fn count(&mut self) -> Result<u16, Self::Error> {
+        let core = self.core.try_borrow().map_err(|_| encoder::ErrorKind::Other)?;
+        let ticks = libm::floor(core.turned_m(self.side) * f64::from(ENCODER_TICKS_PER_M));
+        // The counter keeps the low 16 bits of the whole count.
+        let wrapped = if ticks.is_finite() { (ticks % 65_536.0) as i64 } else { 0 };
+        Ok(wrapped as u16)
+    }
+}
+
 /// A `DelayNs` that moves simulated time on (the robot keeps moving meanwhile).
 #[derive(Debug)]
 pub struct SimDelay<'a, 'w, 'm> {
@@ -742,6 +926,10 @@ pub struct Devices<'a, 'w, 'm> {
     pub right_in1: SimPin<'a, 'w, 'm>,
     /// Right channel IN2.
     pub right_in2: SimPin<'a, 'w, 'm>,
+    /// Left wheel encoder.
+    pub left_encoder: SimEncoder<'a, 'w, 'm>,
+    /// Right wheel encoder.
+    pub right_encoder: SimEncoder<'a, 'w, 'm>,
     /// The clock.
     pub clock: SimClock<'a, 'w, 'm>,
     /// The delay.
@@ -759,6 +947,8 @@ impl<'a, 'w, 'm> Devices<'a, 'w, 'm> {
             right_pwm: SimPwm::right(core),
             right_in1: SimPin::new(core, Side::Right, BridgePin::In1),
             right_in2: SimPin::new(core, Side::Right, BridgePin::In2),
+            left_encoder: SimEncoder::new(core, Side::Left),
+            right_encoder: SimEncoder::new(core, Side::Right),
             clock: SimClock::new(core),
             delay: SimDelay::new(core),
         }

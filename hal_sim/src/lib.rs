@@ -8,8 +8,11 @@
 //! The core is `no_std` with fixed capacities, so the QEMU board runs the same world:
 //! [`world`] (obstacles, ray casts, clearance) over an optional [`map`] grid, [`paper`] (the
 //! paper's world as constants), [`robot`] (kinematics), [`sonar`] (the cone model), [`rng`],
-//! [`devices`] (the embedded-hal buses and pins the firmware's drivers talk to) and [`sim`]
-//! (the firmware's control loop closed over those devices, with the observers of a run).
+//! [`devices`] (the embedded-hal buses, pins and encoders the firmware's drivers talk to),
+//! [`faults`] (seeded middleware around those devices: crosstalk, specular misses, ghosts,
+//! stuck and dead transducers, bus timeouts, wheel slip, odometry drift, a failing motor) and
+//! [`sim`] (the firmware's control loop closed over those devices, with the observers of a
+//! run).
 //!
 //! The default `std` feature adds, layer by layer: `scenario` (the TOML file, checked once at
 //! the edge) and the map loaders; in [`sim`], whole runs and their recording; `report`
@@ -20,6 +23,7 @@
 #![forbid(unsafe_code)]
 
 pub mod devices;
+pub mod faults;
 pub mod map;
 pub mod paper;
 pub mod rng;

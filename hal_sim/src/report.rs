@@ -23,13 +23,23 @@
 //!   (over 45°) when its radius is under about 0.64 m. `max_heading_change_deg` is the largest
 //!   such angle; `sharp_turns` counts the runs of consecutive samples over 45° (one per turn,
 //!   however many samples it spans).
-//! - `collisions`: counted by the simulator (contacts it stopped); for a baseline's path, the
-//!   number of times the sampled path enters contact (clearance − δ ≤ 0).
+//! - `collisions`: counted by the simulator (contacts it stopped, movers included); for a
+//!   baseline's path, the number of times the sampled path enters contact (clearance − δ ≤ 0).
+//! - In a world that changes (timed shapes, movers), clearance is measured against the world
+//!   as it stood when the robot was there ([`measure_path_with`]).
+//! - `odometry_error_m`: the distance between where the firmware's odometry believed the
+//!   robot was and where it truly was, at the attempt's last control cycle (0 for baselines).
+//! - `status` and `reached` are judged on the true position: an attempt is `reached` only when
+//!   the firmware stopped there (Step 5) *and* the robot's true centre is within the firmware's
+//!   `goal_tolerance_m` (0.15 m by default) of the goal; a firmware that stopped believing it
+//!   had arrived while it was farther away was lost, and the attempt is a `fault`.
+//! - `interrupted`: the run was stopped from outside (Ctrl-C) and reports what it had.
 //!
 //! # The report
 //!
 //! The top level describes the whole run: `status`, `reached`, `path_length_m`,
-//! `max_heading_change_deg`, `sharp_turns` and `path` are those of the final attempt (the path
+//! `max_heading_change_deg`, `sharp_turns`, `odometry_error_m` and `path` are those of the
+//! final attempt (the path
 //! the robot has learnt); `collisions`, `sim_time_s` and `cycles` are totals over all attempts,
 //! `min_clearance_m` the smallest and `max_sor_sweeps_per_cycle` the largest over all
 //! attempts (safety and cost of the whole run). `attempts` holds one object per attempt with the
@@ -62,6 +72,8 @@ pub enum Outcome {
     Fault,
     /// A baseline's descent stopped at a local minimum or on a plateau away from the goal.
     Stuck,
+    /// The run was stopped from outside (Ctrl-C) before it ended.
+    Interrupted,
 }
 
 impl Outcome {
@@ -73,6 +85,7 @@ impl Outcome {
             Outcome::Timeout => "timeout",
             Outcome::Fault => "fault",
             Outcome::Stuck => "stuck",
+            Outcome::Interrupted => "interrupted",
         }
     }
 }
@@ -102,8 +115,19 @@ pub struct PathMetrics {
 /// Measures `path` for a robot of radius `radius_m`; `clearance(p)` is the distance from `p` to
 /// the nearest obstacle (e.g. `World::clearance`).
 pub fn measure_path(path: &[Vec2], radius_m: f64, clearance: impl Fn(Vec2) -> f64) -> PathMetrics {
+    measure_path_with(path, radius_m, |_, p| clearance(p))
+}
+
+/// [`measure_path`] in a world that changes: `clearance(i, p)` is the distance from `p` to the
+/// nearest obstacle as the world stood at path point `i` (`p` lies on the segment from point
+/// `i` to point `i + 1`).
+pub fn measure_path_with(
+    path: &[Vec2],
+    radius_m: f64,
+    clearance: impl Fn(usize, Vec2) -> f64,
+) -> PathMetrics {
     let (max_turn_deg, sharp_turns) = turns(path);
-    let (min_clearance_m, contacts) = clearance_along(path, radius_m, clearance);
+    let (min_clearance_m, contacts) = clearance_along_with(path, radius_m, clearance);
     PathMetrics {
         path_length_m: path_length_m(path),
         min_clearance_m,
@@ -125,11 +149,21 @@ pub fn clearance_along(
     radius_m: f64,
     clearance: impl Fn(Vec2) -> f64,
 ) -> (f64, u32) {
+    clearance_along_with(path, radius_m, |_, p| clearance(p))
+}
+
+/// [`clearance_along`] with the path point `i` whose segment `p` lies on (see
+/// [`measure_path_with`]).
+pub fn clearance_along_with(
+    path: &[Vec2],
+    radius_m: f64,
+    clearance: impl Fn(usize, Vec2) -> f64,
+) -> (f64, u32) {
     let mut min_gap = f64::INFINITY;
     let mut contacts = 0;
     let mut in_contact = false;
-    let mut visit = |p: Vec2| {
-        let gap = clearance(p) - radius_m;
+    let mut visit = |i: usize, p: Vec2| {
+        let gap = clearance(i, p) - radius_m;
         min_gap = min_gap.min(gap);
         let touching = gap <= 0.0;
         if touching && !in_contact {
@@ -138,14 +172,16 @@ pub fn clearance_along(
         in_contact = touching;
     };
     if let Some(&first) = path.first() {
-        visit(first);
+        visit(0, first);
     }
-    for w in path.windows(2) {
+    for (i, w) in path.windows(2).enumerate() {
         let (a, b) = (p64(w[0]), p64(w[1]));
         let n = (dist(a, b) / CLEARANCE_STEP_M).ceil().max(1.0) as usize;
         for k in 1..=n {
             let t = k as f64 / n as f64;
-            visit(Vec2::new(lerp(a[0], b[0], t) as f32, lerp(a[1], b[1], t) as f32));
+            // The end point is the next point, at its own time.
+            let at = if k == n { i + 1 } else { i };
+            visit(at, Vec2::new(lerp(a[0], b[0], t) as f32, lerp(a[1], b[1], t) as f32));
         }
     }
     (min_gap, contacts)
@@ -239,6 +275,8 @@ pub struct Metrics {
     pub cycles: u64,
     /// Most SOR sweeps in one control cycle (baselines: sweeps of their one whole-map solve).
     pub max_sor_sweeps_per_cycle: u32,
+    /// Distance between the believed and the true position at the end, metres (baselines: 0).
+    pub odometry_error_m: f64,
 }
 
 /// One attempt (or one baseline) as the report shows it.
@@ -274,16 +312,24 @@ impl AttemptReport {
             sim_time_s,
             cycles,
             max_sor_sweeps_per_cycle,
+            odometry_error_m: 0.0,
         };
         Self { metrics, path }
+    }
+
+    /// The same report with the odometry's error at the end, metres.
+    pub fn with_odometry_error(mut self, odometry_error_m: f64) -> Self {
+        self.metrics.odometry_error_m = odometry_error_m;
+        self
     }
 }
 
 /// The `ehpf-sim run --json` report: the whole run plus one object per attempt.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct RunReport {
-    /// The whole run: the final attempt's status, length and turns; collisions, time and
-    /// cycles summed, the smallest clearance and the most sweeps over all attempts.
+    /// The whole run: the final attempt's status, length, turns and odometry error;
+    /// collisions, time and cycles summed, the smallest clearance and the most sweeps over all
+    /// attempts.
     #[serde(flatten)]
     pub metrics: Metrics,
     /// One object per attempt, in order.

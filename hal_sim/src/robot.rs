@@ -167,6 +167,23 @@ impl DiffDrive {
         right_accel_mps2: f32,
         dt_s: f32,
     ) -> RobotState {
+        let (lt, rt, la, ra) =
+            (left_target_mps, right_target_mps, left_accel_mps2, right_accel_mps2);
+        self.step_slipping(s, [lt, rt], [la, ra], dt_s, [1.0, 1.0])
+    }
+
+    /// Like [`DiffDrive::step_limited`] (targets and accelerations left then right), with
+    /// wheels that slip: each wheel's ground travel is `keep` (in [0, 1], left then right) of
+    /// what it turns. The returned wheel speeds are how fast the wheels turn; the pose moves by
+    /// what reached the ground.
+    pub fn step_slipping(
+        &self,
+        s: &RobotState,
+        [left_target_mps, right_target_mps]: [f32; 2],
+        [left_accel_mps2, right_accel_mps2]: [f32; 2],
+        dt_s: f32,
+        [keep_left, keep_right]: [f32; 2],
+    ) -> RobotState {
         let dt = finite_or_zero(dt_s).max(0.0);
         let vmax = finite_or_zero(self.max_wheel_speed_mps).abs();
         let lt = finite_or_zero(left_target_mps).clamp(-vmax, vmax);
@@ -178,11 +195,14 @@ impl DiffDrive {
         let l1 = approach(l0, lt, la);
         let r1 = approach(r0, rt, ra);
 
-        // Speeds change linearly within the step; their average drives the arc.
-        let v = 0.25 * (l0 + l1 + r0 + r1);
+        // Speeds change linearly within the step; their average, less the slip, drives the
+        // arc.
+        let kl = finite_or_zero(keep_left).clamp(0.0, 1.0);
+        let kr = finite_or_zero(keep_right).clamp(0.0, 1.0);
+        let (left, right) = (kl * (l0 + l1), kr * (r0 + r1));
+        let v = 0.25 * (left + right);
         let base = self.wheel_base_m;
-        let omega =
-            if base.is_finite() && base > 0.0 { 0.5 * ((r0 + r1) - (l0 + l1)) / base } else { 0.0 };
+        let omega = if base.is_finite() && base > 0.0 { 0.5 * (right - left) / base } else { 0.0 };
         RobotState { pose: arc(s.pose, v, omega, dt), left_mps: l1, right_mps: r1 }
     }
 }

@@ -18,7 +18,7 @@ use firmware::geometry::{Pose, unit};
 
 use crate::rng::Rng;
 use crate::validate::{check, non_negative, positive};
-use crate::world::World;
+use crate::world::{When, World};
 
 /// Most rays one cone is sampled with.
 pub const MAX_RAYS_PER_BEAM: usize = 64;
@@ -183,7 +183,8 @@ impl SonarModel {
     }
 
     /// Noise-free distance from transducer `index`'s face to the nearest hit in its cone
-    /// within `max_range_m`, or `None` (also for `index >= count`).
+    /// within `max_range_m`, or `None` (also for `index >= count`), in the world at
+    /// [`When::START`].
     pub fn true_echo_m(
         &self,
         world: &World<'_>,
@@ -191,12 +192,30 @@ impl SonarModel {
         index: usize,
         max_range_m: f32,
     ) -> Option<f32> {
+        self.echo_m(world, When::START, robot, index, max_range_m, None)
+    }
+
+    /// Noise-free distance from transducer `index`'s face to the nearest hit in its cone
+    /// within `max_range_m` in the world at `when`, or `None` (also for `index >= count`).
+    /// With `specular_cos`, a ray whose incidence on the surface it meets has a cosine below
+    /// it is reflected away and brings no echo (a specular miss).
+    pub fn echo_m(
+        &self,
+        world: &World<'_>,
+        when: When,
+        robot: Pose,
+        index: usize,
+        max_range_m: f32,
+        specular_cos: Option<f32>,
+    ) -> Option<f32> {
         let face = self.transducer_pose(robot, index)?;
         let n = self.rays_per_beam.clamp(1, MAX_RAYS_PER_BEAM);
         (0..n)
             .filter_map(|k| {
                 let a = self.ray_angle_rad(face.heading_rad, k);
-                world.ray_cast(face.position, a, max_range_m)
+                let hit = world.ray_hit_at(face.position, a, max_range_m, when)?;
+                let returns = specular_cos.is_none_or(|c| hit.cos_incidence >= c);
+                returns.then_some(hit.distance_m)
             })
             .reduce(f32::min)
     }
@@ -238,14 +257,35 @@ impl SonarModel {
         max_range_m: f32,
         draw: Draw,
     ) -> Measurement {
-        let reach = max_range_m.min(self.range_m).max(0.0);
+        self.resolve_with(world, When::START, robot, index, max_range_m, draw, None)
+    }
+
+    /// [`SonarModel::resolve`] in the world at `when`, with specular misses below
+    /// `specular_cos` ([`SonarModel::echo_m`]).
+    #[allow(clippy::too_many_arguments)]
+    pub fn resolve_with(
+        &self,
+        world: &World<'_>,
+        when: When,
+        robot: Pose,
+        index: usize,
+        max_range_m: f32,
+        draw: Draw,
+        specular_cos: Option<f32>,
+    ) -> Measurement {
+        let reach = self.reach_m(max_range_m);
         if draw.lost {
             return Measurement::Dropped;
         }
-        match self.true_echo_m(world, robot, index, reach) {
+        match self.echo_m(world, when, robot, index, reach, specular_cos) {
             Some(d) => Measurement::Echo((d + draw.noise_m).clamp(0.0, reach)),
             None => Measurement::NoEcho,
         }
+    }
+
+    /// The reach of a ranging asked for `max_range_m`: at most the ring's range, at least 0.
+    pub fn reach_m(&self, max_range_m: f32) -> f32 {
+        max_range_m.min(self.range_m).max(0.0)
     }
 }
 

@@ -4,15 +4,21 @@
 //! [`ControlLoop`] (which may live in a `static`, built by the `const fn`
 //! [`ControlLoop::empty`]) and owns the real drivers — the SRF08 [`SonarRing`] over [`SimI2c`], two
 //! [`HBridge`]es over [`SimPwm`] + [`SimPin`] paired in [`DiffDriveMotors`] behind the
-//! firmware's [`MotorDrive`] — and a [`TruePose`] source. Every control period it calls
-//! [`ControlLoop::step_profiled`] at the simulated time, tells an [`Observer`] what happened,
-//! then advances the caller's [`SimCore`] to the next period. The firmware never sees the
-//! world, only the devices.
+//! firmware's [`MotorDrive`] — and the firmware's [`Odometry`] over the wheel encoders, each
+//! device wrapped in its fault middleware ([`crate::faults`]). Every control period it calls
+//! [`ControlLoop::step_profiled`] at the simulated time, tells an [`Observer`] what happened
+//! (the true pose and the pose the firmware believed), then advances the caller's [`SimCore`]
+//! to the next period. The firmware never sees the world, only the devices, and knows its
+//! pose only from its odometry; the true pose is kept for judging.
 //!
 //! Attempts (§2.3): when the firmware reports `Reached` and attempts remain, the robot is put
-//! back at the start ([`SimCore::reset_pose`]) and [`ControlLoop::begin_attempt`] starts the
-//! next, improved attempt. The run ends after the last attempt reaches the goal, or when an
-//! attempt ends `Unreachable`, `Fault`, or runs out of its simulated time (`Timeout`).
+//! back at the start ([`SimCore::begin_attempt`]), its odometry is set to the start (as one
+//! would after carrying a robot back), and [`ControlLoop::begin_attempt`] starts the next,
+//! improved attempt. The run ends after the last attempt reaches the goal, or when an attempt
+//! ends `Unreachable`, `Fault`, or runs out of its simulated time (`Timeout`), or when the
+//! caller stops it ([`Simulation::run_until`], `Interrupted`). `Reached` is the firmware's
+//! claim; each attempt's summary keeps the true distance to the goal
+//! ([`AttemptSummary::goal_distance_m`]) for the report to judge it by.
 //!
 //! This module is `no_std`, allocation-free and deterministic for a seed: all state is sized
 //! at compile time, time is simulated (no wall clock), and the maths are the firmware's and
@@ -52,6 +58,7 @@
 //! [`SimPin`]: crate::devices::SimPin
 //! [`DiffDriveMotors`]: firmware::drivers::motor::DiffDriveMotors
 //! [`MotorDrive`]: firmware::control::MotorDrive
+//! [`Odometry`]: firmware::control::Odometry
 #![deny(clippy::indexing_slicing, clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 mod hardware;
@@ -62,11 +69,15 @@ mod output;
 mod record;
 mod setup;
 
-pub use hardware::{SimBridge, SimDrive, SimHardware, SimRanger, SimRing, TruePose, hardware};
+pub use hardware::{
+    SimBridge, SimBus, SimDrive, SimHardware, SimOdometry, SimRanger, SimRing, SimWheelEncoder,
+    TruePose, hardware,
+};
 pub use observe::{AttemptEnd, AttemptSummary, CycleRecord, Observer, PathDigest, RunSummary};
 #[cfg(feature = "std")]
 pub use output::{
-    RunOutput, StepTimer, run_digest, run_observed, run_recorded, run_recorded_with, run_timed,
+    RunOutput, StepTimer, run_digest, run_observed, run_observed_until, run_recorded,
+    run_recorded_until, run_recorded_with, run_timed,
 };
 #[cfg(feature = "std")]
 pub use record::{AttemptLog, PlanRecord, Recorder, Snapshot};
@@ -79,11 +90,18 @@ pub use crate::paper::world as paper_world;
 use core::cell::RefCell;
 use core::fmt;
 
-use firmware::control::{ControlLoop, Drive, Event, Phase, Profiler, Status, StepReport};
+use firmware::control::{
+    ControlLoop, Drive, Event, OdometryError, Phase, Profiler, Status, StepReport,
+};
 use firmware::error::Error;
-use firmware::geometry::Pose;
+use firmware::geometry::{Pose, Vec2, distance};
 
 use crate::devices::SimCore;
+use crate::world::When;
+
+/// How often the odometry is read between control steps, µs: a 100 Hz timer interrupt on the
+/// board. (The firmware's own step reads it too, at the start of every cycle.)
+pub const ODOMETRY_PERIOD_US: u64 = 10_000;
 
 /// Why a [`Simulation`] could not be built.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -96,6 +114,8 @@ pub enum SimError {
     Sonar,
     /// A motor channel refused its safe state.
     Motor,
+    /// The odometry refused the wheel geometry.
+    Odometry(OdometryError),
     /// The [`SimCore`] was borrowed elsewhere.
     Busy,
 }
@@ -107,6 +127,7 @@ impl fmt::Display for SimError {
             SimError::Firmware(e) => write!(f, "firmware: {e}"),
             SimError::Sonar => write!(f, "sonar: no transducer answered on the bus"),
             SimError::Motor => write!(f, "motors: a channel refused its safe state"),
+            SimError::Odometry(e) => write!(f, "{e}"),
             SimError::Busy => write!(f, "simulation core is borrowed elsewhere"),
         }
     }
@@ -117,6 +138,7 @@ impl core::error::Error for SimError {
         match self {
             SimError::Setup(e) => Some(e),
             SimError::Firmware(e) => Some(e),
+            SimError::Odometry(e) => Some(e),
             _ => None,
         }
     }
@@ -139,6 +161,7 @@ pub struct Simulation<'a, 'w, 'm, const W: usize = 64, const H: usize = 64> {
     control: &'a mut ControlLoop<W, H>,
     hw: SimHardware<'a, 'w, 'm>,
     start: Pose,
+    goal: Vec2,
     attempts: u32,
     max_time_us: u64,
     period_us: u64,
@@ -152,13 +175,14 @@ pub struct Simulation<'a, 'w, 'm, const W: usize = 64, const H: usize = 64> {
 }
 
 impl<'a, 'w, 'm, const W: usize, const H: usize> Simulation<'a, 'w, 'm, W, H> {
-    /// Builds the drivers over `core`'s devices (the sonar ring configured, the motors in
-    /// their safe state) and resets `control` in place for `setup` ([`ControlLoop::reset`]),
-    /// first attempt starting now.
+    /// Builds the drivers over `core`'s devices with `setup`'s fault middleware (the sonar
+    /// ring configured, the motors in their safe state, the odometry at the start) and resets
+    /// `control` in place for `setup` ([`ControlLoop::reset`]), first attempt starting now.
     ///
     /// # Errors
     /// [`SimError::Setup`] for an inconsistent setup, [`SimError::Firmware`] if the loop
-    /// refuses to start, [`SimError::Sonar`] / [`SimError::Motor`] if a driver cannot start.
+    /// refuses to start, [`SimError::Sonar`] / [`SimError::Motor`] /
+    /// [`SimError::Odometry`] if a driver cannot start.
     pub fn new(
         core: &'a RefCell<SimCore<'w, 'm>>,
         control: &'a mut ControlLoop<W, H>,
@@ -167,7 +191,7 @@ impl<'a, 'w, 'm, const W: usize, const H: usize> Simulation<'a, 'w, 'm, W, H> {
         setup.validate()?;
         let cfg = setup.config;
         control.reset(cfg, setup.goal).map_err(SimError::Firmware)?;
-        let hw = hardware(core, &cfg)?;
+        let hw = hardware(core, &cfg, &setup.faults, setup.seed, setup.start)?;
         let (now, collisions) =
             core.try_borrow().map(|c| (c.time_us(), c.collisions())).map_err(|_| SimError::Busy)?;
         Ok(Self {
@@ -175,6 +199,7 @@ impl<'a, 'w, 'm, const W: usize, const H: usize> Simulation<'a, 'w, 'm, W, H> {
             control,
             hw,
             start: setup.start,
+            goal: setup.goal,
             attempts: setup.attempts,
             max_time_us: setup.max_time_us,
             period_us: cfg.period_us(),
@@ -225,7 +250,23 @@ impl<'a, 'w, 'm, const W: usize, const H: usize> Simulation<'a, 'w, 'm, W, H> {
         observer: &mut O,
         profiler: &mut F,
     ) -> RunSummary {
+        self.run_until(observer, profiler, || false)
+    }
+
+    /// [`run_profiled`](Self::run_profiled), asking `stop` before every cycle: once it says
+    /// `true` the running attempt ends `Interrupted` (the motors told to stop), and so does
+    /// the run.
+    pub fn run_until<O: Observer<W, H>, F: Profiler>(
+        &mut self,
+        observer: &mut O,
+        profiler: &mut F,
+        mut stop: impl FnMut() -> bool,
+    ) -> RunSummary {
         for _ in 0..self.max_cycles() {
+            if self.finished.is_none() && stop() {
+                self.interrupt(observer);
+                break;
+            }
             if !self.step(observer, profiler) {
                 break;
             }
@@ -236,6 +277,19 @@ impl<'a, 'w, 'm, const W: usize, const H: usize> Simulation<'a, 'w, 'm, W, H> {
             self.finished = Some(AttemptEnd::Timeout);
         }
         self.summary()
+    }
+
+    /// Ends the running attempt and the run as `Interrupted`, the motors told to stop.
+    pub fn interrupt<O: Observer<W, H>>(&mut self, observer: &mut O) {
+        if self.finished.is_none() {
+            let _ = self.hw.drive.stop();
+            self.finish(AttemptEnd::Interrupted, observer);
+        }
+    }
+
+    /// The pose the firmware's odometry believes, as of its last read.
+    pub fn believed_pose(&self) -> Pose {
+        self.hw.pose.estimate()
     }
 
     /// The run's totals so far.
@@ -263,23 +317,38 @@ impl<'a, 'w, 'm, const W: usize, const H: usize> Simulation<'a, 'w, 'm, W, H> {
         if self.finished.is_some() {
             return false;
         }
-        let Ok((now, pose)) = self.core.try_borrow().map(|c| (c.time_us(), c.pose())) else {
+        let Ok((now, pose, when)) =
+            self.core.try_borrow().map(|c| (c.time_us(), c.pose(), c.when()))
+        else {
             self.finish(AttemptEnd::Fault, observer);
             return false;
         };
         self.current.cycles += 1;
         self.total_cycles += 1;
         let report = self.firmware_step(now, profiler);
-        let record = self.count(now, pose, report);
+        let record = self.count(now, when, pose, report);
         observer.on_cycle(&record, self.control);
         if !self.end_of_cycle(now, report.status, observer) {
             return false;
         }
-        if let Ok(mut core) = self.core.try_borrow_mut() {
-            let dt = self.next_due_us.saturating_sub(core.time_us());
-            core.advance(dt);
-        }
+        self.advance_to_next_period();
         true
+    }
+
+    /// Moves simulated time on to the next period, reading the odometry every
+    /// [`ODOMETRY_PERIOD_US`] on the way (the board's odometry timer interrupt), so the pose
+    /// is integrated along the path and not only across whole periods.
+    fn advance_to_next_period(&mut self) {
+        let Ok(now) = self.core.try_borrow().map(|c| c.time_us()) else { return };
+        let chunks = self.next_due_us.saturating_sub(now).div_ceil(ODOMETRY_PERIOD_US);
+        for _ in 0..chunks {
+            let Ok(mut core) = self.core.try_borrow_mut() else { return };
+            let left = self.next_due_us.saturating_sub(core.time_us());
+            core.advance(left.min(ODOMETRY_PERIOD_US));
+            drop(core);
+            // A counter that cannot be read is counted by the odometry; the step reads again.
+            let _ = self.hw.pose.update();
+        }
     }
 
     /// The firmware's step at `now`; a step that fails is reported as a fault, at rest.
@@ -303,8 +372,11 @@ impl<'a, 'w, 'm, const W: usize, const H: usize> Simulation<'a, 'w, 'm, W, H> {
     }
 
     /// Adds the step's collisions, sweeps, overruns, too-close stops and plans to the
-    /// attempt's totals; the cycle's record.
-    fn count(&mut self, now: u64, pose: Pose, report: StepReport) -> CycleRecord {
+    /// attempt's totals, with where the robot is and where it believes it is; the cycle's
+    /// record.
+    fn count(&mut self, now: u64, when: When, pose: Pose, report: StepReport) -> CycleRecord {
+        // The pose the firmware read at the start of this step, as the true `pose` was.
+        let believed = self.hw.pose.estimate();
         let collisions = self
             .core
             .try_borrow()
@@ -313,6 +385,8 @@ impl<'a, 'w, 'm, const W: usize, const H: usize> Simulation<'a, 'w, 'm, W, H> {
         let c = &mut self.current;
         c.end_us = now;
         c.collisions = collisions;
+        c.odometry_error_m = distance(believed.position, pose.position);
+        c.goal_distance_m = distance(pose.position, self.goal);
         c.max_sweeps = c.max_sweeps.max(report.sweeps);
         c.total_sweeps += u64::from(report.sweeps);
         c.overruns += u32::from(report.overrun);
@@ -325,7 +399,16 @@ impl<'a, 'w, 'm, const W: usize, const H: usize> Simulation<'a, 'w, 'm, W, H> {
         }
         self.last_plan = plan;
         self.max_sweeps = self.max_sweeps.max(report.sweeps);
-        CycleRecord { attempt: c.attempt, cycle: c.cycles, time_us: now, pose, report, collisions }
+        CycleRecord {
+            attempt: c.attempt,
+            cycle: c.cycles,
+            time_us: now,
+            when,
+            pose,
+            believed,
+            report,
+            collisions,
+        }
     }
 
     /// Schedules the next period and ends the attempt if the firmware says so or its time is
@@ -381,9 +464,11 @@ impl<'a, 'w, 'm, const W: usize, const H: usize> Simulation<'a, 'w, 'm, W, H> {
     /// Puts the robot back at the start and lets the firmware improve its path (§2.3).
     fn next_attempt(&mut self, now: u64) -> bool {
         let Ok(mut core) = self.core.try_borrow_mut() else { return false };
-        core.reset_pose(self.start);
+        core.begin_attempt(self.start);
         self.collisions_before = core.collisions();
         drop(core);
+        // Carried back to the start: its odometry is told so (the encoders keep counting).
+        self.hw.pose.reset(self.start);
         if let Err(e) = self.control.begin_attempt(now) {
             log::warn!("firmware refused a new attempt: {e}");
             return false;

@@ -8,6 +8,8 @@
 use firmware::control::{ControlLoop, StepReport};
 use firmware::geometry::Pose;
 
+use crate::world::When;
+
 /// How one attempt ended.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum AttemptEnd {
@@ -19,16 +21,20 @@ pub enum AttemptEnd {
     Timeout,
     /// The firmware faulted (a motor error).
     Fault,
+    /// The run was stopped from outside (Ctrl-C) before it ended.
+    Interrupted,
 }
 
 impl AttemptEnd {
-    /// The DESIGN.md status name: `reached`, `unreachable`, `timeout` or `fault`.
+    /// The DESIGN.md status name: `reached`, `unreachable`, `timeout`, `fault` or
+    /// `interrupted`.
     pub fn as_str(self) -> &'static str {
         match self {
             AttemptEnd::Reached => "reached",
             AttemptEnd::Unreachable => "unreachable",
             AttemptEnd::Timeout => "timeout",
             AttemptEnd::Fault => "fault",
+            AttemptEnd::Interrupted => "interrupted",
         }
     }
 }
@@ -42,8 +48,12 @@ pub struct CycleRecord {
     pub cycle: u32,
     /// Simulated time of the step since the run began, µs.
     pub time_us: u64,
+    /// The moment of the run as the world saw it (attempt and its seconds).
+    pub when: When,
     /// The robot's true pose when the step began.
     pub pose: Pose,
+    /// The pose the firmware's odometry gave it for this step.
+    pub believed: Pose,
     /// What the firmware reported (phase, sweeps, status, event, wheel commands).
     pub report: StepReport,
     /// Collisions in this attempt so far.
@@ -75,6 +85,11 @@ pub struct AttemptSummary {
     pub too_close_stops: u32,
     /// Plans set up.
     pub plans: u32,
+    /// Distance between the believed and the true position at its last step, metres.
+    pub odometry_error_m: f32,
+    /// Distance from the true position to the goal at its last step, metres (what its
+    /// `Reached`, a claim of the firmware's, is judged by).
+    pub goal_distance_m: f32,
 }
 
 impl AttemptSummary {
@@ -92,6 +107,8 @@ impl AttemptSummary {
             overruns: 0,
             too_close_stops: 0,
             plans: 0,
+            odometry_error_m: 0.0,
+            goal_distance_m: f32::INFINITY,
         }
     }
 

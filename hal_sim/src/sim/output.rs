@@ -19,7 +19,7 @@ use super::{
 use crate::report::{self, AttemptReport, Outcome, RunReport};
 use crate::scenario::Scenario;
 use crate::svg;
-use crate::world::World;
+use crate::world::{When, World};
 
 /// A finished run: its summary and everything recorded.
 #[derive(Debug)]
@@ -37,7 +37,8 @@ pub struct RunOutput {
 }
 
 impl RunOutput {
-    /// The JSON run report (DESIGN.md's keys), measured in `world`.
+    /// The JSON run report (DESIGN.md's keys), measured in `world` as it stood at each
+    /// cycle, `reached` judged on the true position ([`RunOutput::outcome`]).
     pub fn report(&self, world: &World<'_>) -> RunReport {
         let radius = f64::from(self.setup.config.robot_radius_m);
         let attempts: Vec<AttemptReport> = self
@@ -46,16 +47,14 @@ impl RunOutput {
             .iter()
             .map(|log| {
                 let path = log.path();
-                let m = report::measure_path(&path, radius, |p| f64::from(world.clearance(p)));
+                let whens: Vec<When> = log.cycles.iter().map(|c| c.when).collect();
+                let at = |i: usize| whens.get(i).copied().unwrap_or(When::START);
+                let m = report::measure_path_with(&path, radius, |i, p| {
+                    f64::from(world.clearance_at(p, at(i)))
+                });
                 let s = log.summary.unwrap_or(AttemptSummary::new(0, 0));
-                let status = match s.end {
-                    Some(AttemptEnd::Reached) => Outcome::Reached,
-                    Some(AttemptEnd::Unreachable) => Outcome::Unreachable,
-                    Some(AttemptEnd::Fault) => Outcome::Fault,
-                    Some(AttemptEnd::Timeout) | None => Outcome::Timeout,
-                };
                 AttemptReport::new(
-                    status,
+                    self.outcome(&s),
                     path,
                     m,
                     s.collisions,
@@ -63,6 +62,7 @@ impl RunOutput {
                     u64::from(s.cycles),
                     s.max_sweeps,
                 )
+                .with_odometry_error(f64::from(s.odometry_error_m))
             })
             .collect();
         RunReport::from_attempts(attempts).unwrap_or_else(|| {
@@ -71,6 +71,24 @@ impl RunOutput {
             let nothing = AttemptReport::new(Outcome::Fault, Vec::new(), empty, 0, 0.0, 0, 0);
             RunReport { metrics: nothing.metrics, attempts: Vec::new(), path: Vec::new() }
         })
+    }
+
+    /// How an attempt ended, judged on the true position: the firmware's `Reached` counts only
+    /// with the robot's true centre within the firmware's `goal_tolerance_m` of the goal;
+    /// farther away the firmware was lost and the attempt is a `Fault`.
+    pub fn outcome(&self, s: &AttemptSummary) -> Outcome {
+        match s.end {
+            Some(AttemptEnd::Reached) if self.at_goal(s) => Outcome::Reached,
+            Some(AttemptEnd::Reached | AttemptEnd::Fault) => Outcome::Fault,
+            Some(AttemptEnd::Unreachable) => Outcome::Unreachable,
+            Some(AttemptEnd::Interrupted) => Outcome::Interrupted,
+            Some(AttemptEnd::Timeout) | None => Outcome::Timeout,
+        }
+    }
+
+    /// Whether the attempt's last true position is within the goal tolerance.
+    fn at_goal(&self, s: &AttemptSummary) -> bool {
+        s.goal_distance_m <= self.setup.config.goal_tolerance_m
     }
 
     /// The picture of the run, like the paper's Figs. 8–10: the world with start and goal; the
@@ -132,7 +150,7 @@ impl RunOutput {
             s,
             "{name}: {} after {} attempt(s); final path {:.2} m, {} collision(s), min clearance \
              {:.3} m, {} sharp turn(s), max turn {:.0} deg; {:.1} s simulated, {} cycles, at most \
-             {} SOR sweeps in a cycle",
+             {} SOR sweeps in a cycle; odometry off by {:.3} m at the end",
             r.status,
             report.attempts.len(),
             r.path_length_m,
@@ -142,17 +160,29 @@ impl RunOutput {
             r.max_heading_change_deg,
             r.sim_time_s,
             r.cycles,
-            r.max_sor_sweeps_per_cycle
+            r.max_sor_sweeps_per_cycle,
+            r.odometry_error_m
         );
         for (i, (a, log)) in report.attempts.iter().zip(&run.recorder.attempts).enumerate() {
             let (m, summary) = (&a.metrics, log.summary);
             let mean = summary.map_or(0.0, |s| s.total_sweeps as f64 / f64::from(s.cycles.max(1)));
             let plans = summary.map_or(0, |s| s.plans);
             let stops = summary.map_or(0, |s| s.too_close_stops);
+            // A claimed arrival away from the goal: say how far the robot truly was.
+            let lost = summary
+                .filter(|s| s.end == Some(AttemptEnd::Reached) && !run.at_goal(s))
+                .map(|s| {
+                    format!(
+                        "  (stopped believing it had arrived, {:.2} m from the goal)",
+                        s.goal_distance_m
+                    )
+                })
+                .unwrap_or_default();
             let _ = writeln!(
                 s,
                 "  attempt {}: {:<11} {:6.2} m {:7.1} s {:5} cycles  sweeps max {:3} mean {:5.2}  \
-                 collisions {}  clearance {:.3} m  sharp turns {}  plans {}  too-close stops {}",
+                 collisions {}  clearance {:.3} m  sharp turns {}  plans {}  too-close stops {}  \
+                 odometry error {:.3} m{lost}",
                 i + 1,
                 m.status.as_str(),
                 m.path_length_m,
@@ -164,7 +194,8 @@ impl RunOutput {
                 m.min_clearance_m,
                 m.sharp_turns,
                 plans,
-                stops
+                stops,
+                m.odometry_error_m
             );
         }
         s
@@ -205,11 +236,47 @@ pub fn run_observed<O: Observer<64, 64>, F: Profiler>(
     observer: &mut O,
     profiler: &mut F,
 ) -> Result<RunSummary, SimError> {
+    run_observed_until(world, setup, observer, profiler, || false)
+}
+
+/// [`run_observed`], asking `stop` before every cycle ([`Simulation::run_until`]: once it
+/// says `true` the run ends `Interrupted` with what it has).
+///
+/// A robot whose devices cannot start (no transducer answers, a motor refuses its safe
+/// state: only possible with faults, as a validated scenario is within the hardware's
+/// bounds) is a run that ends as a `Fault` at once, with one attempt of no cycles.
+///
+/// # Errors
+/// A [`SimError`] if the simulation cannot be built for any other reason.
+pub fn run_observed_until<O: Observer<64, 64>, F: Profiler>(
+    world: &World<'_>,
+    setup: &SimSetup,
+    observer: &mut O,
+    profiler: &mut F,
+    stop: impl FnMut() -> bool,
+) -> Result<RunSummary, SimError> {
     let core = RefCell::new(setup.core(world));
     // The loop and its grids are ~43 KB: keep them off a small test-thread stack.
     let mut control = Box::new(ControlLoop::<64, 64>::empty());
-    let mut sim = Simulation::new(&core, &mut control, setup)?;
-    Ok(sim.run_profiled(observer, profiler))
+    let mut sim = match Simulation::new(&core, &mut control, setup) {
+        Ok(sim) => sim,
+        Err(e @ (SimError::Sonar | SimError::Motor)) => {
+            log::warn!("the robot cannot start ({e}): the run ends as a fault");
+            let summary =
+                AttemptSummary { end: Some(AttemptEnd::Fault), ..AttemptSummary::new(1, 0) };
+            observer.on_attempt_end(&summary, &control);
+            return Ok(RunSummary {
+                end: AttemptEnd::Fault,
+                attempts: 1,
+                cycles: 0,
+                time_us: 0,
+                collisions: 0,
+                max_sweeps: 0,
+            });
+        }
+        Err(e) => return Err(e),
+    };
+    Ok(sim.run_until(observer, profiler, stop))
 }
 
 /// Runs `setup` in `world` keeping only the path digest: the cheapest whole run (what
@@ -253,8 +320,23 @@ pub fn run_recorded_with(
     setup: &SimSetup,
     recorder: Recorder,
 ) -> Result<RunOutput, SimError> {
+    run_recorded_until(world, setup, recorder, || false)
+}
+
+/// [`run_recorded_with`], asking `stop` before every cycle: once it says `true` the run ends
+/// `Interrupted` and the output holds everything recorded until then (`ehpf-sim run` on
+/// Ctrl-C).
+///
+/// # Errors
+/// A [`SimError`] if the simulation cannot be built.
+pub fn run_recorded_until(
+    world: &World<'_>,
+    setup: &SimSetup,
+    recorder: Recorder,
+    stop: impl FnMut() -> bool,
+) -> Result<RunOutput, SimError> {
     let mut observers = (recorder, PathDigest::new());
-    let summary = run_observed(world, setup, &mut observers, &mut ())?;
+    let summary = run_observed_until(world, setup, &mut observers, &mut (), stop)?;
     let (recorder, digest) = observers;
     Ok(RunOutput {
         summary,

@@ -13,6 +13,7 @@ use firmware::drivers::sonar::MAX_RANGING_TIME_US;
 use firmware::geometry::{Pose, Vec2};
 
 use crate::devices::SimCore;
+use crate::faults::{Faults, FaultsError};
 use crate::paper;
 use crate::robot::DiffDrive;
 #[cfg(feature = "std")]
@@ -44,8 +45,10 @@ pub struct SimSetup {
     pub attempts: u32,
     /// Simulated time limit of one attempt, µs.
     pub max_time_us: u64,
-    /// Seed of the sonar's noise and dropouts.
+    /// Seed of the sonar's noise and dropouts and of every fault's stream.
     pub seed: u64,
+    /// The simulated faults ([`Faults::NONE`]: none).
+    pub faults: Faults,
 }
 
 /// Why a [`SimSetup`] cannot run, naming the setting (a scenario key where there is one).
@@ -68,6 +71,8 @@ pub enum SetupError {
     Attempts,
     /// `run.max_time` is not above zero.
     MaxTime,
+    /// A fault is out of its range (`faults.*`).
+    Faults(FaultsError),
 }
 
 impl SetupError {
@@ -81,6 +86,7 @@ impl SetupError {
             SetupError::Rate | SetupError::RateTooHighForSonar => "run.rate_hz",
             SetupError::Attempts => "run.attempts",
             SetupError::MaxTime => "run.max_time",
+            SetupError::Faults(e) => e.field(),
         }
     }
 }
@@ -104,6 +110,7 @@ impl fmt::Display for SetupError {
             ),
             SetupError::Attempts => write!(f, "run.attempts: must be at least 1"),
             SetupError::MaxTime => write!(f, "run.max_time: must be above zero"),
+            SetupError::Faults(e) => write!(f, "{e}"),
         }
     }
 }
@@ -114,6 +121,7 @@ impl core::error::Error for SetupError {
             SetupError::Config(e) => Some(e),
             SetupError::Drive(e) => Some(e),
             SetupError::Sonar(e) => Some(e),
+            SetupError::Faults(e) => Some(e),
             _ => None,
         }
     }
@@ -122,8 +130,8 @@ impl core::error::Error for SetupError {
 impl SimSetup {
     /// The paper's scenario (§III) from constants: start, goal, δ and top speed of
     /// [`crate::paper`]; the firmware's default sonar ring (16 sonars of ε = 3 m and 25°, no
-    /// noise) and rate (10 Hz); 3 attempts of at most 600 s, seed 1 — the same run as
-    /// `scenarios/paper-single-obstacle.toml` and `ehpf-sim run` without a file.
+    /// noise) and rate (10 Hz); 3 attempts of at most 600 s, seed 1, no faults — the same run
+    /// as `scenarios/paper-single-obstacle.toml` and `ehpf-sim run` without a file.
     pub fn paper() -> Self {
         let config = robot_config(paper::ROBOT_RADIUS_M, paper::MAX_SPEED_MPS);
         let (drive, sonar) = plant_for(&config);
@@ -136,13 +144,14 @@ impl SimSetup {
             attempts: 3,
             max_time_us: 600_000_000,
             seed: 1,
+            faults: Faults::NONE,
         }
     }
 
     /// Checks the firmware's configuration, the plant, and that both describe the same robot
     /// (radius, sonar ring, wheel base and speed; the plant's acceleration at least the
-    /// firmware's), then the run's limits, in that order; the error names the first setting at
-    /// fault ([`SetupError::field`]).
+    /// firmware's), then the run's limits and the faults, in that order; the error names the
+    /// first setting at fault ([`SetupError::field`]).
     ///
     /// # Errors
     /// The first [`SetupError`] found.
@@ -165,12 +174,18 @@ impl SimSetup {
         check(c.period_us() >= ranging_us, E::RateTooHighForSonar)?;
         check(self.attempts >= 1, E::Attempts)?;
         check(self.max_time_us > 0, E::MaxTime)?;
+        self.faults.validate(s.count).map_err(E::Faults)?;
         Ok(())
     }
 
-    /// The simulation core for this setup in `world`: the robot at the start, time 0.
+    /// The simulation core for this setup in `world`: the robot at the start, time 0, the
+    /// world's faults drawn anew every control period.
     pub fn core<'w, 'm>(&self, world: &'w World<'m>) -> SimCore<'w, 'm> {
-        SimCore::new(world, self.drive, self.sonar, self.start, self.seed)
+        SimCore::new(world, self.drive, self.sonar, self.start, self.seed).with_faults(
+            &self.faults,
+            self.config.period_us(),
+            self.seed,
+        )
     }
 }
 
@@ -178,7 +193,7 @@ impl SimSetup {
 impl SimSetup {
     /// The setup of `scenario`: the firmware's configuration from its robot, sonar and rate
     /// (every other firmware setting at its default), and the plant that agrees with it
-    /// ([`plant_for`]) with the scenario's sonar noise and dropouts.
+    /// ([`plant_for`]) with the scenario's sonar noise and dropouts and its faults.
     ///
     /// # Errors
     /// A [`SetupError`] naming the scenario key at fault (`run.rate_hz` not a whole number or
@@ -206,6 +221,7 @@ impl SimSetup {
             attempts: run.attempts,
             max_time_us: (f64::from(run.max_time_s) * 1e6).round() as u64,
             seed: run.seed,
+            faults: scenario.faults,
         };
         setup.validate()?;
         Ok(setup)
