@@ -49,6 +49,24 @@ pub fn paper_text() -> String {
     std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
 }
 
+/// The paper's scenario text with a world that changes and faults: a door across the gap
+/// left of the bar from attempt 2 on, a box dropped in the right-hand gap 200 s into every
+/// attempt (after the robot has passed it), a person walking across the lower room, and mild
+/// sonar faults (crosstalk, ghosts, one stuck and one dead transducer) and wheel slip.
+pub fn changing_world_text() -> String {
+    let text = paper_text();
+    let extra = "\n[[world.rect]]                 # a door closing the gap left of the bar\n\
+                 corner = [0.0, 7.0]\nlength = 4.0\nwidth = 0.5\nfrom_attempt = 2\n\n\
+                 [[world.polygon]]              # a box dropped late in every attempt\n\
+                 points = [[10.6, 5.0], [11.4, 5.0], [11.4, 5.6], [10.6, 5.6]]\nfrom_s = 200.0\n\n\
+                 [[world.mover]]                # a person crossing the lower room\n\
+                 radius = 0.25\nspeed = 0.4\npoints = [[1.0, 4.5], [11.0, 4.5]]\n";
+    let faults = "\n[faults]\ncrosstalk = 0.05\nghost = 0.01\nstuck = [3]\ndead = [9]\n\
+                  wheel_slip = 0.02\n";
+    let with_shapes = text.replacen("\n[robot]", &format!("{extra}\n[robot]"), 1);
+    format!("{with_shapes}{faults}")
+}
+
 /// The real maps the project is tried on (`../shared/maps/` beside the workspace).
 pub fn shared_maps_dir() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared/maps")

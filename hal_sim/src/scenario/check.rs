@@ -10,7 +10,7 @@ use std::fmt;
 use firmware::geometry::Vec2;
 use serde::Deserialize;
 
-use super::ScenarioError;
+use super::{MAX_COORDINATE_M, ScenarioError};
 
 /// Exactly two numbers, `[x, y]`; serde's `[f64; 2]` would let a third slip through.
 #[derive(Clone, Copy, Debug)]
@@ -122,11 +122,16 @@ impl Checker<'_> {
         Ok(())
     }
 
-    /// Two finite numbers, `field[0]` and `field[1]`.
+    /// A coordinate: a finite number within ±[`MAX_COORDINATE_M`].
+    pub(super) fn coordinate(&self, field: &str, v: f64) -> Result<f32, ScenarioError> {
+        self.within(field, v, -MAX_COORDINATE_M, MAX_COORDINATE_M)
+    }
+
+    /// Two coordinates, `field[0]` and `field[1]`.
     pub(super) fn point(&self, field: &str, Pair(p): Pair) -> Result<Vec2, ScenarioError> {
         Ok(Vec2::new(
-            self.finite(&format!("{field}[0]"), p[0])?,
-            self.finite(&format!("{field}[1]"), p[1])?,
+            self.coordinate(&format!("{field}[0]"), p[0])?,
+            self.coordinate(&format!("{field}[1]"), p[1])?,
         ))
     }
 }

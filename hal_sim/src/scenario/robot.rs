@@ -7,7 +7,9 @@ use firmware::geometry::{Pose, Vec2, wrap_angle};
 use serde::Deserialize;
 
 use super::check::Checker;
-use super::{DEFAULT_MAX_SPEED_M_S, DEFAULT_RADIUS_M, ScenarioError};
+use super::{
+    DEFAULT_MAX_SPEED_M_S, DEFAULT_RADIUS_M, MAX_ROBOT_RADIUS_M, MAX_SPEED_M_S, ScenarioError,
+};
 
 /// The robot of a scenario.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -42,18 +44,21 @@ fn default_max_speed() -> f64 {
 }
 
 impl RawRobot {
-    /// `[robot]` in SI units and radians: radius and top speed above zero, a start of two or
-    /// three finite numbers (the heading in degrees, wrapped), a goal of two.
+    /// `[robot]` in SI units and radians: radius in (0, [`MAX_ROBOT_RADIUS_M`]], top speed in
+    /// (0, [`MAX_SPEED_M_S`]], a start of two or three finite numbers (the heading in degrees,
+    /// wrapped), a goal of two.
     pub(super) fn check(&self, c: &Checker<'_>) -> Result<RobotSpec, ScenarioError> {
-        let radius_m = c.positive("robot.radius", self.radius)?;
-        let max_speed_m_s = c.positive("robot.max_speed", self.max_speed)?;
+        let radius_m = c.positive_at_most("robot.radius", self.radius, MAX_ROBOT_RADIUS_M)?;
+        let max_speed_m_s = c.positive_at_most("robot.max_speed", self.max_speed, MAX_SPEED_M_S)?;
         let start = match self.start.as_slice() {
             [x, y] | [x, y, _] => {
                 let heading_deg = self.start.get(2).copied().unwrap_or(0.0);
                 Pose::new(
-                    c.finite("robot.start[0]", *x)?,
-                    c.finite("robot.start[1]", *y)?,
-                    wrap_angle(c.finite("robot.start[2]", heading_deg)?.to_radians()),
+                    c.coordinate("robot.start[0]", *x)?,
+                    c.coordinate("robot.start[1]", *y)?,
+                    wrap_angle(
+                        c.within("robot.start[2]", heading_deg, -3600.0, 3600.0)?.to_radians(),
+                    ),
                 )
             }
             other => {
@@ -67,7 +72,9 @@ impl RawRobot {
             }
         };
         let goal = match self.goal.as_slice() {
-            [x, y] => Vec2::new(c.finite("robot.goal[0]", *x)?, c.finite("robot.goal[1]", *y)?),
+            [x, y] => {
+                Vec2::new(c.coordinate("robot.goal[0]", *x)?, c.coordinate("robot.goal[1]", *y)?)
+            }
             other => {
                 return Err(c.err(
                     "robot.goal",

@@ -7,7 +7,10 @@ use firmware::config::MAX_SONARS;
 use serde::Deserialize;
 
 use super::check::Checker;
-use super::{DEFAULT_SONAR_BEAM_DEG, DEFAULT_SONAR_COUNT, DEFAULT_SONAR_RANGE_M, ScenarioError};
+use super::{
+    DEFAULT_SONAR_BEAM_DEG, DEFAULT_SONAR_COUNT, DEFAULT_SONAR_RANGE_M, MAX_SONAR_RANGE_M,
+    ScenarioError,
+};
 
 /// The sonar ring of a scenario.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -59,9 +62,10 @@ impl Default for RawSonar {
 }
 
 impl RawSonar {
-    /// `[sonar]` in SI units and radians: 1..=[`MAX_SONARS`] transducers, a range above zero,
-    /// a beam in (0°, 180°], noise within [0, range], a dropout probability.
-    pub(super) fn check(&self, c: &Checker<'_>) -> Result<SonarSpec, ScenarioError> {
+    /// `[sonar]` in SI units and radians: 1..=[`MAX_SONARS`] transducers, a range beyond the
+    /// robot's `radius_m` and at most [`MAX_SONAR_RANGE_M`] (an SRF08's), a beam in
+    /// (0°, 180°), noise within [0, range], a dropout probability.
+    pub(super) fn check(&self, c: &Checker<'_>, radius_m: f32) -> Result<SonarSpec, ScenarioError> {
         let count = usize::try_from(self.count).unwrap_or(usize::MAX);
         if count == 0 || count > MAX_SONARS {
             return Err(c.err(
@@ -72,8 +76,17 @@ impl RawSonar {
                 ),
             ));
         }
-        let range_m = c.positive("sonar.range", self.range)?;
+        let range_m = c.positive_at_most("sonar.range", self.range, MAX_SONAR_RANGE_M)?;
+        if range_m <= radius_m {
+            return Err(c.err(
+                "sonar.range",
+                format_args!("must be beyond the robot radius {radius_m} m, got {range_m}"),
+            ));
+        }
         let beam_deg = c.positive_at_most("sonar.beam", self.beam, 180.0)?;
+        if beam_deg >= 180.0 {
+            return Err(c.err("sonar.beam", format_args!("must be below 180, got {beam_deg}")));
+        }
         let noise_m = c.within("sonar.noise", self.noise, 0.0, self.range)?;
         let dropout = c.within("sonar.dropout", self.dropout, 0.0, 1.0)?;
         Ok(SonarSpec { count, range_m, beam_rad: beam_deg.to_radians(), noise_m, dropout })

@@ -1,9 +1,10 @@
-//! `[world]`: a room or an occupancy map, rectangles and polygons; and building the [`World`].
+//! `[world]`: a room or an occupancy map, rectangles, polygons and movers; and building the [`World`].
 //!
 //! Where it sits: under [`super`]; [`RawWorld`] is the table as written and its `check` loads
 //! the map (relative to the scenario's folder), checks every shape (a polygon must be simple,
-//! of non-zero area) and gives a [`WorldSpec`], which [`WorldSpec::build`] turns into the
-//! [`World`] the simulated devices ray-cast against.
+//! of non-zero area; a timed shape's `from_attempt`, `until_attempt`, `from_s`, `until_s`
+//! in order; a mover's radius, speed and track) and gives a [`WorldSpec`], which
+//! [`WorldSpec::build`] turns into the [`World`] the simulated devices ray-cast against.
 
 use std::fmt;
 use std::path::{Path, PathBuf};
@@ -12,9 +13,17 @@ use firmware::geometry::{Vec2, wrap_angle};
 use serde::Deserialize;
 
 use super::check::{Checker, Pair};
-use super::{MAX_WORLD_SIZE_M, ScenarioError};
+use super::{MAX_ATTEMPTS, MAX_TIME_S, MAX_WORLD_SIZE_M, ScenarioError};
 use crate::map::{LoadedMap, MapLoadError, load_movingai, load_ros_yaml};
-use crate::world::{MAX_POLYGON_POINTS, MAX_POLYGONS, MAX_RECTS, Rect, World};
+use crate::world::{
+    MAX_MOVER_POINTS, MAX_MOVERS, MAX_POLYGON_POINTS, MAX_POLYGONS, MAX_RECTS, Presence, Rect,
+    World,
+};
+
+/// Largest mover radius, metres.
+pub const MAX_MOVER_RADIUS_M: f64 = 5.0;
+/// Fastest mover, m/s (a sprinting person).
+pub const MAX_MOVER_SPEED_M_S: f64 = 10.0;
 
 /// The world of a scenario, before it is built into a [`World`].
 #[derive(Debug)]
@@ -27,6 +36,23 @@ pub struct WorldSpec {
     pub rects: Vec<Rect>,
     /// Simple polygonal obstacles, each 3..=`MAX_POLYGON_POINTS` points.
     pub polygons: Vec<Vec<Vec2>>,
+    /// When each rectangle is there (in the order of `rects`).
+    pub rect_presence: Vec<Presence>,
+    /// When each polygon is there (in the order of `polygons`).
+    pub polygon_presence: Vec<Presence>,
+    /// Disks walking their tracks back and forth.
+    pub movers: Vec<MoverSpec>,
+}
+
+/// A `[[world.mover]]`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MoverSpec {
+    /// Radius of the disk, metres.
+    pub radius_m: f32,
+    /// Walking speed, m/s.
+    pub speed_mps: f32,
+    /// The track, walked from the first point to the last and back.
+    pub points: Vec<Vec2>,
 }
 
 /// An occupancy map named by a scenario.
@@ -68,15 +94,23 @@ impl WorldSpec {
                 return Err(ScenarioError::new(file, "world", "needs `size` or `map`"));
             }
         };
+        let always = || Presence::ALWAYS;
         for (i, rect) in self.rects.iter().enumerate() {
+            let presence = self.rect_presence.get(i).copied().unwrap_or_else(always);
             world
-                .add_rect(*rect)
+                .add_rect_timed(*rect, presence)
                 .map_err(|e| ScenarioError::new(file, format!("world.rect[{i}]"), e))?;
         }
         for (i, points) in self.polygons.iter().enumerate() {
+            let presence = self.polygon_presence.get(i).copied().unwrap_or_else(always);
             world
-                .add_polygon(points)
+                .add_polygon_timed(points, presence)
                 .map_err(|e| ScenarioError::new(file, format!("world.polygon[{i}]"), e))?;
+        }
+        for (i, m) in self.movers.iter().enumerate() {
+            world
+                .add_mover(m.radius_m, m.speed_mps, &m.points)
+                .map_err(|e| ScenarioError::new(file, format!("world.mover[{i}]"), e))?;
         }
         Ok(world)
     }
@@ -92,6 +126,8 @@ pub(super) struct RawWorld {
     pub(super) rect: Vec<RawRect>,
     #[serde(default)]
     pub(super) polygon: Vec<RawPolygon>,
+    #[serde(default)]
+    pub(super) mover: Vec<RawMover>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -102,12 +138,75 @@ pub(super) struct RawRect {
     pub(super) width: f64,
     #[serde(default)]
     pub(super) heading: f64,
+    pub(super) from_attempt: Option<u32>,
+    pub(super) until_attempt: Option<u32>,
+    pub(super) from_s: Option<f64>,
+    pub(super) until_s: Option<f64>,
 }
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub(super) struct RawPolygon {
     pub(super) points: Vec<Pair>,
+    pub(super) from_attempt: Option<u32>,
+    pub(super) until_attempt: Option<u32>,
+    pub(super) from_s: Option<f64>,
+    pub(super) until_s: Option<f64>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RawMover {
+    pub(super) radius: f64,
+    pub(super) speed: f64,
+    pub(super) points: Vec<Pair>,
+}
+
+/// A shape's timing keys as written; all absent = always there.
+struct RawTiming {
+    from_attempt: Option<u32>,
+    until_attempt: Option<u32>,
+    from_s: Option<f64>,
+    until_s: Option<f64>,
+}
+
+impl RawTiming {
+    /// The [`Presence`] these keys describe: attempts in 1..=[`MAX_ATTEMPTS`] with from ≤
+    /// until, seconds in [0, [`MAX_TIME_S`]] with from < until; `field` names the shape.
+    fn check(&self, c: &Checker<'_>, field: &str) -> Result<Presence, ScenarioError> {
+        let f = |key: &str| format!("{field}.{key}");
+        let attempt = |key: &str, v: Option<u32>, default: u32| match v {
+            None => Ok(default),
+            Some(a) if (1..=MAX_ATTEMPTS).contains(&a) => Ok(a),
+            Some(a) => Err(c.err(f(key), format_args!("must be 1..={MAX_ATTEMPTS}, got {a}"))),
+        };
+        let from_attempt = attempt("from_attempt", self.from_attempt, 1)?;
+        let until_attempt = attempt("until_attempt", self.until_attempt, u32::MAX)?;
+        if until_attempt < from_attempt {
+            return Err(c.err(
+                f("until_attempt"),
+                format_args!("must be at least from_attempt ({from_attempt}), got {until_attempt}"),
+            ));
+        }
+        let from_s = match self.from_s {
+            Some(v) => c.within(&f("from_s"), v, 0.0, MAX_TIME_S)?,
+            None => 0.0,
+        };
+        let until_s = match self.until_s {
+            Some(v) => {
+                let u = c.within(&f("until_s"), v, 0.0, MAX_TIME_S)?;
+                if u <= from_s {
+                    return Err(c.err(
+                        f("until_s"),
+                        format_args!("must be after from_s ({from_s} s), got {u} s"),
+                    ));
+                }
+                u
+            }
+            None => f32::INFINITY,
+        };
+        Ok(Presence { from_attempt, until_attempt, from_s, until_s })
+    }
 }
 
 impl RawWorld {
@@ -137,18 +236,27 @@ impl RawWorld {
 
         c.at_most("world.rect", "rectangles", self.rect.len(), MAX_RECTS)?;
         let mut rects = Vec::with_capacity(self.rect.len());
+        let mut rect_presence = Vec::with_capacity(self.rect.len());
         for (i, r) in self.rect.iter().enumerate() {
             let f = |name: &str| format!("world.rect[{i}].{name}");
             rects.push(Rect {
                 corner: c.point(&f("corner"), r.corner)?,
-                length_m: c.positive(&f("length"), r.length)?,
-                width_m: c.positive(&f("width"), r.width)?,
+                length_m: c.positive_at_most(&f("length"), r.length, MAX_WORLD_SIZE_M)?,
+                width_m: c.positive_at_most(&f("width"), r.width, MAX_WORLD_SIZE_M)?,
                 heading_rad: wrap_angle(c.finite(&f("heading"), r.heading)?.to_radians()),
             });
+            let timing = RawTiming {
+                from_attempt: r.from_attempt,
+                until_attempt: r.until_attempt,
+                from_s: r.from_s,
+                until_s: r.until_s,
+            };
+            rect_presence.push(timing.check(c, &format!("world.rect[{i}]"))?);
         }
 
         c.at_most("world.polygon", "polygons", self.polygon.len(), MAX_POLYGONS)?;
         let mut polygons = Vec::with_capacity(self.polygon.len());
+        let mut polygon_presence = Vec::with_capacity(self.polygon.len());
         for (i, p) in self.polygon.iter().enumerate() {
             let field = format!("world.polygon[{i}].points");
             let n = p.points.len();
@@ -166,9 +274,36 @@ impl RawWorld {
                 return Err(c.err(field, problem));
             }
             polygons.push(points);
+            let timing = RawTiming {
+                from_attempt: p.from_attempt,
+                until_attempt: p.until_attempt,
+                from_s: p.from_s,
+                until_s: p.until_s,
+            };
+            polygon_presence.push(timing.check(c, &format!("world.polygon[{i}]"))?);
         }
 
-        Ok(WorldSpec { size_m, map, rects, polygons })
+        c.at_most("world.mover", "movers", self.mover.len(), MAX_MOVERS)?;
+        let mut movers = Vec::with_capacity(self.mover.len());
+        for (i, m) in self.mover.iter().enumerate() {
+            let f = |name: &str| format!("world.mover[{i}].{name}");
+            let radius_m = c.positive_at_most(&f("radius"), m.radius, MAX_MOVER_RADIUS_M)?;
+            let speed_mps = c.within(&f("speed"), m.speed, 0.0, MAX_MOVER_SPEED_M_S)?;
+            let n = m.points.len();
+            if !(1..=MAX_MOVER_POINTS).contains(&n) {
+                return Err(c.err(
+                    f("points"),
+                    format_args!("needs 1..={MAX_MOVER_POINTS} points, got {n}"),
+                ));
+            }
+            let mut points = Vec::with_capacity(n);
+            for (k, q) in m.points.iter().enumerate() {
+                points.push(c.point(&format!("{}[{k}]", f("points")), *q)?);
+            }
+            movers.push(MoverSpec { radius_m, speed_mps, points });
+        }
+
+        Ok(WorldSpec { size_m, map, rects, polygons, rect_presence, polygon_presence, movers })
     }
 }
 

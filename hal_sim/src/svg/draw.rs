@@ -10,7 +10,8 @@ use firmware::geometry::{Pose, Vec2};
 
 use super::frame::{Frame, nice_step, tick_label, ticks};
 use super::raster::{Raster, raster_rgba, render_raster};
-use super::{Item, OBSTACLE_FILL, Picture};
+use super::{Item, MOVER_COLOUR, OBSTACLE_FILL, Picture, TIMED_FILL, TIMED_OPACITY};
+use crate::world::Presence;
 
 impl Picture<'_> {
     pub(super) fn render_axes(&self, s: &mut String, f: &Frame) {
@@ -75,12 +76,72 @@ impl Picture<'_> {
     }
 
     pub(super) fn render_obstacles(&self, s: &mut String, f: &Frame) {
+        let w = self.world;
+        let always = Presence::ALWAYS;
+        let rects = w.rects().iter().map(|r| r.corners().to_vec());
+        let rect_times = w.rect_presence().iter().chain(core::iter::repeat(&always));
+        let polygons = w.polygons().iter().map(|g| g.points().to_vec());
+        let polygon_times = w.polygon_presence().iter().chain(core::iter::repeat(&always));
+        let shapes: Vec<(Vec<Vec2>, Presence)> =
+            rects.zip(rect_times.copied()).chain(polygons.zip(polygon_times.copied())).collect();
         let _ = writeln!(s, r##"<g fill="{OBSTACLE_FILL}" stroke="#222222" stroke-width="1">"##);
-        for rect in self.world.rects() {
-            let _ = writeln!(s, r#"<polygon points="{}"/>"#, f.points(&rect.corners()));
+        for (points, _) in shapes.iter().filter(|(_, p)| p.is_always()) {
+            let _ = writeln!(s, r#"<polygon points="{}"/>"#, f.points(points));
         }
-        for polygon in self.world.polygons() {
-            let _ = writeln!(s, r#"<polygon points="{}"/>"#, f.points(polygon.points()));
+        s.push_str("</g>\n");
+        // Shapes there only at times: light, dashed, their times written in them.
+        let _ = writeln!(
+            s,
+            r##"<g class="timed" fill="{TIMED_FILL}" fill-opacity="{TIMED_OPACITY}" stroke="#54278f" stroke-width="1.5" stroke-dasharray="6 3">"##
+        );
+        for (points, p) in shapes.iter().filter(|(_, p)| !p.is_always()) {
+            let _ = writeln!(s, r#"<polygon points="{}"/>"#, f.points(points));
+            let n = points.len().max(1) as f32;
+            let centre = points.iter().fold(Vec2::zeros(), |a, &b| a + b) / n;
+            let (x, y) = f.px(centre);
+            if x.is_finite() && y.is_finite() {
+                let _ = writeln!(
+                    s,
+                    "<text x=\"{x:.1}\" y=\"{:.1}\" text-anchor=\"middle\" font-size=\"11\" \
+                     fill=\"#3f007d\" fill-opacity=\"1\" stroke=\"#ffffff\" stroke-width=\"3\" \
+                     stroke-dasharray=\"none\" paint-order=\"stroke\">{}</text>",
+                    y + 4.0,
+                    escape(&presence_label(p))
+                );
+            }
+        }
+        s.push_str("</g>\n");
+        self.render_movers(s, f);
+    }
+
+    /// Each mover's track (dashed) and its disk at the first point.
+    fn render_movers(&self, s: &mut String, f: &Frame) {
+        let movers = self.world.movers();
+        if movers.is_empty() {
+            return;
+        }
+        let _ = writeln!(s, r#"<g class="movers" stroke="{MOVER_COLOUR}">"#);
+        for m in movers {
+            let points = m.points();
+            if points.len() > 1 {
+                let _ = writeln!(
+                    s,
+                    r#"<polyline points="{}" fill="none" stroke-width="2" stroke-dasharray="8 4"/>"#,
+                    f.points(points)
+                );
+            }
+            let Some(&first) = points.first() else { continue };
+            let (cx, cy) = f.px(first);
+            let r = m.radius_m() * f.scale;
+            if cx.is_finite() && cy.is_finite() && r.is_finite() {
+                let _ = writeln!(
+                    s,
+                    r#"<circle cx="{cx:.1}" cy="{cy:.1}" r="{r:.1}" fill="{MOVER_COLOUR}" fill-opacity="0.35" stroke-width="1.5"/><text x="{:.1}" y="{:.1}" font-size="11" fill="{MOVER_COLOUR}" stroke="none">{:.1} m/s</text>"#,
+                    cx + r + 3.0,
+                    cy + 4.0,
+                    m.speed_mps()
+                );
+            }
         }
         s.push_str("</g>\n");
     }
@@ -234,6 +295,29 @@ pub(super) fn render_scale_bar(s: &mut String, f: &Frame) {
         tick_label(length_m, length_m)
     );
 }
+/// When a timed shape is there, in words: "attempts 2–3, 10–30 s".
+pub(super) fn presence_label(p: &Presence) -> String {
+    let attempts = match (p.from_attempt, p.until_attempt) {
+        (1, u32::MAX) => None,
+        (a, u32::MAX) => Some(format!("from attempt {a}")),
+        (1, b) => Some(format!("until attempt {b}")),
+        (a, b) if a == b => Some(format!("attempt {a}")),
+        (a, b) => Some(format!("attempts {a}–{b}")),
+    };
+    let seconds = match (p.from_s, p.until_s) {
+        (a, b) if a <= 0.0 && b == f32::INFINITY => None,
+        (a, b) if b == f32::INFINITY => Some(format!("from {a} s")),
+        (a, b) if a <= 0.0 => Some(format!("until {b} s")),
+        (a, b) => Some(format!("{a}–{b} s")),
+    };
+    match (attempts, seconds) {
+        (Some(a), Some(s)) => format!("{a}, {s}"),
+        (Some(a), None) => a,
+        (None, Some(s)) => s,
+        (None, None) => "always".to_owned(),
+    }
+}
+
 /// `text` with XML's special characters escaped.
 pub(super) fn escape(text: &str) -> String {
     let mut out = String::with_capacity(text.len());
@@ -254,6 +338,16 @@ pub(super) fn escape(text: &str) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn presence_labels_say_when() {
+        let p = Presence::ALWAYS;
+        assert_eq!(presence_label(&Presence { from_attempt: 2, ..p }), "from attempt 2");
+        assert_eq!(presence_label(&Presence { until_attempt: 1, ..p }), "until attempt 1");
+        let mid_run = Presence { from_attempt: 2, until_attempt: 3, from_s: 10.0, until_s: 30.0 };
+        assert_eq!(presence_label(&mid_run), "attempts 2–3, 10–30 s");
+        assert_eq!(presence_label(&Presence { from_s: 5.0, ..p }), "from 5 s");
+    }
 
     #[test]
     fn escape_handles_markup() {

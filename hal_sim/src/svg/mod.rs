@@ -56,6 +56,11 @@ const MARGIN_PX: f32 = 48.0;
 const TITLE_PX: f32 = 34.0;
 const BOTTOM_PX: f32 = 56.0;
 const OBSTACLE_FILL: &str = "#555555";
+/// Fill of a shape that is there only at times.
+const TIMED_FILL: &str = "#9e9ac8";
+const TIMED_OPACITY: f32 = 0.45;
+/// Colour of a mover and its track.
+const MOVER_COLOUR: &str = "#6a51a3";
 
 /// What one cell of a local grid is, for [`Picture::grid_kinds`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -101,9 +106,11 @@ pub struct Picture<'a> {
     paths: usize,
 }
 impl<'a> Picture<'a> {
-    /// A picture of `world` alone.
+    /// A picture of `world` alone. Shapes that are there only at times are drawn light and
+    /// dashed with their times written in them, movers as their dashed track with the disk at
+    /// its first point; the legend says so.
     pub fn new(world: &'a World<'a>) -> Self {
-        Self {
+        let mut pic = Self {
             world,
             title: None,
             size_px: DEFAULT_SIZE_PX,
@@ -112,7 +119,19 @@ impl<'a> Picture<'a> {
             items: Vec::new(),
             legend: Vec::new(),
             paths: 0,
+        };
+        let timed = world.rect_presence().iter().chain(world.polygon_presence());
+        if timed.into_iter().any(|p| !p.is_always()) {
+            let swatch = Swatch::Fill { colour: TIMED_FILL, opacity: TIMED_OPACITY };
+            pic.add_legend_once("obstacle at times only", swatch);
         }
+        if !world.movers().is_empty() {
+            pic.add_legend_once(
+                "mover's track",
+                Swatch::Line { colour: MOVER_COLOUR, dashed: true },
+            );
+        }
+        pic
     }
 
     /// A picture of a scenario's world with its name as title, its start, goal and the
