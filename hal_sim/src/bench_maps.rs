@@ -544,7 +544,10 @@ fn run_pair(data: &MapSetData, pair: &Pair, cfg: &MapsBenchConfig) -> Result<Pai
         timed(&|| dstar::dstar_lite(&world, &data.raster, start, goal, &dcfg));
     let (optimal_run, optimal_s) = timed(&|| baseline::theta_star(&data.raster, start, goal));
     let bcfg = crate::baseline::BaselineConfig::for_setup(&setup);
-    let (field_run, field_s) = timed(&|| baseline::Baseline::Harmonic(baseline::HarmonicProblem::Neumann).plan(&world, start, goal, &bcfg));
+    let (field_run, field_s) = timed(&|| {
+        baseline::Baseline::Harmonic(baseline::HarmonicProblem::Neumann)
+            .plan(&world, start, goal, &bcfg)
+    });
     let measure =
         |run: &BaselineRun, s: f64| BaselineRow::new(run, &run.report(&world, radius, speed), s);
     let dstar_lite = measure(&dstar_run, dstar_s);
@@ -663,12 +666,13 @@ fn write_svg(
     optimal_run: &BaselineRun,
 ) -> Result<String, String> {
     let len = |r: &BaselineRun| crate::report::path_length_m(&r.path);
-    let svg = output.picture(world, scenario, report)
+    let svg = output
+        .picture(world, scenario, report)
         .path(&format!("D* Lite: {}, {:.1} m", dstar_run.outcome, len(dstar_run)), &dstar_run.path)
         .path(&format!("optimal (Theta*): {:.1} m", len(optimal_run)), &optimal_run.path)
         .render();
     let path = dir.join(format!("{}.svg", scenario.name));
-    std::fs::write(&path, svg).map_err(|e| format!("{}: cannot write: {e}", path.display()))?;
+    crate::outfile::write_atomic(&path, svg.as_bytes())?;
     Ok(path.display().to_string())
 }
 
@@ -758,21 +762,5 @@ pub fn table(b: &MapsBench) -> String {
 /// # Errors
 /// One line naming the path and what is wrong.
 pub fn check_output_path(path: &Path) -> Result<(), String> {
-    let bad = |why: &dyn core::fmt::Display| format!("{}: cannot write: {why}", path.display());
-    if path.is_dir() {
-        return Err(bad(&"is a folder"));
-    }
-    let parent = match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p,
-        _ => Path::new("."),
-    };
-    if !parent.is_dir() {
-        return Err(bad(&format_args!("no folder {}", parent.display())));
-    }
-    if path.exists() {
-        std::fs::OpenOptions::new().append(true).open(path).map(drop).map_err(|e| bad(&e))
-    } else {
-        std::fs::OpenOptions::new().write(true).create_new(true).open(path).map_err(|e| bad(&e))?;
-        std::fs::remove_file(path).map_err(|e| bad(&e))
-    }
+    crate::outfile::check(path)
 }

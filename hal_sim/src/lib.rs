@@ -18,7 +18,8 @@
 //! the edge) and the map loaders; in [`sim`], whole runs and their recording; `report`
 //! (metrics and the JSON reports); `baseline` (the whole-map planners, listed once in
 //! `baseline::ALL`); `compare` and `bench` (EHPF against the baselines, in the same run);
-//! `svg` (pictures); and `testkit`, the fixtures the tests and benches share.
+//! `svg` (pictures); `outfile` (output files checked before any work and written
+//! atomically); and `testkit`, the fixtures the tests and benches share.
 #![cfg_attr(not(feature = "std"), no_std)]
 #![forbid(unsafe_code)]
 
@@ -43,6 +44,8 @@ pub mod bench_maps;
 pub mod compare;
 #[cfg(feature = "std")]
 pub mod dstar;
+#[cfg(feature = "std")]
+pub mod outfile;
 #[cfg(feature = "std")]
 pub mod pairs;
 #[cfg(feature = "std")]

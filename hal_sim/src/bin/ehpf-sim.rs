@@ -3,11 +3,17 @@
 //! One clap-derived subcommand per command, each handled by one `fn` returning
 //! `Result<ExitCode, Failure>`; `main` turns a [`Failure`] into exactly one line on stderr and
 //! its exit status (DESIGN.md "Contracts": 0 goal reached / success, 3 not reached, 2 bad
-//! input). Usage errors are folded to one line and exit 2 too; a panic, which no path should
-//! reach, prints one line and exits 3.
+//! input). Usage errors are folded to one line (with the names of missing arguments) and exit
+//! 2 too; a panic, which no path should reach, prints one line and exits 3.
+//!
+//! Nothing is lost: every output path is checked ([`hal_sim::outfile::check`]) before any
+//! work, two outputs naming one file are bad input, and every file is written atomically.
+//! Ctrl-C during `run` ends the simulation where it is and writes the report so far with
+//! status `interrupted` (exit 3); a second Ctrl-C quits at once.
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use clap::{Parser, Subcommand};
 use hal_sim::scenario::Scenario;
@@ -52,7 +58,7 @@ struct RunArgs {
     #[arg(long, value_name = "FILE", requires_all = ["start", "goal"])]
     map: Option<PathBuf>,
     /// Metres per cell of a MovingAI `.map` given with `--map`.
-    #[arg(long, value_name = "M", requires = "map")]
+    #[arg(long, value_name = "M", requires = "map", allow_negative_numbers = true)]
     map_resolution: Option<f32>,
     /// Start pose for `--map`: X,Y[,DEG] (metres, degrees).
     #[arg(long, value_name = "X,Y[,DEG]", requires = "map", allow_hyphen_values = true)]
@@ -187,7 +193,8 @@ fn main() -> ExitCode {
     }
 }
 
-/// Help and version go to stdout with status 0; any other usage error is one line, status 2.
+/// Help and version go to stdout with status 0; any other usage error is one line, status 2,
+/// that keeps what clap lists after a colon (the missing arguments' names).
 fn usage_error(e: &clap::Error) -> ExitCode {
     use clap::error::ErrorKind;
     match e.kind() {
@@ -203,12 +210,50 @@ fn usage_error(e: &clap::Error) -> ExitCode {
         }
         _ => {
             let rendered = e.render().to_string();
-            let first = rendered.lines().find(|l| !l.trim().is_empty()).unwrap_or("bad arguments");
-            let first = first.trim().strip_prefix("error: ").unwrap_or(first.trim());
-            eprintln!("ehpf-sim: {} (see ehpf-sim --help)", one_line(first));
+            eprintln!("ehpf-sim: {} (see ehpf-sim --help)", usage_line(&rendered));
             ExitCode::from(EXIT_BAD_INPUT)
         }
     }
+}
+
+/// clap's rendered usage error as one line: its first line, and when that ends in a colon
+/// ("the following required arguments were not provided:") the indented lines that follow it,
+/// comma-separated, before the blank line and the usage.
+fn usage_line(rendered: &str) -> String {
+    let mut lines = rendered.lines().map(str::trim).skip_while(|l| l.is_empty());
+    let first = lines.next().unwrap_or("bad arguments");
+    let first = first.strip_prefix("error: ").unwrap_or(first);
+    if !first.ends_with(':') {
+        return one_line(first);
+    }
+    let listed: Vec<&str> = lines.take_while(|l| !l.is_empty()).collect();
+    one_line(&format!("{first} {}", listed.join(", ")))
+}
+
+/// Set by the first Ctrl-C: the run in progress stops and reports what it has.
+static INTERRUPTED: AtomicBool = AtomicBool::new(false);
+
+/// Installs the Ctrl-C handler: the first press asks the run to stop (polled between control
+/// cycles), a second quits at once with exit status 3.
+fn catch_interrupt() {
+    let installed = ctrlc::set_handler(|| {
+        if INTERRUPTED.swap(true, Ordering::SeqCst) {
+            std::process::exit(i32::from(EXIT_NOT_REACHED));
+        }
+    });
+    if let Err(e) = installed {
+        log::warn!("Ctrl-C will not write a report: {e}");
+    }
+}
+
+/// Checks every output path before any work: each writable, no two the same file.
+fn check_outputs(outputs: &[(&str, Option<&PathBuf>)]) -> Result<(), Failure> {
+    let given: Vec<(&str, &Path)> =
+        outputs.iter().filter_map(|(flag, p)| p.map(|p| (*flag, p.as_path()))).collect();
+    for (_, path) in &given {
+        hal_sim::outfile::check(path).map_err(Failure::bad_input)?;
+    }
+    hal_sim::outfile::distinct(&given).map_err(Failure::bad_input)
 }
 
 /// `check SCENARIO.toml`: validate, summarise.
@@ -221,6 +266,7 @@ fn check(args: &CheckArgs) -> Result<ExitCode, Failure> {
 /// `render SCENARIO.toml --svg FILE`: the world before anything runs.
 fn render(args: &RenderArgs) -> Result<ExitCode, Failure> {
     let scenario = Scenario::load(&args.scenario)?;
+    check_outputs(&[("--svg", Some(&args.svg))])?;
     let world = scenario.world()?;
     let svg = Picture::for_scenario(&world, &scenario).render();
     write_output(&args.svg, svg.as_bytes())?;
@@ -247,6 +293,11 @@ macro_rules! outln {
 /// The scenario `run` was asked for: a file, a map with start and goal, or the paper's case.
 fn run_scenario(args: &RunArgs) -> Result<Scenario, Failure> {
     if let Some(map) = &args.map {
+        if let Some(r) = args.map_resolution.filter(|r| !(r.is_finite() && *r > 0.0)) {
+            return Err(Failure::bad_input(format_args!(
+                "<command line>: --map-resolution: must be a number of metres above zero, got {r}"
+            )));
+        }
         let start = parse_numbers("--start", args.start.as_deref().unwrap_or(""), 2, 3)?;
         let goal = parse_numbers("--goal", args.goal.as_deref().unwrap_or(""), 2, 2)?;
         let heading = start.get(2).copied().unwrap_or(0.0).to_radians();
@@ -280,13 +331,18 @@ fn parse_numbers(flag: &str, text: &str, min: usize, max: usize) -> Result<Vec<f
 }
 
 /// `run [SCENARIO.toml] [--json FILE] [--svg FILE]`: the closed loop, its summary, report
-/// and picture; exit 0 when the final attempt reached the goal, 3 otherwise.
+/// and picture; exit 0 when the final attempt reached the goal, 3 otherwise (an interrupted
+/// run included: it writes what it has).
 fn run(args: &RunArgs) -> Result<ExitCode, Failure> {
     let scenario = run_scenario(args)?;
+    check_outputs(&[("--json", args.json.as_ref()), ("--svg", args.svg.as_ref())])?;
     let world = scenario.world()?;
     let setup = hal_sim::sim::SimSetup::from_scenario(&scenario)
         .map_err(|e| Failure::bad_input(format_args!("{}: {e}", scenario.source)))?;
-    let output = hal_sim::sim::run_recorded(&world, &setup)
+    catch_interrupt();
+    let recorder = hal_sim::sim::Recorder::new();
+    let stop = || INTERRUPTED.load(Ordering::SeqCst);
+    let output = hal_sim::sim::run_recorded_until(&world, &setup, recorder, stop)
         .map_err(|e| Failure::bad_input(format_args!("{}: {e}", scenario.source)))?;
     let report = output.report(&world);
     out!("{}", output.summary(&scenario.name, &report));
@@ -299,12 +355,16 @@ fn run(args: &RunArgs) -> Result<ExitCode, Failure> {
         write_output(path, svg.as_bytes())?;
         outln!("wrote {}", path.display());
     }
+    if output.summary.end == hal_sim::sim::AttemptEnd::Interrupted {
+        eprintln!("ehpf-sim: interrupted; the report holds the run so far");
+    }
     Ok(reached_code(report.metrics.reached))
 }
 
 /// `compare SCENARIO.toml [--json FILE]`: EHPF against the baselines; exit as `run`.
 fn compare(args: &CompareArgs) -> Result<ExitCode, Failure> {
     let scenario = Scenario::load(&args.scenario)?;
+    check_outputs(&[("--json", args.json.as_ref())])?;
     let comparison = hal_sim::compare::compare(&scenario).map_err(Failure::bad_input)?;
     out!("{}", hal_sim::compare::compare_table(&scenario.name, &comparison));
     if let Some(path) = &args.json {
@@ -323,6 +383,7 @@ fn bench(args: &BenchArgs) -> Result<ExitCode, Failure> {
     if args.suite == Some(BenchSuite::Maps) {
         return bench_maps(args);
     }
+    check_outputs(&[("--json", args.json.as_ref())])?;
     let mut json = serde_json::Map::new();
     if matches!(args.suite, None | Some(BenchSuite::Scenarios)) {
         let paths = hal_sim::scenario::files_in(&args.dir).map_err(|e| {
@@ -404,10 +465,10 @@ fn reached_code(reached: bool) -> ExitCode {
     if reached { ExitCode::SUCCESS } else { ExitCode::from(EXIT_NOT_REACHED) }
 }
 
-/// Writes an output file; a path that cannot be written is bad input naming the file.
+/// Writes an output file atomically; a path that cannot be written is bad input naming the
+/// file.
 fn write_output(path: &Path, bytes: &[u8]) -> Result<(), Failure> {
-    std::fs::write(path, bytes)
-        .map_err(|e| Failure::bad_input(format_args!("{}: cannot write: {e}", path.display())))
+    hal_sim::outfile::write_atomic(path, bytes).map_err(Failure::bad_input)
 }
 
 /// `text` folded onto one line.
