@@ -19,7 +19,8 @@
 //! (metrics and the JSON reports); `baseline` (the whole-map planners, listed once in
 //! `baseline::ALL`); `compare` and `bench` (EHPF against the baselines, in the same run);
 //! `svg` (pictures); `outfile` (output files checked before any work and written
-//! atomically); and `testkit`, the fixtures the tests and benches share.
+//! atomically); `fuzzing` (the fuzz targets' bodies); and `testkit`, the fixtures the tests
+//! and benches share.
 #![cfg_attr(not(feature = "std"), no_std)]
 #![forbid(unsafe_code)]
 
@@ -44,6 +45,8 @@ pub mod bench_maps;
 pub mod compare;
 #[cfg(feature = "std")]
 pub mod dstar;
+#[cfg(feature = "std")]
+pub mod fuzzing;
 #[cfg(feature = "std")]
 pub mod outfile;
 #[cfg(feature = "std")]

@@ -14,6 +14,8 @@
 //!   against the memory budgets.
 //! - `cargo xtask no-panic`: links the firmware's code paths with `panic-never` (release);
 //!   the link fails if any panic path survives.
+//! - `cargo xtask fuzz`: the fuzz targets (scenario parser, map parsers, SRF08 decoding) for
+//!   a bounded time each: cargo-fuzz on nightly, else the stable stand-in (`fuzz.rs`).
 //!
 //! Every budget is a named constant in `budget.rs`. Each step prints what it runs; the first
 //! failure stops the run with a non-zero status and a message saying what failed or what to
@@ -21,6 +23,7 @@
 
 mod budget;
 mod cross;
+mod fuzz;
 mod panic_sites;
 mod qemu;
 mod setup;
@@ -30,7 +33,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode};
 use std::time::Instant;
 
-const USAGE: &str = "usage: cargo xtask <ci | cross | qemu | size | no-panic>";
+const USAGE: &str = "usage: cargo xtask <ci | cross | qemu | size | no-panic | fuzz>";
 
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -42,6 +45,7 @@ fn main() -> ExitCode {
         }
         Some("size") => board().and_then(|run| size::check_memory(&run)),
         Some("no-panic") => setup::ensure_toolchain().and_then(cross::no_panic),
+        Some("fuzz") => fuzz::fuzz(),
         Some("help") | Some("--help") | Some("-h") | None => {
             println!("{USAGE}");
             Ok(())
@@ -176,6 +180,9 @@ fn ci_steps(s: &mut Steps) -> Result<(), String> {
             "run", "-q", "-p", "hal_sim", "--bin", "ehpf-sim", "--", "bench", "maps", "--quick",
         ])
     })?;
+
+    // The parsers and the SRF08 decoding under a fuzzer, for a bounded time.
+    s.run("fuzz", fuzz::fuzz)?;
 
     // The chip. Every check below runs and reports, so one run shows every budget.
     let route = s.run("set-up", setup::ensure_toolchain)?;
