@@ -292,11 +292,13 @@ fn bad_cases() -> Vec<(&'static str, String, &'static str, &'static str)> {
             "robot.goal",
             "inside an obstacle",
         ),
+        ("huge radius", edit("radius = 0.2", "radius = 7.0"), "robot.radius", "must be ≤ 0.7"),
         (
-            "huge radius",
-            edit("radius = 0.2", "radius = 7.0"),
+            "radius that blocks the start",
+            edit("radius = 0.2", "radius = 0.7")
+                .replace("start = [10.0, 11.0", "start = [11.5, 11.0"),
             "robot.start",
-            "closer than the robot radius 7 m",
+            "closer than the robot radius 0.7 m",
         ),
         (
             "size and map",
@@ -434,6 +436,173 @@ fn bad_cases() -> Vec<(&'static str, String, &'static str, &'static str)> {
             "robot.start",
             "inside an obstacle",
         ),
+        // What the hardware and the simulation can honour.
+        (
+            "range beyond an SRF08",
+            edit("range = 3.0", "range = 12.0"),
+            "sonar.range",
+            "must be ≤ 11",
+        ),
+        (
+            "range inside the body",
+            edit("range = 3.0", "range = 0.1"),
+            "sonar.range",
+            "beyond the robot radius",
+        ),
+        ("beam of a half plane", edit("beam = 25.0", "beam = 180.0"), "sonar.beam", "below 180"),
+        (
+            "top speed of a rocket",
+            edit("max_speed = 0.5", "max_speed = 1e30"),
+            "robot.max_speed",
+            "must be ≤ 2",
+        ),
+        (
+            "far-away corner",
+            edit("corner = [4.0, 7.0]", "corner = [4e7, 7.0]"),
+            "world.rect[0].corner[0]",
+            "must be in",
+        ),
+        (
+            "endless rect",
+            edit("length = 6.0", "length = 1e6"),
+            "world.rect[0].length",
+            "must be ≤ 10000",
+        ),
+        // [faults]
+        (
+            "unknown fault",
+            format!("{}\n[faults]\nsmoke = 1\n", paper()),
+            "faults.smoke",
+            "unknown key in [faults]",
+        ),
+        (
+            "crosstalk above 1",
+            format!("{}\n[faults]\ncrosstalk = 2\n", paper()),
+            "faults.crosstalk",
+            "must be in [0, 1]",
+        ),
+        (
+            "specular past grazing",
+            format!("{}\n[faults]\nspecular_deg = 91\n", paper()),
+            "faults.specular_deg",
+            "must be in [0, 90]",
+        ),
+        (
+            "stuck off the ring",
+            format!("{}\n[faults]\nstuck = [16]\n", paper()),
+            "faults.stuck[0]",
+            "not on the ring of 16",
+        ),
+        (
+            "dead twice",
+            format!("{}\n[faults]\ndead = [3, 3]\n", paper()),
+            "faults.dead[1]",
+            "listed twice",
+        ),
+        (
+            "stuck and dead",
+            format!("{}\n[faults]\nstuck = [2]\ndead = [2]\n", paper()),
+            "faults.dead",
+            "stuck too",
+        ),
+        (
+            "slip all the way",
+            format!("{}\n[faults]\nwheel_slip = 1\n", paper()),
+            "faults.wheel_slip",
+            "must be in [0, 0.9",
+        ),
+        (
+            "drift of a spinning top",
+            format!("{}\n[faults]\nodometry_drift_deg_per_m = 400\n", paper()),
+            "faults.odometry_drift_deg_per_m",
+            "must be in [-90, 90]",
+        ),
+        (
+            "motor fault in the past",
+            format!("{}\n[faults]\nmotor_fault_s = -1\n", paper()),
+            "faults.motor_fault_s",
+            "must be in [0, 86400]",
+        ),
+        (
+            "indices as text",
+            format!("{}\n[faults]\ndead = [\"a\"]\n", paper()),
+            "faults.dead",
+            "expected",
+        ),
+        // Changing worlds
+        (
+            "door until before it opens",
+            edit("heading = 0.0", "heading = 0.0\nfrom_attempt = 3\nuntil_attempt = 2"),
+            "world.rect[0].until_attempt",
+            "at least from_attempt (3)",
+        ),
+        (
+            "attempt zero",
+            edit("heading = 0.0", "heading = 0.0\nfrom_attempt = 0"),
+            "world.rect[0].from_attempt",
+            "must be 1..=100",
+        ),
+        (
+            "seconds the wrong way round",
+            format!(
+                "{}{}",
+                paper(),
+                polygon(&[(1.0, 8.0), (2.0, 8.0), (2.0, 9.0)]) + "from_s = 30\nuntil_s = 10\n"
+            ),
+            "world.polygon[0].until_s",
+            "must be after from_s",
+        ),
+        (
+            "negative seconds",
+            edit("heading = 0.0", "heading = 0.0\nfrom_s = -5"),
+            "world.rect[0].from_s",
+            "must be in [0, 86400]",
+        ),
+        (
+            "mover of no size",
+            format!("{}\n[[world.mover]]\nradius = 0\nspeed = 1\npoints = [[1, 1]]\n", paper()),
+            "world.mover[0].radius",
+            "must be > 0",
+        ),
+        (
+            "mover faster than a sprinter",
+            format!("{}\n[[world.mover]]\nradius = 0.3\nspeed = 50\npoints = [[1, 1]]\n", paper()),
+            "world.mover[0].speed",
+            "must be in [0, 10]",
+        ),
+        (
+            "mover with no track",
+            format!("{}\n[[world.mover]]\nradius = 0.3\nspeed = 1\npoints = []\n", paper()),
+            "world.mover[0].points",
+            "needs 1..=16 points",
+        ),
+        (
+            "mover walking outside",
+            format!(
+                "{}\n[[world.mover]]\nradius = 0.3\nspeed = 1\npoints = [[1, 1], [30, 1]]\n",
+                paper()
+            ),
+            "world.mover[0].points[1]",
+            "outside the world",
+        ),
+        (
+            "mover standing on the start",
+            format!(
+                "{}\n[[world.mover]]\nradius = 0.3\nspeed = 1\npoints = [[10, 11], [10, 2]]\n",
+                paper()
+            ),
+            "robot.start",
+            "inside an obstacle",
+        ),
+        (
+            "door closing on the start",
+            format!(
+                "{}\n[[world.rect]]\ncorner = [9.0, 10.5]\nlength = 2\nwidth = 1\nfrom_attempt = 2\n",
+                paper()
+            ),
+            "robot.start",
+            "at the start of attempt 2",
+        ),
     ]
 }
 
@@ -519,7 +688,18 @@ fn missing_or_unreadable_scenario_file_exits_2() {
     );
     let out = run(&["check", dir.to_str().unwrap()]);
     assert_eq!(out.status.code(), Some(2));
-    assert!(stderr(&out).contains("cannot read"), "{}", stderr(&out));
+    assert!(stderr(&out).contains("not a regular file (a folder)"), "{}", stderr(&out));
+    // A named pipe is refused before it is opened: nothing blocks.
+    let fifo = dir.join("pipe.toml");
+    let made = Command::new("mkfifo").arg(&fifo).status().is_ok_and(|s| s.success());
+    if made {
+        let out = run(&["check", fifo.to_str().unwrap()]);
+        assert_eq!(out.status.code(), Some(2));
+        let err = stderr(&out);
+        assert!(err.contains("pipe.toml: not a regular file (a pipe, socket or device)"), "{err}");
+        let out = run(&["run", fifo.to_str().unwrap()]);
+        assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    }
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

@@ -223,3 +223,34 @@ proptest! {
         }
     }
 }
+
+#[test]
+fn faults_movers_and_timed_shapes_are_read_in_si_units() {
+    use hal_sim::world::Presence;
+    let s = parse(&testkit::changing_world_text()).unwrap();
+    let f = s.faults;
+    assert_eq!((f.crosstalk, f.ghost, f.wheel_slip), (0.05, 0.01, 0.02));
+    assert_eq!((f.stuck, f.dead), (1 << 3, 1 << 9));
+    assert_eq!((f.specular_rad, f.bus_timeout, f.motor_fault_us), (0.0, 0.0, None));
+    assert_eq!(s.world.rects.len(), 2);
+    assert_eq!(s.world.rect_presence[0], Presence::ALWAYS);
+    assert_eq!(s.world.rect_presence[1], Presence { from_attempt: 2, ..Presence::ALWAYS });
+    assert_eq!(s.world.polygon_presence[0], Presence { from_s: 200.0, ..Presence::ALWAYS });
+    let m = &s.world.movers[0];
+    assert_eq!((m.radius_m, m.speed_mps), (0.25, 0.4));
+    assert_eq!(m.points, vec![Vec2::new(1.0, 4.5), Vec2::new(11.0, 4.5)]);
+    let world = s.world().unwrap();
+    assert!(world.changes());
+    let text = format!(
+        "{MINIMAL}[faults]\nspecular_deg = 60\nodometry_drift_deg_per_m = -1\nmotor_fault_s = 2.5\n"
+    );
+    let f = parse(&text).unwrap().faults;
+    assert!((f.specular_rad - 60f32.to_radians()).abs() < 1e-6);
+    assert!((f.odometry_drift_rad_per_m + 1f32.to_radians()).abs() < 1e-7);
+    assert_eq!(f.motor_fault_us, Some(2_500_000));
+    // Without the table, every fault is off; the summary says so.
+    let plain = parse(MINIMAL).unwrap();
+    assert_eq!(plain.faults, hal_sim::faults::Faults::NONE);
+    assert!(plain.summary().contains("faults: none"), "{}", plain.summary());
+    assert!(s.summary().contains("(2 timed), 1 mover(s)"), "{}", s.summary());
+}

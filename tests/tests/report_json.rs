@@ -3,7 +3,7 @@
 use ehpf_tests::{load, run_setup};
 use hal_sim::sim::SimSetup;
 
-const RUN_KEYS: [&str; 12] = [
+const RUN_KEYS: [&str; 13] = [
     "status",
     "reached",
     "path_length_m",
@@ -12,6 +12,7 @@ const RUN_KEYS: [&str; 12] = [
     "max_heading_change_deg",
     "sharp_turns",
     "sim_time_s",
+    "odometry_error_m",
     "cycles",
     "max_sor_sweeps_per_cycle",
     "attempts",

@@ -67,10 +67,21 @@ fn cluttered_room_reaches_the_goal() {
     reached_safely(&load("cluttered-room"));
 }
 
+/// Runs `scenario` with the paper's Steps (no route field), which must reach its goal in
+/// every attempt without touching anything: what a test of Step 4 or §2.3 itself needs.
+fn reached_safely_as_the_paper(scenario: &Scenario) -> Run {
+    let mut setup = SimSetup::from_scenario(scenario).unwrap();
+    setup.config.mode = firmware::config::PlannerMode::Paper;
+    let r = ehpf_tests::run_setup(scenario, &setup);
+    assert_status(&r, Outcome::Reached);
+    assert_safe(&r);
+    r
+}
+
 #[test]
 fn long_wall_is_followed_round_its_end() {
     // The wall spans x = 2..13 at y = 5..5.3; from the start both ends are out of range.
-    let r = reached_safely(&load("long-wall"));
+    let r = reached_safely_as_the_paper(&load("long-wall"));
     let log = &r.output.recorder.attempts[0];
     assert!(
         log.plans.iter().any(|p| p.case == firmware::planner::PlanCase::Wall),
@@ -105,7 +116,7 @@ fn branch_corridor_loop_is_removed_on_a_later_attempt() {
     // wrong turn: it is a dead end at y = 9) and comes back down past its start to the branch
     // at the corridor's foot: a loop. A later attempt must leave the loop out, so be shorter,
     // and the improvement must say it cut a loop.
-    let r = reached_safely(&load("branch-corridor"));
+    let r = reached_safely_as_the_paper(&load("branch-corridor"));
     // Up the corridor (x = 6.2..7.8), well beyond the start (y = 2.6), below the dead end.
     let up_the_dead_end = |path: &[firmware::Vec2]| {
         path.iter().any(|p| p.x > 6.2 && p.x < 7.8 && p.y > 4.0 && p.y < 9.0)

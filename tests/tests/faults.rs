@@ -1,0 +1,223 @@
+//! The simulated faults end to end (issue 10): the closed loop on the paper world and the
+//! cluttered room with each fault, what the simulator promises about them (seeded, bit for
+//! bit, off by default; the run ends as a `fault` when the robot cannot start or a motor
+//! fails; `reached` judged on the true position), and where the firmware already copes.
+//!
+//! The firmware's answer to the faults it does not cope with yet (a stuck transducer, specular
+//! misses: issue 10 item 3) is written down as `#[ignore]`d targets, to be turned on by the
+//! change that meets them.
+
+use ehpf_tests::{Run, load, run_setup};
+use hal_sim::faults::Faults;
+use hal_sim::report::Outcome;
+use hal_sim::scenario::Scenario;
+use hal_sim::sim::{self, AttemptEnd, SimSetup};
+
+/// `scenario` with `faults`, run to the end.
+fn with_faults(scenario: &Scenario, faults: Faults) -> Run {
+    let setup = SimSetup { faults, ..SimSetup::from_scenario(scenario).unwrap() };
+    run_setup(scenario, &setup)
+}
+
+/// The path digest of `scenario` with `faults` and `seed`.
+fn digest(scenario: &Scenario, faults: Faults, seed: u64) -> u64 {
+    let world = scenario.world().unwrap();
+    let setup = SimSetup { faults, seed, ..SimSetup::from_scenario(scenario).unwrap() };
+    sim::run_digest(&world, &setup).unwrap().1.value()
+}
+
+fn deg(d: f32) -> f32 {
+    d.to_radians()
+}
+
+/// The realistic sensor faults of the issue's targets, each alone.
+fn sensor_faults() -> Vec<(&'static str, Faults)> {
+    let none = Faults::NONE;
+    vec![
+        ("crosstalk 0.1", Faults { crosstalk: 0.1, ..none }),
+        ("specular 60°", Faults { specular_rad: deg(60.0), ..none }),
+        ("ghosts 0.02", Faults { ghost: 0.02, ..none }),
+        ("transducer 3 stuck", Faults { stuck: 1 << 3, ..none }),
+        ("transducer 9 dead", Faults { dead: 1 << 9, ..none }),
+        ("bus timeouts 0.05", Faults { bus_timeout: 0.05, ..none }),
+    ]
+}
+
+/// Every attempt's status agrees with where the robot truly stopped: `reached` only within
+/// the firmware's goal tolerance of the goal.
+fn assert_honest(r: &Run) {
+    let tolerance = r.output.setup.config.goal_tolerance_m;
+    for (log, a) in r.output.recorder.attempts.iter().zip(&r.report.attempts) {
+        let s = log.summary.unwrap();
+        if a.metrics.status == Outcome::Reached {
+            assert!(
+                s.goal_distance_m <= tolerance,
+                "reached {} m away\n{}",
+                s.goal_distance_m,
+                r.describe()
+            );
+        }
+        if s.end == Some(AttemptEnd::Reached) && s.goal_distance_m > tolerance {
+            assert_eq!(
+                a.metrics.status,
+                Outcome::Fault,
+                "a lost arrival is a fault\n{}",
+                r.describe()
+            );
+        }
+        let last = log.cycles.last().unwrap();
+        let error = (last.believed.position - last.pose.position).norm();
+        assert!((f64::from(error) - a.metrics.odometry_error_m).abs() < 1e-6);
+    }
+}
+
+#[test]
+fn a_faults_table_of_zeros_is_the_same_run_as_none() {
+    let paper = load("paper-single-obstacle");
+    let zeros = Faults { motor_fault_us: None, ..Faults::NONE };
+    assert_eq!(digest(&paper, zeros, 1), digest(&paper, Faults::NONE, 1));
+}
+
+#[test]
+fn every_fault_together_repeats_bit_for_bit_from_its_seed() {
+    let paper = load("paper-single-obstacle");
+    let all = Faults {
+        crosstalk: 0.1,
+        specular_rad: deg(60.0),
+        ghost: 0.02,
+        stuck: 1 << 3,
+        dead: 1 << 9,
+        bus_timeout: 0.05,
+        wheel_slip: 0.05,
+        odometry_drift_rad_per_m: deg(1.0),
+        motor_fault_us: None,
+    };
+    let a = digest(&paper, all, 5);
+    assert_eq!(a, digest(&paper, all, 5));
+    assert_ne!(a, digest(&paper, all, 6), "another seed, other faults");
+}
+
+#[test]
+fn the_firmware_rides_out_crosstalk_ghosts_a_dead_transducer_and_bus_timeouts() {
+    for name in ["paper-single-obstacle", "cluttered-room"] {
+        let scenario = load(name);
+        for (what, faults) in sensor_faults() {
+            if faults.stuck != 0 || faults.specular_rad > 0.0 {
+                continue; // not yet: see the ignored test below
+            }
+            let r = with_faults(&scenario, faults);
+            assert_eq!(
+                r.report.metrics.status,
+                Outcome::Reached,
+                "{name}, {what}\n{}",
+                r.describe()
+            );
+            assert_eq!(r.report.metrics.collisions, 0, "{name}, {what}\n{}", r.describe());
+            assert!(r.report.metrics.min_clearance_m > 0.0, "{name}, {what}\n{}", r.describe());
+        }
+    }
+}
+
+#[test]
+#[ignore = "issue 10 item 3: the firmware does not yet take a stuck transducer out of the ring \
+            nor doubt a specular miss"]
+fn target_every_sensor_fault_alone_and_together_reaches_without_collision() {
+    let mut all = Faults::NONE;
+    for name in ["paper-single-obstacle", "cluttered-room"] {
+        let scenario = load(name);
+        for (what, faults) in sensor_faults() {
+            let r = with_faults(&scenario, faults);
+            assert_eq!(
+                r.report.metrics.status,
+                Outcome::Reached,
+                "{name}, {what}\n{}",
+                r.describe()
+            );
+            assert_eq!(r.report.metrics.collisions, 0, "{name}, {what}\n{}", r.describe());
+            all = Faults {
+                crosstalk: all.crosstalk.max(faults.crosstalk),
+                specular_rad: all.specular_rad.max(faults.specular_rad),
+                ghost: all.ghost.max(faults.ghost),
+                stuck: all.stuck | faults.stuck,
+                dead: all.dead | faults.dead,
+                bus_timeout: all.bus_timeout.max(faults.bus_timeout),
+                ..all
+            };
+        }
+        let r = with_faults(&scenario, all);
+        assert_eq!(r.report.metrics.status, Outcome::Reached, "{name}, all\n{}", r.describe());
+        assert_eq!(r.report.metrics.collisions, 0, "{name}, all\n{}", r.describe());
+    }
+}
+
+#[test]
+fn slip_and_drift_make_the_odometry_err_and_the_report_says_so_honestly() {
+    for name in ["paper-single-obstacle", "cluttered-room"] {
+        let scenario = load(name);
+        let clean = with_faults(&scenario, Faults::NONE);
+        assert_honest(&clean);
+        for a in &clean.report.attempts {
+            assert!(
+                a.metrics.odometry_error_m < 0.02,
+                "{name} without faults\n{}",
+                clean.describe()
+            );
+        }
+        let faults =
+            Faults { wheel_slip: 0.05, odometry_drift_rad_per_m: deg(1.0), ..Faults::NONE };
+        let r = with_faults(&scenario, faults);
+        assert_honest(&r);
+        assert_eq!(r.report.metrics.collisions, 0, "{name}\n{}", r.describe());
+        let worst =
+            r.report.attempts.iter().map(|a| a.metrics.odometry_error_m).fold(0.0, f64::max);
+        assert!(
+            worst > 0.1,
+            "{name}: slip and drift left the odometry {worst} m off\n{}",
+            r.describe()
+        );
+    }
+}
+
+#[test]
+fn a_ring_of_dead_transducers_is_a_fault_within_two_simulated_seconds() {
+    let paper = load("paper-single-obstacle");
+    let r = with_faults(&paper, Faults { dead: u16::MAX, ..Faults::NONE });
+    assert_eq!(r.report.metrics.status, Outcome::Fault, "{}", r.describe());
+    assert!(r.report.metrics.sim_time_s <= 2.0, "{}", r.describe());
+    assert_eq!(r.output.summary.end, AttemptEnd::Fault);
+}
+
+#[test]
+fn a_motor_channel_that_fails_ends_the_run_as_a_fault_when_it_fails() {
+    let paper = load("paper-single-obstacle");
+    let r = with_faults(&paper, Faults { motor_fault_us: Some(5_000_000), ..Faults::NONE });
+    assert_eq!(r.report.metrics.status, Outcome::Fault, "{}", r.describe());
+    let t = r.report.metrics.sim_time_s;
+    assert!((4.9..=5.2).contains(&t), "ended at {t} s\n{}", r.describe());
+    assert_eq!(r.report.metrics.collisions, 0);
+}
+
+#[test]
+fn a_door_closed_before_attempt_two_is_met_and_passed_another_way() {
+    let text = load_text("paper-single-obstacle").replacen(
+        "\n[robot]",
+        "\n[[world.rect]]\ncorner = [0.0, 7.0]\nlength = 4.0\nwidth = 0.5\nfrom_attempt = 2\n\n[robot]",
+        1,
+    );
+    let scenario = Scenario::from_toml_str(&text, "door.toml".as_ref(), ".".as_ref()).unwrap();
+    let r = ehpf_tests::run(&scenario);
+    assert_eq!(r.report.metrics.status, Outcome::Reached, "{}", r.describe());
+    assert_eq!(r.report.metrics.collisions, 0, "{}", r.describe());
+    // Attempt 1 went left of the bar; with the door shut, attempt 2 cannot.
+    let left_of_bar = |a: &hal_sim::report::AttemptReport| {
+        a.path.iter().any(|p| p.x < 4.0 && (7.0..7.5).contains(&p.y))
+    };
+    assert!(left_of_bar(&r.report.attempts[0]), "{}", r.describe());
+    for a in &r.report.attempts[1..] {
+        assert!(!left_of_bar(a), "through the shut door\n{}", r.describe());
+    }
+}
+
+fn load_text(name: &str) -> String {
+    std::fs::read_to_string(ehpf_tests::scenarios_dir().join(format!("{name}.toml"))).unwrap()
+}
