@@ -345,11 +345,12 @@ fn ray_disk(o: Vec2, d: Vec2, c: Vec2, r: f32) -> Option<Hit> {
     let b = d.dot(&oc);
     let q = oc.dot(&oc) - r * r;
     let disc = b * b - q;
-    if !(disc >= 0.0) {
+    // NaN (a degenerate ray) misses too.
+    if disc.is_nan() || disc < 0.0 {
         return None;
     }
     let t = -b - libm::sqrtf(disc);
-    if !(t >= 0.0) {
+    if t.is_nan() || t < 0.0 {
         return None;
     }
     let n = (o + d * t - c) / r.max(f32::MIN_POSITIVE);
