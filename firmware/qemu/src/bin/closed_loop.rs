@@ -24,7 +24,9 @@ fn main() -> ! {
 }
 
 /// The paper's scenario, closed over `hal_sim`'s world: the firmware's `ControlLoop` with its
-/// real drivers over simulated devices, one `Simulation::step` per control cycle.
+/// real drivers over simulated devices, its pose from its own odometry over the simulated
+/// wheel encoders (read every 10 ms between steps, as a timer interrupt would), one
+/// `Simulation::step` per control cycle.
 ///
 /// Where things live: the firmware's `ControlLoop` in a zero-initialised static (no stack
 /// temporary, no flash image; reset in place for the setup), the simulation (the drivers
