@@ -26,10 +26,11 @@ use crate::map::{parse_movingai, parse_ros_yaml, ros_map_from_image_bytes};
 use crate::scenario::Scenario;
 use crate::sim::SimSetup;
 
-/// Panics unless `message` is one non-empty line that starts with `prefix`.
+/// Panics unless `message` is one non-empty line of printable characters that starts with
+/// `prefix`.
 fn one_line(message: &str, prefix: &str) {
     assert!(!message.trim().is_empty(), "an empty message");
-    assert!(!message.contains('\n') && !message.contains('\r'), "not one line: {message:?}");
+    assert!(!message.chars().any(char::is_control), "not one printable line: {message:?}");
     assert!(message.starts_with(prefix), "{message:?} does not start with {prefix:?}");
 }
 

@@ -206,6 +206,10 @@ fn regressions() {
         fuzzing::scenario(input);
     }
     fuzzing::movingai(b"type octile\nheight 0\nwidth 0\nmap\n");
+    // cargo-fuzz: a header line with a NUL and a carriage return in it was echoed raw.
+    fuzzing::movingai(b"type Octilety\0\r\0\0\0\0\0\0\0\0\0\0\0\0ptyp\nheie");
+    fuzzing::ros(b"image: a\x1b[31m\rb: c\n");
+    fuzzing::scenario(b"name = \"x\"\n\"\x1b[2J\" = 1\n");
     fuzzing::ros(b"\0P5\n0 0\n255\n");
     fuzzing::srf08(&[]);
     fuzzing::srf08(&[3, 255, 255, 255, 255]);

@@ -39,7 +39,7 @@ impl LoadedMap {
         origin_yaw_rad: f32,
     ) -> Result<Self, MapLoadError> {
         let grid = Grid { width, height, resolution_m, origin };
-        OccupancyMap::checked(&cells, grid).map_err(|e| MapLoadError::Corrupt(e.to_string()))?;
+        OccupancyMap::checked(&cells, grid).map_err(|e| corrupt(e.to_string()))?;
         Ok(Self { cells, grid, origin_yaw_rad })
     }
 
@@ -101,8 +101,23 @@ impl fmt::Display for MapLoadError {
 
 impl std::error::Error for MapLoadError {}
 
+/// A [`MapLoadError::Corrupt`] saying `why` on one line: control characters a file's text
+/// brought in (a carriage return, a NUL, an escape sequence) are written as escapes.
 pub(super) fn corrupt(why: impl Into<String>) -> MapLoadError {
-    MapLoadError::Corrupt(why.into())
+    MapLoadError::Corrupt(printable(&why.into()))
+}
+
+/// `text` with every control character written as its escape (`\r`, `\u{1b}`).
+pub(crate) fn printable(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    for c in text.chars() {
+        if c.is_control() {
+            out.extend(c.escape_default());
+        } else {
+            out.push(c);
+        }
+    }
+    out
 }
 
 pub(super) fn check_cells(width: usize, height: usize) -> Result<(), MapLoadError> {

@@ -195,6 +195,8 @@ mod movingai;
 mod ros;
 
 #[cfg(feature = "std")]
+pub(crate) use load::printable;
+#[cfg(feature = "std")]
 pub use load::{LoadedMap, MAX_MAP_CELLS, MapLoadError};
 #[cfg(feature = "std")]
 pub use movingai::{load_movingai, parse_movingai};

@@ -24,9 +24,12 @@ pub struct ScenarioError {
 
 impl ScenarioError {
     pub(super) fn new(file: &str, field: impl Into<String>, message: impl fmt::Display) -> Self {
-        // One line, always: fold whatever a lower layer said.
+        // One line, always: fold whatever a lower layer said, and show the control characters
+        // a hostile file brought in (a NUL, an escape sequence) as escapes.
         let message = message.to_string().split_whitespace().collect::<Vec<_>>().join(" ");
-        Self { file: file.to_owned(), field: field.into(), message }
+        let message = crate::map::printable(&message);
+        let field = crate::map::printable(&field.into());
+        Self { file: file.to_owned(), field, message }
     }
 }
 
