@@ -3,8 +3,8 @@
 //! Where it sits in DESIGN.md's flow: the last box before the motors, and the one that runs
 //! all the others. The loop talks to the robot only through three small traits —
 //! [`Ranger`] (the sonar ring), [`Drive`] (the wheels) and [`PoseSource`] (odometry or
-//! localisation; the simulator gives the true pose) — gathered in a [`Hardware`]
-//! (`devices.rs`).
+//! localisation: [`Odometry`] over the wheel encoders, `odometry.rs`) — gathered in a
+//! [`Hardware`] (`devices.rs`).
 //!
 //! # One cycle
 //!
@@ -54,6 +54,7 @@ mod devices;
 mod follow;
 mod guard;
 mod guide;
+mod odometry;
 mod plan;
 mod report;
 
@@ -61,6 +62,7 @@ pub use budget::{
     DECIDE_COST_SWEEPS, MAX_TRANSITIONS, ROUTE_WORK_PER_SWEEP, SETUP_COST_SWEEPS, TRACE_COST_SWEEPS,
 };
 pub use devices::{Drive, Hardware, MotorDrive, PoseSource, Ranger};
+pub use odometry::{Odometry, OdometryConfig, OdometryError};
 pub use report::{
     Event, LoopStats, Phase, PlanView, Profiler, STREAMLINE_POINTS, Status, StepReport,
 };

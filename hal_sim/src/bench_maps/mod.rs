@@ -401,7 +401,7 @@ fn write_svg(
         .path(&format!("optimal (Theta*): {:.1} m", len(optimal_run)), &optimal_run.path)
         .render();
     let path = dir.join(format!("{}.svg", scenario.name));
-    std::fs::write(&path, svg).map_err(|e| format!("{}: cannot write: {e}", path.display()))?;
+    crate::outfile::write_atomic(&path, svg.as_bytes())?;
     Ok(path.display().to_string())
 }
 
@@ -411,21 +411,5 @@ fn write_svg(
 /// # Errors
 /// One line naming the path and what is wrong.
 pub fn check_output_path(path: &Path) -> Result<(), String> {
-    let bad = |why: &dyn core::fmt::Display| format!("{}: cannot write: {why}", path.display());
-    if path.is_dir() {
-        return Err(bad(&"is a folder"));
-    }
-    let parent = match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p,
-        _ => Path::new("."),
-    };
-    if !parent.is_dir() {
-        return Err(bad(&format_args!("no folder {}", parent.display())));
-    }
-    if path.exists() {
-        std::fs::OpenOptions::new().append(true).open(path).map(drop).map_err(|e| bad(&e))
-    } else {
-        std::fs::OpenOptions::new().write(true).create_new(true).open(path).map_err(|e| bad(&e))?;
-        std::fs::remove_file(path).map_err(|e| bad(&e))
-    }
+    crate::outfile::check(path)
 }
