@@ -193,6 +193,11 @@ pub(crate) struct World {
     pub collisions: u32,
     pub min_clearance: f32,
     pub fail_drive: bool,
+    /// Transducers (bits) that never answer.
+    pub dead: u16,
+    /// Transducers (bits) that repeat their first reading.
+    pub stuck: u16,
+    stuck_at: [Option<Reading>; 16],
 }
 
 /// The world's sonar ring, as the loop's [`Ranger`].
@@ -214,12 +219,19 @@ impl Ranger for Sonar<'_> {
         w.pending = Some((group, w.pose));
     }
     fn collect(&mut self, group: usize, out: &mut [Reading]) {
-        let w = self.0.borrow();
+        let mut w = self.0.borrow_mut();
         let Some((g, pose)) = w.pending else { return };
         assert_eq!(g, group);
         let n = w.cfg.sonar_count;
         for (slot, k) in out.iter_mut().zip((group..n).step_by(w.cfg.sonar_groups)) {
-            *slot = sonar(&w.cfg, pose, k, &w.walls);
+            let heard = sonar(&w.cfg, pose, k, &w.walls);
+            *slot = if w.dead & (1 << k) != 0 {
+                Reading::Invalid
+            } else if w.stuck & (1 << k) != 0 {
+                *w.stuck_at[k].get_or_insert(heard)
+            } else {
+                heard
+            };
         }
     }
 }
@@ -259,6 +271,9 @@ impl World {
             collisions: 0,
             min_clearance: f32::INFINITY,
             fail_drive: false,
+            dead: 0,
+            stuck: 0,
+            stuck_at: [None; 16],
         })
     }
 

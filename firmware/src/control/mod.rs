@@ -54,6 +54,7 @@ mod devices;
 mod follow;
 mod guard;
 mod guide;
+mod health;
 mod odometry;
 mod plan;
 mod report;
@@ -62,6 +63,10 @@ pub use budget::{
     DECIDE_COST_SWEEPS, MAX_TRANSITIONS, ROUTE_WORK_PER_SWEEP, SETUP_COST_SWEEPS, TRACE_COST_SWEEPS,
 };
 pub use devices::{Drive, Hardware, MotorDrive, PoseSource, Ranger};
+pub use health::{
+    BACK_AFTER_SANE, BLIND_FAULT_US, OUT_AFTER_FAILURES, OUT_AFTER_REPEATS, RingHealth,
+    STUCK_MOVE_M,
+};
 pub use odometry::{Odometry, OdometryConfig, OdometryError};
 pub use report::{
     Event, LoopStats, Phase, PlanView, Profiler, STREAMLINE_POINTS, Status, StepReport,
@@ -79,8 +84,10 @@ use crate::planner::{Masks, Planner};
 use crate::route::RouteField;
 use crate::sensing::Scan;
 use crate::solver::{Solver, Start};
+use budget::Call;
 use follow::Follow;
 use guide::Guidance;
+use health::Change;
 
 /// The loop's mode between steps.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -159,6 +166,8 @@ pub struct ControlLoop<const W: usize = 64, const H: usize = 64> {
     next_group: usize,
     /// The group fired last cycle, from where and when.
     fired: Option<(usize, Pose, u64)>,
+    /// Which transducers are trusted.
+    health: RingHealth,
     /// The wheel speeds last commanded, m/s.
     wheels: (f32, f32),
     /// The last position stored in the path memory.
@@ -236,6 +245,7 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
             last_recorded: None,
             record_warned: false,
             stats: LoopStats::new(),
+            health: RingHealth::new(0),
             guidance: Guidance::new(),
             prepared: None,
         }
@@ -276,6 +286,7 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         self.route.clear();
         self.improve_report = ImproveReport::new();
         self.stats = LoopStats::new();
+        self.health = RingHealth::new(cfg.sonar_count);
         self.guidance.reset();
         self.restart(None);
         Ok(())
@@ -300,6 +311,7 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         self.masks.forget();
         self.planner.reset();
         self.guidance.restart();
+        self.health.restart();
         self.prepared = None;
     }
 
@@ -360,15 +372,28 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         prof: &mut F,
     ) -> Result<StepReport, Error> {
         // 1. Schedule.
-        let overrun = self.schedule(now_us);
+        let call = self.schedule(now_us);
+        if call == Call::Early {
+            // Twice in one period: the sonars are still ranging; the wheels keep their speeds.
+            let mut report = StepReport::new(self.stats.cycles, self.status, false);
+            report.phase = Phase::Idle;
+            (report.left_mps, report.right_mps) = self.wheels;
+            return Ok(report);
+        }
         let dt_s = self.elapsed_s(now_us);
         self.stats.cycles = self.stats.cycles.saturating_add(1);
-        let mut report = StepReport::new(self.stats.cycles, self.status, overrun);
+        let mut report = StepReport::new(self.stats.cycles, self.status, call == Call::Late);
         // 2. Sense (Step 1).
         prof.enter(Phase::Sense);
         let pose = hw.pose.pose();
         self.guide_sense(pose);
         self.sense(now_us, pose, &mut hw.ranger);
+        if self.status == Status::Running && self.health.is_gone(now_us) {
+            log::error!("no sonar read sanely for {} ms: stopping (fault)", BLIND_FAULT_US / 1000);
+            self.status = Status::Fault;
+            self.mode = Mode::Done;
+            self.memory.end_attempt(false);
+        }
         if self.status != Status::Running {
             prof.enter(Phase::Idle);
             self.wheels = (0.0, 0.0);
@@ -380,7 +405,10 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         // 3. Guard: the too-close stop.
         self.guard(now_us, pose, hw, &mut report)?;
         // 4. Plan, solve and trace within the budget; follow or turn.
-        let target = self.work(now_us, pose, prof, &mut report);
+        let (left, right) = self.work(now_us, pose, prof, &mut report);
+        // On what a thinned ring still sees: slower, or at rest with none.
+        let slow = self.health.speed_factor();
+        let target = (left * slow, right * slow);
         // 5. Drive.
         self.drive(target, dt_s, &mut hw.drive, &mut report)?;
         self.tally(&mut report);
@@ -453,6 +481,11 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         &self.guidance.route
     }
 
+    /// Which transducers of the ring are trusted.
+    pub fn ring_health(&self) -> &RingHealth {
+        &self.health
+    }
+
     /// Counters over the loop's life.
     pub fn stats(&self) -> &LoopStats {
         &self.stats
@@ -468,8 +501,11 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
             if let Some(out) = buf.get_mut(..members) {
                 ranger.collect(g, out);
             }
-            for (k, reading) in (g..n).step_by(groups).zip(buf.iter()) {
-                self.scan.update(k, *reading, fired_pose, fired_us);
+            for (k, heard) in (g..n).step_by(groups).zip(buf.iter()) {
+                let axis = self.scan.axis_rad(k).unwrap_or(0.0);
+                let (reading, change) = self.health.note(k, *heard, fired_pose, axis, fired_us);
+                self.note_health(k, change);
+                self.scan.update(k, reading, fired_pose, fired_us);
                 self.masks.note_reading(&self.grid, &self.scan, k);
                 self.guide_note(k);
             }
@@ -478,6 +514,22 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         ranger.fire(g);
         self.fired = Some((g, pose, now_us));
         self.next_group = (g + 1) % groups;
+    }
+
+    /// Counts and logs a transducer taken out of the ring or put back.
+    fn note_health(&mut self, k: usize, change: Change) {
+        match change {
+            Change::None => {}
+            Change::Out => {
+                self.stats.sonars_out = self.stats.sonars_out.saturating_add(1);
+                let left = self.health.trusted();
+                log::warn!("sonar {k} failing or stuck: out of the ring ({left} trusted)");
+            }
+            Change::Back => {
+                self.stats.sonars_back = self.stats.sonars_back.saturating_add(1);
+                log::info!("sonar {k} answers sanely again: back in the ring");
+            }
+        }
     }
 
     /// Stores the position every `path_spacing_m`, with the clearance seen there.
@@ -631,11 +683,11 @@ mod tests {
             core::mem::size_of::<RouteField>(),
         );
         // Grid, solver, occupancy memory and route field are most of it; the rest (planner,
-        // masks, paths, scan) stays under 10 KiB.
+        // masks, paths, scan, ring health) stays under 10.5 KiB.
         let core = core::mem::size_of::<LocalGrid<64, 64>>()
             + core::mem::size_of::<Solver<64, 64>>()
             + core::mem::size_of::<Occupancy>()
             + core::mem::size_of::<RouteField>();
-        assert!(size - core < 10 * 1024, "{size} - {core}");
+        assert!(size - core < 10 * 1024 + 512, "{size} - {core}");
     }
 }
