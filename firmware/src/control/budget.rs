@@ -11,7 +11,9 @@
 //!
 //! Time is an argument: the loop keeps its own deadline (previous deadline + period); a call
 //! more than half a period late is an *overrun*: it is counted and the schedule re-anchored,
-//! never made up by a burst of steps ([`ControlLoop::schedule`]).
+//! never made up by a burst of steps; a call more than half a period early (twice in one
+//! period) is counted and does nothing; a call with time gone backwards is counted, runs with
+//! no time elapsed and re-anchors the schedule ([`ControlLoop::schedule`]).
 //!
 //! # No-panic contract
 //!
@@ -83,6 +85,19 @@ impl Budget {
     }
 }
 
+/// How a step was called, against the schedule.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum Call {
+    /// Within half a period of when it was due.
+    OnTime,
+    /// More than half a period late (an overrun).
+    Late,
+    /// More than half a period early: the step does nothing.
+    Early,
+    /// Earlier than the previous call: the clock went backwards.
+    Backward,
+}
+
 /// Whether a cycle goes on to its next mode or ends.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Flow {
@@ -93,23 +108,37 @@ enum Flow {
 }
 
 impl<const W: usize, const H: usize> ControlLoop<W, H> {
-    /// Advances the schedule: true if this call is an overrun (re-anchored).
-    pub(super) fn schedule(&mut self, now_us: u64) -> bool {
+    /// Advances the schedule and says how this call came: on time, late (an overrun:
+    /// counted, re-anchored), early (more than half a period before it is due, as a second
+    /// call in one period: counted, the schedule kept) or with time gone backwards (counted,
+    /// re-anchored at `now_us`).
+    pub(super) fn schedule(&mut self, now_us: u64) -> Call {
         let period = self.cfg.period_us();
+        if self.last_now_us.is_some_and(|last| now_us < last) {
+            self.stats.time_reversals = self.stats.time_reversals.saturating_add(1);
+            log::warn!("step at {now_us} µs: time went backwards; schedule re-anchored");
+            self.next_due_us = Some(now_us.saturating_add(period));
+            return Call::Backward;
+        }
         match self.next_due_us {
             None => {
                 self.next_due_us = Some(now_us.saturating_add(period));
-                false
+                Call::OnTime
+            }
+            Some(due) if now_us.saturating_add(period / 2) < due => {
+                self.stats.early_calls = self.stats.early_calls.saturating_add(1);
+                log::warn!("step {} µs early: skipped", due - now_us);
+                Call::Early
             }
             Some(due) if now_us > due.saturating_add(period / 2) => {
                 self.stats.overruns = self.stats.overruns.saturating_add(1);
                 log::warn!("step {} µs late: overrun, schedule re-anchored", now_us - due);
                 self.next_due_us = Some(now_us.saturating_add(period));
-                true
+                Call::Late
             }
             Some(due) => {
                 self.next_due_us = Some(due.saturating_add(period));
-                false
+                Call::OnTime
             }
         }
     }
@@ -317,6 +346,49 @@ mod tests {
         assert!(!lp.step(6 * p, &mut hw).unwrap().overrun);
         assert!(!lp.step(7 * p, &mut hw).unwrap().overrun);
         assert_eq!(lp.stats().overruns, 1);
+    }
+
+    #[test]
+    fn a_second_call_in_one_period_is_counted_and_does_nothing() {
+        let cfg = Config::default();
+        let (mut lp, world) =
+            in_room(cfg, (10.0, 10.0), Pose::new(1.0, 1.0, 0.0), Vec2::new(8.0, 7.0));
+        let mut hw = hardware(&world);
+        let p = cfg.period_us();
+        for i in 0..20 {
+            lp.step(i * p, &mut hw).unwrap();
+            world.borrow_mut().advance(cfg.period_s());
+        }
+        let wheels = world.borrow().wheels;
+        let cycles = lp.stats().cycles;
+        let r = lp.step(19 * p + p / 10, &mut hw).unwrap();
+        assert_eq!((r.left_mps, r.right_mps), wheels, "an early call changes the wheels");
+        assert_eq!(lp.stats().early_calls, 1);
+        assert_eq!(lp.stats().cycles, cycles, "an early call is a cycle");
+        // The schedule is kept: the next call on time is on time.
+        assert!(!lp.step(20 * p, &mut hw).unwrap().overrun);
+        assert_eq!(lp.stats().overruns, 0);
+    }
+
+    #[test]
+    fn time_going_backwards_is_counted_and_the_loop_goes_on() {
+        let cfg = Config::default();
+        let (mut lp, world) =
+            in_room(cfg, (8.0, 8.0), Pose::new(1.0, 1.0, 0.0), Vec2::new(6.0, 6.0));
+        let mut hw = hardware(&world);
+        let p = cfg.period_us();
+        for i in 0..30 {
+            lp.step(1_000_000 + i * p, &mut hw).unwrap();
+            world.borrow_mut().advance(cfg.period_s());
+        }
+        // The clock jumps back (a wrapped or reset timer): re-anchored there.
+        lp.step(0, &mut hw).unwrap();
+        assert_eq!(lp.stats().time_reversals, 1);
+        let r = run(&mut lp, &world, p, 3000);
+        assert_eq!(r.status, Status::Reached);
+        assert_eq!(r.collisions, 0);
+        assert_eq!(lp.stats().time_reversals, 1);
+        assert_eq!(lp.stats().overruns, 0);
     }
 
     #[test]

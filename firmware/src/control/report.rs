@@ -52,7 +52,8 @@ pub enum Status {
     Reached,
     /// The goal cannot be reached; the motors are stopped.
     Unreachable,
-    /// A motor fault; the loop only tries to stop.
+    /// A fault it cannot go on with (a motor that fails, no sonar left); the loop only
+    /// tries to stop.
     Fault,
 }
 
@@ -138,6 +139,14 @@ pub struct LoopStats {
     pub cycles: u32,
     /// Late calls.
     pub overruns: u32,
+    /// Calls more than half a period early (skipped).
+    pub early_calls: u32,
+    /// Calls with time earlier than the call before.
+    pub time_reversals: u32,
+    /// Transducers taken out of the ring (failing or stuck).
+    pub sonars_out: u32,
+    /// Transducers put back after answering sanely.
+    pub sonars_back: u32,
     /// Plans set up (all attempts).
     pub plans: u32,
     /// Segments traced and followed.
@@ -158,6 +167,10 @@ impl LoopStats {
         Self {
             cycles: 0,
             overruns: 0,
+            early_calls: 0,
+            time_reversals: 0,
+            sonars_out: 0,
+            sonars_back: 0,
             plans: 0,
             segments: 0,
             too_close_stops: 0,
