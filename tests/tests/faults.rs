@@ -3,9 +3,9 @@
 //! bit, off by default; the run ends as a `fault` when the robot cannot start or a motor
 //! fails; `reached` judged on the true position), and where the firmware already copes.
 //!
-//! The firmware's answer to the faults it does not cope with yet (a stuck transducer, specular
-//! misses: issue 10 item 3) is written down as `#[ignore]`d targets, to be turned on by the
-//! change that meets them.
+//! The firmware's answer to the faults it does not cope with yet (every sensor fault at once
+//! in the cluttered room) is written down as an `#[ignore]`d target, to be turned on by the
+//! change that meets it.
 
 use ehpf_tests::{Run, load, run_setup};
 use hal_sim::faults::Faults;
@@ -98,13 +98,10 @@ fn every_fault_together_repeats_bit_for_bit_from_its_seed() {
 }
 
 #[test]
-fn the_firmware_rides_out_crosstalk_ghosts_a_dead_transducer_and_bus_timeouts() {
+fn the_firmware_rides_out_each_sensor_fault_alone() {
     for name in ["paper-single-obstacle", "cluttered-room"] {
         let scenario = load(name);
         for (what, faults) in sensor_faults() {
-            if faults.stuck != 0 || faults.specular_rad > 0.0 {
-                continue; // not yet: see the ignored test below
-            }
             let r = with_faults(&scenario, faults);
             assert_eq!(
                 r.report.metrics.status,
@@ -118,36 +115,33 @@ fn the_firmware_rides_out_crosstalk_ghosts_a_dead_transducer_and_bus_timeouts() 
     }
 }
 
+/// Every sensor fault of the issue's list at once.
+fn all_sensor_faults() -> Faults {
+    sensor_faults().iter().fold(Faults::NONE, |a, (_, f)| Faults {
+        crosstalk: a.crosstalk.max(f.crosstalk),
+        specular_rad: a.specular_rad.max(f.specular_rad),
+        ghost: a.ghost.max(f.ghost),
+        stuck: a.stuck | f.stuck,
+        dead: a.dead | f.dead,
+        bus_timeout: a.bus_timeout.max(f.bus_timeout),
+        ..a
+    })
+}
+
 #[test]
-#[ignore = "issue 10 item 3: the firmware does not yet take a stuck transducer out of the ring \
-            nor doubt a specular miss"]
-fn target_every_sensor_fault_alone_and_together_reaches_without_collision() {
-    let mut all = Faults::NONE;
-    for name in ["paper-single-obstacle", "cluttered-room"] {
-        let scenario = load(name);
-        for (what, faults) in sensor_faults() {
-            let r = with_faults(&scenario, faults);
-            assert_eq!(
-                r.report.metrics.status,
-                Outcome::Reached,
-                "{name}, {what}\n{}",
-                r.describe()
-            );
-            assert_eq!(r.report.metrics.collisions, 0, "{name}, {what}\n{}", r.describe());
-            all = Faults {
-                crosstalk: all.crosstalk.max(faults.crosstalk),
-                specular_rad: all.specular_rad.max(faults.specular_rad),
-                ghost: all.ghost.max(faults.ghost),
-                stuck: all.stuck | faults.stuck,
-                dead: all.dead | faults.dead,
-                bus_timeout: all.bus_timeout.max(faults.bus_timeout),
-                ..all
-            };
-        }
-        let r = with_faults(&scenario, all);
-        assert_eq!(r.report.metrics.status, Outcome::Reached, "{name}, all\n{}", r.describe());
-        assert_eq!(r.report.metrics.collisions, 0, "{name}, all\n{}", r.describe());
-    }
+fn the_paper_world_is_crossed_with_every_sensor_fault_at_once() {
+    let r = with_faults(&load("paper-single-obstacle"), all_sensor_faults());
+    assert_eq!(r.report.metrics.status, Outcome::Reached, "{}", r.describe());
+    assert_eq!(r.report.metrics.collisions, 0, "{}", r.describe());
+}
+
+#[test]
+#[ignore = "issue 10 target not met: in the cluttered room, with every sensor fault at once, \
+            the robot grazes the cabinet's face that specular misses hide (1 collision)"]
+fn target_the_cluttered_room_is_crossed_with_every_sensor_fault_at_once() {
+    let r = with_faults(&load("cluttered-room"), all_sensor_faults());
+    assert_eq!(r.report.metrics.status, Outcome::Reached, "{}", r.describe());
+    assert_eq!(r.report.metrics.collisions, 0, "{}", r.describe());
 }
 
 #[test]
@@ -220,4 +214,49 @@ fn a_door_closed_before_attempt_two_is_met_and_passed_another_way() {
 
 fn load_text(name: &str) -> String {
     std::fs::read_to_string(ehpf_tests::scenarios_dir().join(format!("{name}.toml"))).unwrap()
+}
+
+/// README's faults table: every row the issue names, on both worlds.
+#[test]
+#[ignore = "a report, not a check: prints README's faults table (--ignored --nocapture)"]
+fn readme_faults_table() {
+    let none = Faults::NONE;
+    let mut rows = sensor_faults();
+    rows.push(("all six together", all_sensor_faults()));
+    rows.push(("wheel slip 0.05", Faults { wheel_slip: 0.05, ..none }));
+    rows.push(("odometry drift 1°/m", Faults { odometry_drift_rad_per_m: deg(1.0), ..none }));
+    let names = ["paper-single-obstacle", "cluttered-room"];
+    println!("| faults | {} |\n|---|---|---|", names.join(" | "));
+    for (what, faults) in rows {
+        let cells: Vec<String> = names
+            .iter()
+            .map(|name| {
+                let r = with_faults(&load(name), faults);
+                let ends: Vec<&str> = r
+                    .report
+                    .attempts
+                    .iter()
+                    .map(|a| match a.metrics.status {
+                        Outcome::Reached => "r",
+                        Outcome::Fault => "f",
+                        _ => "u",
+                    })
+                    .collect();
+                let m = &r.report.metrics;
+                let odo = r.report.attempts.iter().map(|a| a.metrics.odometry_error_m);
+                let odo = odo.fold(0.0, f64::max);
+                let collisions = match m.collisions {
+                    0 => "0 collisions".to_string(),
+                    c => format!("**{c} collision{}**", if c == 1 { "" } else { "s" }),
+                };
+                format!(
+                    "{} ({}), {collisions}, clearance {:.3} m, odometry {odo:.2} m off",
+                    m.status,
+                    ends.join("/"),
+                    m.min_clearance_m
+                )
+            })
+            .collect();
+        println!("| {what} | {} |", cells.join(" | "));
+    }
 }
