@@ -274,6 +274,42 @@ impl Occupancy {
         Ok(self.contains(goal))
     }
 
+    /// The cells' evidence as stored, row by row (two cells a byte, a nibble each): what a
+    /// learned-state file keeps, with [`origin_index`](Self::origin_index) and
+    /// [`cell_m`](Self::cell_m).
+    pub fn as_bytes(&self) -> &[u8] {
+        self.cells.as_flattened()
+    }
+
+    /// Bytes of [`as_bytes`](Self::as_bytes).
+    pub const BYTES: usize = MEMORY_SIDE * ROW_BYTES;
+
+    /// Puts back a memory kept by [`as_bytes`](Self::as_bytes): `cell_m` cells, cell (0, 0)
+    /// at world-lattice index `origin`.
+    ///
+    /// # Errors
+    /// [`GridError::BadCellSize`](crate::grid::GridError::BadCellSize) if `cell_m` is not
+    /// finite and above zero or `bytes` is not [`Self::BYTES`] long; the memory is left as it
+    /// was.
+    pub fn restore(
+        &mut self,
+        cell_m: f32,
+        origin: (i32, i32),
+        bytes: &[u8],
+    ) -> Result<(), crate::grid::GridError> {
+        if !(cell_m.is_finite() && cell_m > 0.0) || bytes.len() != Self::BYTES {
+            return Err(crate::grid::GridError::BadCellSize);
+        }
+        for (row, from) in self.cells.iter_mut().zip(bytes.chunks_exact(ROW_BYTES)) {
+            row.copy_from_slice(from);
+        }
+        self.origin = origin;
+        self.cell_m = cell_m;
+        self.changes = self.changes.wrapping_add(1);
+        self.arc_poses = [None; MAX_SONARS];
+        Ok(())
+    }
+
     /// Cell size, metres.
     #[inline]
     pub fn cell_m(&self) -> f32 {

@@ -108,3 +108,77 @@ fn compare_prints_a_table_and_writes_the_baselines() {
     assert!(v["optimal_length_m"].as_f64().unwrap() > 10.0);
     assert_eq!(v["attractive_repulsive"]["status"], "stuck");
 }
+
+/// The lengths of the attempts of the JSON report at `path`.
+fn attempt_lengths(path: &std::path::Path) -> Vec<f64> {
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap();
+    let attempts = v["attempts"].as_array().unwrap();
+    attempts.iter().map(|a| a["path_length_m"].as_f64().unwrap()).collect()
+}
+
+#[test]
+fn learning_survives_a_restart_through_a_learned_state_file() {
+    let dir = temp_dir("tests-cli-learned");
+    let (state, first, second) =
+        (dir.join("paper.learned"), dir.join("first.json"), dir.join("second.json"));
+    let paper = scenario("paper-single-obstacle");
+    let s = state.to_str().unwrap();
+    let out = ehpf_sim(&["run", &paper, "--json", first.to_str().unwrap(), "--save-learned", s]);
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    let before = attempt_lengths(&first);
+    let best = before.iter().copied().fold(f64::INFINITY, f64::min);
+    // A new run, loading it and saving over it: its first attempt is already an improved one.
+    let out = ehpf_sim(&[
+        "run",
+        &paper,
+        "--json",
+        second.to_str().unwrap(),
+        "--load-learned",
+        s,
+        "--save-learned",
+        s,
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    let after = attempt_lengths(&second);
+    assert!(
+        after[0] < before[0] - 0.5,
+        "no better than a fresh first attempt: {after:?} {before:?}"
+    );
+    for (i, len) in after.iter().enumerate() {
+        assert!(*len <= best * 1.02, "attempt {} {len} m after a best of {best} m", i + 1);
+    }
+}
+
+#[test]
+fn a_damaged_foreign_or_unreadable_learned_state_file_is_refused_in_one_line() {
+    let dir = temp_dir("tests-cli-learned-bad");
+    let state = dir.join("paper.learned");
+    let s = state.to_str().unwrap();
+    let paper = scenario("paper-single-obstacle");
+    let out = ehpf_sim(&["run", &paper, "--save-learned", s]);
+    assert_eq!(out.status.code(), Some(0));
+    let good = std::fs::read(&state).unwrap();
+    let refused = |file: &str, scenario: &str, why: &str| {
+        let out = ehpf_sim(&["run", scenario, "--load-learned", file]);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{stderr}");
+        assert_eq!(stderr.trim_end().lines().count(), 1, "{stderr}");
+        assert!(stderr.contains("--load-learned") && stderr.contains(why), "{stderr}");
+    };
+    refused(s, &scenario("cluttered-room"), "another scenario");
+    let mut damaged = good.clone();
+    damaged[good.len() / 2] ^= 1;
+    let damaged_path = dir.join("damaged.learned");
+    std::fs::write(&damaged_path, &damaged).unwrap();
+    refused(damaged_path.to_str().unwrap(), &paper, "checksum");
+    refused(dir.to_str().unwrap(), &paper, "not a regular file");
+    refused(dir.join("missing").to_str().unwrap(), &paper, "No such file");
+    let toml = dir.join("not.learned");
+    std::fs::write(&toml, "name = \"x\"\n").unwrap();
+    refused(toml.to_str().unwrap(), &paper, "not an ehpf learned-state file");
+    // A run that reaches nothing leaves the file as it was.
+    let out = ehpf_sim(&["run", &scenario("enclosed-goal"), "--save-learned", s]);
+    assert_eq!(out.status.code(), Some(3));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("nothing learned"));
+    assert_eq!(std::fs::read(&state).unwrap(), good);
+}

@@ -38,7 +38,7 @@ pub(super) struct Guidance {
     /// The route field of the current or last plan.
     pub(super) route: RouteField,
     /// Whether the memory has been placed for this run.
-    anchored: bool,
+    pub(super) anchored: bool,
     /// Whether the field's wave was begun for the plan about to be set up (used even if the
     /// memory changed while it ran).
     for_plan: bool,

@@ -55,6 +55,7 @@ mod follow;
 mod guard;
 mod guide;
 mod health;
+mod learned;
 mod odometry;
 mod plan;
 mod report;
@@ -67,6 +68,7 @@ pub use health::{
     BACK_AFTER_SANE, BLIND_FAULT_US, OUT_AFTER_FAILURES, OUT_AFTER_REPEATS, RingHealth,
     STUCK_MOVE_M,
 };
+pub use learned::Learned;
 pub use odometry::{Odometry, OdometryConfig, OdometryError};
 pub use report::{
     Event, LoopStats, Phase, PlanView, Profiler, STREAMLINE_POINTS, Status, StepReport,

@@ -75,6 +75,14 @@ struct RunArgs {
     /// Simulated seconds each attempt may take, instead of the scenario's `run.max_time`.
     #[arg(long, value_name = "S", allow_hyphen_values = true)]
     max_time: Option<f64>,
+    /// Start from what an earlier run on this scenario learned (its best path and occupancy
+    /// memory), kept by `--save-learned`.
+    #[arg(long, value_name = "FILE")]
+    load_learned: Option<PathBuf>,
+    /// Keep what this run learned (its best path and occupancy memory) in FILE, for
+    /// `--load-learned`; written only when an attempt reached the goal.
+    #[arg(long, value_name = "FILE")]
+    save_learned: Option<PathBuf>,
 }
 
 #[derive(Debug, clap::Args)]
@@ -349,15 +357,28 @@ fn parse_numbers(flag: &str, text: &str, min: usize, max: usize) -> Result<Vec<f
 /// run included: it writes what it has).
 fn run(args: &RunArgs) -> Result<ExitCode, Failure> {
     let scenario = run_scenario(args)?;
-    check_outputs(&[("--json", args.json.as_ref()), ("--svg", args.svg.as_ref())])?;
+    check_outputs(&[
+        ("--json", args.json.as_ref()),
+        ("--svg", args.svg.as_ref()),
+        ("--save-learned", args.save_learned.as_ref()),
+    ])?;
+    let fingerprint = hal_sim::learned::fingerprint(&scenario);
+    let load = args.load_learned.as_deref().map(|p| load_learned(p, fingerprint)).transpose()?;
     let world = scenario.world()?;
     let setup = hal_sim::sim::SimSetup::from_scenario(&scenario)
         .map_err(|e| Failure::bad_input(format_args!("{}: {e}", scenario.source)))?;
     catch_interrupt();
     let recorder = hal_sim::sim::Recorder::new();
     let stop = || INTERRUPTED.load(Ordering::SeqCst);
-    let output = hal_sim::sim::run_recorded_until(&world, &setup, recorder, stop)
-        .map_err(|e| Failure::bad_input(format_args!("{}: {e}", scenario.source)))?;
+    let (output, learned) = hal_sim::sim::run_recorded_learning(
+        &world,
+        &setup,
+        recorder,
+        stop,
+        load.as_ref(),
+        fingerprint,
+    )
+    .map_err(|e| Failure::bad_input(format_args!("{}: {e}", scenario.source)))?;
     let report = output.report(&world);
     out!("{}", output.summary(&scenario.name, &report));
     if let Some(path) = &args.json {
@@ -369,10 +390,49 @@ fn run(args: &RunArgs) -> Result<ExitCode, Failure> {
         write_output(path, svg.as_bytes())?;
         outln!("wrote {}", path.display());
     }
+    if let Some(path) = &args.save_learned {
+        match learned {
+            Some(l) => {
+                write_output(path, &l.encode())?;
+                outln!(
+                    "wrote {} (a best path of {} points and the memory)",
+                    path.display(),
+                    l.path.len()
+                );
+            }
+            None => eprintln!(
+                "ehpf-sim: no attempt reached the goal: nothing learned, {} left as it was",
+                path.display()
+            ),
+        }
+    }
     if output.summary.end == hal_sim::sim::AttemptEnd::Interrupted {
         eprintln!("ehpf-sim: interrupted; the report holds the run so far");
     }
     Ok(reached_code(report.metrics.reached))
+}
+
+/// Largest learned-state file read: the memory and a full path with room to spare.
+const MAX_LEARNED_BYTES: u64 = 64 * 1024;
+
+/// Reads the learned-state file at `path` for the scenario of `fingerprint`: a regular file
+/// (a pipe is refused before it is opened), at most [`MAX_LEARNED_BYTES`], decoded whole.
+fn load_learned(path: &Path, fingerprint: u64) -> Result<hal_sim::learned::LearnedState, Failure> {
+    let bad = |why: &dyn std::fmt::Display| {
+        Failure::bad_input(format_args!("{}: --load-learned: {why}", path.display()))
+    };
+    let meta = std::fs::metadata(path).map_err(|e| bad(&e))?;
+    if !meta.is_file() {
+        return Err(bad(&"not a regular file"));
+    }
+    if meta.len() > MAX_LEARNED_BYTES {
+        return Err(bad(&format_args!(
+            "{} bytes; a learned-state file is at most {MAX_LEARNED_BYTES}",
+            meta.len()
+        )));
+    }
+    let bytes = std::fs::read(path).map_err(|e| bad(&e))?;
+    hal_sim::learned::LearnedState::decode(&bytes, fingerprint).map_err(|e| bad(&e))
 }
 
 /// `compare SCENARIO.toml [--json FILE]`: EHPF against the baselines; exit as `run`.

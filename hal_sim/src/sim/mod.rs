@@ -77,7 +77,7 @@ pub use observe::{AttemptEnd, AttemptSummary, CycleRecord, Observer, PathDigest,
 #[cfg(feature = "std")]
 pub use output::{
     RunOutput, StepTimer, run_digest, run_observed, run_observed_until, run_recorded,
-    run_recorded_until, run_recorded_with, run_timed,
+    run_recorded_learning, run_recorded_until, run_recorded_with, run_timed,
 };
 #[cfg(feature = "std")]
 pub use record::{AttemptLog, MemorySnapshot, PlanRecord, Recorder, Snapshot};
@@ -211,6 +211,25 @@ impl<'a, 'w, 'm, const W: usize, const H: usize> Simulation<'a, 'w, 'm, W, H> {
             max_sweeps: 0,
             finished: None,
         })
+    }
+
+    /// Starts the first attempt from what an earlier run learned: its best path and its
+    /// occupancy memory ([`ControlLoop::adopt_learned`]), before the first step.
+    ///
+    /// # Errors
+    /// [`SimError::Firmware`] if the loop refuses it (see there), [`SimError::Busy`] if the
+    /// core is borrowed.
+    pub fn adopt_learned(
+        &mut self,
+        path: &[firmware::memory::PathPoint],
+        memory_cell_m: f32,
+        origin: (i32, i32),
+        memory: &[u8],
+    ) -> Result<(), SimError> {
+        let now = self.core.try_borrow().map(|c| c.time_us()).map_err(|_| SimError::Busy)?;
+        self.control
+            .adopt_learned(path, memory_cell_m, origin, memory, now)
+            .map_err(SimError::Firmware)
     }
 
     /// The firmware's control loop (grid, scan, last plan, path memory, stats).

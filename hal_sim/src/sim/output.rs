@@ -16,6 +16,7 @@ use super::{
     AttemptEnd, AttemptSummary, Observer, PathDigest, Recorder, RunSummary, SimError, SimSetup,
     Simulation,
 };
+use crate::learned::LearnedState;
 use crate::report::{self, AttemptReport, Outcome, RunReport};
 use crate::scenario::Scenario;
 use crate::svg;
@@ -259,8 +260,23 @@ pub fn run_observed_until<O: Observer<64, 64>, F: Profiler>(
     profiler: &mut F,
     stop: impl FnMut() -> bool,
 ) -> Result<RunSummary, SimError> {
+    run_learning(world, setup, observer, profiler, stop, None, 0).map(|(summary, _)| summary)
+}
+
+/// The whole run of [`run_observed_until`], the first attempt started from `load` (what an
+/// earlier run learned) when given; returns also what this run learned (`None` when no
+/// attempt reached the goal), tagged with `fingerprint`.
+fn run_learning<O: Observer<64, 64>, F: Profiler>(
+    world: &World<'_>,
+    setup: &SimSetup,
+    observer: &mut O,
+    profiler: &mut F,
+    stop: impl FnMut() -> bool,
+    load: Option<&LearnedState>,
+    fingerprint: u64,
+) -> Result<(RunSummary, Option<LearnedState>), SimError> {
     let core = RefCell::new(setup.core(world));
-    // The loop and its grids are ~43 KB: keep them off a small test-thread stack.
+    // The loop and its grids are ~58 KB: keep them off a small test-thread stack.
     let mut control = Box::new(ControlLoop::<64, 64>::empty());
     let mut sim = match Simulation::new(&core, &mut control, setup) {
         Ok(sim) => sim,
@@ -269,18 +285,24 @@ pub fn run_observed_until<O: Observer<64, 64>, F: Profiler>(
             let summary =
                 AttemptSummary { end: Some(AttemptEnd::Fault), ..AttemptSummary::new(1, 0) };
             observer.on_attempt_end(&summary, &control);
-            return Ok(RunSummary {
+            let summary = RunSummary {
                 end: AttemptEnd::Fault,
                 attempts: 1,
                 cycles: 0,
                 time_us: 0,
                 collisions: 0,
                 max_sweeps: 0,
-            });
+            };
+            return Ok((summary, None));
         }
         Err(e) => return Err(e),
     };
-    Ok(sim.run_until(observer, profiler, stop))
+    if let Some(l) = load {
+        sim.adopt_learned(&l.path, l.memory_cell_m, l.origin, &l.memory)?;
+    }
+    let summary = sim.run_until(observer, profiler, stop);
+    let learned = sim.control().learned().map(|l| LearnedState::from_learned(&l, fingerprint));
+    Ok((summary, learned))
 }
 
 /// Runs `setup` in `world` keeping only the path digest: the cheapest whole run (what
@@ -339,14 +361,34 @@ pub fn run_recorded_until(
     recorder: Recorder,
     stop: impl FnMut() -> bool,
 ) -> Result<RunOutput, SimError> {
+    run_recorded_learning(world, setup, recorder, stop, None, 0).map(|(output, _)| output)
+}
+
+/// [`run_recorded_until`], the first attempt started from `load` (what an earlier run
+/// learned, `ehpf-sim run --load-learned`) when given; returns also what this run learned,
+/// tagged with the scenario's `fingerprint` ([`crate::learned::fingerprint`]), `None` when
+/// no attempt reached the goal.
+///
+/// # Errors
+/// A [`SimError`] if the simulation cannot be built or the loop refuses `load`.
+pub fn run_recorded_learning(
+    world: &World<'_>,
+    setup: &SimSetup,
+    recorder: Recorder,
+    stop: impl FnMut() -> bool,
+    load: Option<&LearnedState>,
+    fingerprint: u64,
+) -> Result<(RunOutput, Option<LearnedState>), SimError> {
     let mut observers = (recorder, PathDigest::new());
-    let summary = run_observed_until(world, setup, &mut observers, &mut (), stop)?;
+    let (summary, learned) =
+        run_learning(world, setup, &mut observers, &mut (), stop, load, fingerprint)?;
     let (recorder, digest) = observers;
-    Ok(RunOutput {
+    let output = RunOutput {
         summary,
         recorder,
         setup: *setup,
         digest,
         max_sweeps_per_plan: setup.config.max_sweeps_per_plan,
-    })
+    };
+    Ok((output, learned))
 }
