@@ -69,6 +69,14 @@ const _: () = assert!(ROUTE_WINDOW <= 32, "fix: a window row of local bits is on
 /// before it stops, units: further than any way round inside the window.
 pub const STOP_SPAN_UNITS: u32 = 4 * ROUTE_WINDOW as u32 * ORTH_COST;
 
+/// Cells (Chebyshev) around a [`Passage::KnownFree`] wave's goal and start within which a
+/// route needs no ring of free cells.
+pub const END_SLACK_CELLS: usize = 2;
+
+/// Work a [`Passage::KnownFree`] wave counts per settled cell beyond the usual one: its
+/// passability tests read a cell's eight neighbours too.
+const KNOWN_FREE_SETTLE_WORK: u32 = 2;
+
 /// Most cells that can be [closed](RouteField::close).
 pub const MAX_CLOSED: usize = 32;
 
@@ -388,6 +396,9 @@ impl RouteField {
                 }
                 self.settle(mem, c);
                 work += 1;
+                if self.passage == Passage::KnownFree {
+                    work += KNOWN_FREE_SETTLE_WORK;
+                }
             }
         }
         work
@@ -472,7 +483,8 @@ impl RouteField {
         let class = (key % MODULUS) as u8;
         self.set_state(c, OPEN + class);
         self.open = self.open.saturating_add(1);
-        if let Some(n) = self.open_in_row.get_mut(c.row()).and_then(|r| r.get_mut(usize::from(class)))
+        if let Some(n) =
+            self.open_in_row.get_mut(c.row()).and_then(|r| r.get_mut(usize::from(class)))
         {
             *n = n.saturating_add(1);
         }
@@ -542,8 +554,24 @@ impl RouteField {
         }
         match self.passage {
             Passage::Optimistic => mem.belief(c) != Belief::Occupied,
-            Passage::KnownFree => mem.belief(c) == Belief::Free,
+            Passage::KnownFree => {
+                mem.belief(c) == Belief::Free && (self.near_ends(mem, c) || free_ring(mem, c))
+            }
         }
+    }
+
+    /// Whether `c` lies within [`END_SLACK_CELLS`] of the wave's goal or of the cell its
+    /// whole path is wanted from (the window's centre), where a [`Passage::KnownFree`] route
+    /// may pass without a ring of free cells: start and goal may stand by a wall.
+    fn near_ends(&self, mem: &Occupancy, c: MemCell) -> bool {
+        let near = |a: MemCell| {
+            c.col().abs_diff(a.col()) <= END_SLACK_CELLS
+                && c.row().abs_diff(a.row()) <= END_SLACK_CELLS
+        };
+        let half = (ROUTE_WINDOW / 2) as i32;
+        let centre = mem.cell_of_index(self.window_origin.0 + half, self.window_origin.1 + half);
+        let goal = if self.goal_inside { mem.cell_at(self.goal) } else { None };
+        centre.is_some_and(near) || goal.is_some_and(near)
     }
 
     fn at(&self, mem: &Occupancy, col: i32, row: i32) -> Option<MemCell> {
@@ -660,9 +688,7 @@ impl RouteField {
                 best = Some((v, nx, ny));
             }
         }
-        best.map(|(v, nx, ny)| {
-            (Vec2::new(nx as f32 + 0.5, ny as f32 + 0.5) * cell, u32::from(v))
-        })
+        best.map(|(v, nx, ny)| (Vec2::new(nx as f32 + 0.5, ny as f32 + 0.5) * cell, u32::from(v)))
     }
 
     /// Whether any window cell has a route.
@@ -736,8 +762,10 @@ pub fn known_free_line(mem: &Occupancy, a: Vec2, b: Vec2, clearance_m: f32) -> b
 /// String-pulls a route from `start` through `cells` (a walk toward the goal,
 /// [`RouteField::walk_from`]) to `goal` over cells seen free: the farthest point of the walk
 /// still in a straight line with `clearance_m` from the last kept one ([`known_free_line`])
-/// is kept, and so on; the goal is kept last. Writes the kept points into `out` and returns
-/// the pulled length, metres; `None` if the walk is empty or `out` is too short.
+/// is kept, and so on; the goal is kept last. Every kept leg is in such a line, except where
+/// no line has the clearance (by a wall at the start or the goal): there the walk's own
+/// cells are kept, one step of cells seen free each. Writes the kept points into `out` and
+/// returns the pulled length, metres; `None` if the walk is empty or `out` is too short.
 pub fn pull_string<const N: usize>(
     mem: &Occupancy,
     start: Vec2,
@@ -747,28 +775,41 @@ pub fn pull_string<const N: usize>(
     out: &mut heapless::Vec<Vec2, N>,
 ) -> Option<f32> {
     out.clear();
+    let in_view = |a: Vec2, b: Vec2| known_free_line(mem, a, b, clearance_m);
     let mut anchor = start;
+    // The farthest point of the walk so far in view from the anchor.
     let mut last: Option<Vec2> = None;
     let mut length = 0.0;
     let mut walked = false;
     for p in cells {
         walked = true;
-        if last.is_none() || known_free_line(mem, anchor, p, clearance_m) {
+        if in_view(anchor, p) {
             last = Some(p);
             continue;
         }
-        // `p` is hidden from the anchor: the last point in sight becomes a regional goal.
-        let kept = last?;
+        // `p` is hidden from the anchor: the last point in view becomes a regional goal (with
+        // none in view, `p` itself: a step of the walk).
+        let kept = last.unwrap_or(p);
         out.push(kept).ok()?;
         length += distance(anchor, kept);
         anchor = kept;
-        last = Some(p);
+        last = None;
+        if kept != p {
+            if in_view(anchor, p) {
+                last = Some(p);
+            } else {
+                // Next to the kept point but without the clearance: a step of the walk.
+                out.push(p).ok()?;
+                length += distance(anchor, p);
+                anchor = p;
+            }
+        }
     }
     if !walked {
         return None;
     }
     // The walk ends in the goal's cell: its last leg ends at the goal itself.
-    if let Some(p) = last.filter(|_| !known_free_line(mem, anchor, goal, clearance_m)) {
+    if let Some(p) = last.filter(|_| !in_view(anchor, goal)) {
         if distance(p, goal) > 0.5 * mem.cell_m() {
             out.push(p).ok()?;
             length += distance(anchor, p);
@@ -777,6 +818,19 @@ pub fn pull_string<const N: usize>(
     }
     out.push(goal).ok()?;
     Some(length + distance(anchor, goal))
+}
+
+/// Whether the eight neighbours of `c` are all believed free (a robot centre in `c` has at
+/// least a cell of room on every side; a cell on the memory's edge has not).
+fn free_ring(mem: &Occupancy, c: MemCell) -> bool {
+    let (col, row) = (c.col(), c.row());
+    NEIGHBOURS.iter().all(|&(dc, dr, _)| {
+        let n = col
+            .checked_add_signed(dc as isize)
+            .zip(row.checked_add_signed(dr as isize))
+            .and_then(|(x, y)| mem.cell(x, y));
+        n.is_some_and(|n| mem.belief(n) == Belief::Free)
+    })
 }
 
 /// The memory's edge cells, each once.
@@ -869,7 +923,12 @@ mod tests {
     #[test]
     fn an_enclosed_goal_has_no_route_from_outside() {
         let mut mem = memory();
-        for (a, b) in [((6.0, 4.0), (8.0, 4.0)), ((8.0, 4.0), (8.0, 6.0)), ((8.0, 6.0), (6.0, 6.0)), ((6.0, 6.0), (6.0, 4.0))] {
+        for (a, b) in [
+            ((6.0, 4.0), (8.0, 4.0)),
+            ((8.0, 4.0), (8.0, 6.0)),
+            ((8.0, 6.0), (6.0, 6.0)),
+            ((6.0, 6.0), (6.0, 4.0)),
+        ] {
             wall(&mut mem, Vec2::new(a.0, a.1), Vec2::new(b.0, b.1));
         }
         let mut r = RouteField::new();
