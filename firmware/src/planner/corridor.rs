@@ -18,6 +18,7 @@ use super::reach::Masks;
 use super::{Choice, Decision, MAX_RAY_STEPS, PlanCase, PlanInput, Planner};
 use crate::geometry::{Vec2, distance, point_segment_distance, steps_along};
 use crate::grid::{CellKind, LocalGrid};
+use crate::occupancy::{Belief, NEAR_ECHO_M, Occupancy};
 
 /// A leg of an improved attempt's route, from the previous regional goal (or the start) to
 /// the next regional goal q_r.
@@ -52,12 +53,25 @@ impl Planner {
             return None;
         }
         apply_corridor(grid, from, to, half);
+        if let Some(memory) = input.memory {
+            trust_memory_far(grid, memory, q_s, from, to, half);
+        }
         let seed = grid.cell_at(q_s)?;
         grid.set_kind(seed, CellKind::Free);
         masks.build(grid, seed, 0);
         let target = corridor_target(grid, from, to)?;
         let cell = grid.cell_at(target)?;
         if !masks.is_reachable(cell) || distance(target, q_s) < cfg.min_segment_m.min(d_aim) {
+            log::debug!(
+                "corridor ({:.2}, {:.2}) -> ({:.2}, {:.2}) refused: its end ({:.2}, {:.2}) {}",
+                from.x,
+                from.y,
+                to.x,
+                to.y,
+                target.x,
+                target.y,
+                if masks.is_reachable(cell) { "too near" } else { "not reachable in it" }
+            );
             return None;
         }
         if let Err(verdict) = self.account(cfg, d_aim, q_s) {
@@ -95,6 +109,41 @@ pub fn apply_corridor<const W: usize, const H: usize>(
         }
     }
     free
+}
+
+/// In the corridor of `half_width_m` around `from`–`to`, frees the obstacle cells farther
+/// than [`NEAR_ECHO_M`] from `q_s` that the occupancy memory believes free: a far sonar arc
+/// is wide and says only that something lies somewhere on it, while the leg was seen free
+/// with room, again and again; an obstacle that is really new is drawn again, and kept, once
+/// the robot comes near it (and the too-close stop watches the way meanwhile). Returns the
+/// cells freed.
+fn trust_memory_far<const W: usize, const H: usize>(
+    grid: &mut LocalGrid<W, H>,
+    memory: &Occupancy,
+    q_s: Vec2,
+    from: Vec2,
+    to: Vec2,
+    half_width_m: f32,
+) -> usize {
+    let mut freed = 0;
+    for row in 0..H {
+        for col in 0..W {
+            let Some(c) = grid.cell(col, row) else { continue };
+            if grid.kind(c) != CellKind::Obstacle {
+                continue;
+            }
+            let p = grid.centre(c);
+            if distance(p, q_s) <= NEAR_ECHO_M
+                || point_segment_distance(p, from, to) > half_width_m
+                || memory.belief_at(p) != Some(Belief::Free)
+            {
+                continue;
+            }
+            grid.set_kind(c, CellKind::Free);
+            freed += 1;
+        }
+    }
+    freed
 }
 
 /// The far end of the corridor `from`–`to` as seen in `grid`: `to` if it lies two cells
