@@ -744,15 +744,46 @@ impl Iterator for Walk<'_> {
 /// [`Passage::KnownFree`] route may not cross: sampled every half cell, at the point and
 /// `clearance_m` to either side across the segment and along it.
 pub fn known_free_line(mem: &Occupancy, a: Vec2, b: Vec2, clearance_m: f32) -> bool {
+    known_free_tapered(mem, a, b, clearance_m, Ends::NONE)
+}
+
+/// Which ends of a segment may stand by a wall, as a start or a goal may: there the clearance
+/// asked for shrinks to nothing, by a metre per metre nearer the end (so the leg must head
+/// away from the wall at once), and the end's own cell need not have been seen free.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Ends {
+    /// The segment's first point may stand by a wall.
+    pub from: bool,
+    /// The segment's last point may stand by a wall.
+    pub to: bool,
+}
+
+impl Ends {
+    /// Both ends are held to the full clearance.
+    pub const NONE: Self = Self { from: false, to: false };
+}
+
+/// [`known_free_line`], with the clearance tapered toward the `ends` that may stand by a wall.
+pub fn known_free_tapered(mem: &Occupancy, a: Vec2, b: Vec2, clearance_m: f32, ends: Ends) -> bool {
     let len = distance(a, b);
     let step = 0.5 * mem.cell_m();
     let n = libm::ceilf(len / step);
     let n = if n.is_finite() { (n as usize).min(4 * MEMORY_SIDE) } else { return false };
     let u = if len > 0.0 { (b - a) / len } else { Vec2::new(1.0, 0.0) };
-    let across = Vec2::new(-u.y, u.x) * clearance_m;
-    let along = u * clearance_m;
+    let side = Vec2::new(-u.y, u.x);
     (0..=n).all(|i| {
         let p = a + (b - a) * (i as f32 / n.max(1) as f32);
+        let mut r = clearance_m;
+        for (tapered, end) in [(ends.from, a), (ends.to, b)] {
+            if tapered {
+                let d = distance(p, end);
+                if d < step {
+                    return true;
+                }
+                r = r.min(d);
+            }
+        }
+        let (across, along) = (side * r, u * r);
         [p, p + across, p - across, p + along, p - along]
             .iter()
             .all(|&q| mem.belief_at(q) == Some(Belief::Free))
@@ -762,10 +793,12 @@ pub fn known_free_line(mem: &Occupancy, a: Vec2, b: Vec2, clearance_m: f32) -> b
 /// String-pulls a route from `start` through `cells` (a walk toward the goal,
 /// [`RouteField::walk_from`]) to `goal` over cells seen free: the farthest point of the walk
 /// still in a straight line with `clearance_m` from the last kept one ([`known_free_line`])
-/// is kept, and so on; the goal is kept last. Every kept leg is in such a line, except where
-/// no line has the clearance (by a wall at the start or the goal): there the walk's own
-/// cells are kept, one step of cells seen free each. Writes the kept points into `out` and
-/// returns the pulled length, metres; `None` if the walk is empty or `out` is too short.
+/// is kept, and so on; the goal is kept last. Toward the start and the goal, which may stand
+/// by a wall, the clearance tapers ([`Ends`]). Every kept leg is in such a line, except where
+/// no line has the clearance: there the walk's own points are kept, one step each (any walk
+/// the robot can pass will do: a wave's cells, or a path it drove). Writes the kept points
+/// into `out` and returns the pulled length, metres; `None` if the walk is empty or `out` is
+/// too short.
 pub fn pull_string<const N: usize>(
     mem: &Occupancy,
     start: Vec2,
@@ -775,7 +808,11 @@ pub fn pull_string<const N: usize>(
     out: &mut heapless::Vec<Vec2, N>,
 ) -> Option<f32> {
     out.clear();
-    let in_view = |a: Vec2, b: Vec2| known_free_line(mem, a, b, clearance_m);
+    // Start and goal may stand by a wall: legs from or to them taper the clearance.
+    let in_view = |a: Vec2, b: Vec2| {
+        let ends = Ends { from: a == start, to: b == goal };
+        known_free_tapered(mem, a, b, clearance_m, ends)
+    };
     let mut anchor = start;
     // The farthest point of the walk so far in view from the anchor.
     let mut last: Option<Vec2> = None;
@@ -818,6 +855,94 @@ pub fn pull_string<const N: usize>(
     }
     out.push(goal).ok()?;
     Some(length + distance(anchor, goal))
+}
+
+/// Chamfers tried at a corner, metres along each leg (each at most [`CHAMFER_SHARE`] of the
+/// leg), largest first.
+pub const CHAMFERS_M: [f32; 3] = [0.4, 0.25, 0.15];
+
+/// Most of a leg one chamfer may take.
+pub const CHAMFER_SHARE: f32 = 0.45;
+
+/// Passes [`round_corners`] makes over a route.
+pub const ROUND_PASSES: usize = 3;
+
+/// Rounds the corners of a string-pulled route from `start` through `points` (its regional
+/// goals, the goal last) where it turns by more than `max_turn_rad`: the corner is replaced by
+/// two points on its legs, the largest chamfer of [`CHAMFERS_M`] whose cut stays in a straight
+/// line with `clearance_m` over cells seen free ([`known_free_line`]), so the turn is shared
+/// between them (a follower drives two gentle turns better than one sharp one). At most
+/// [`ROUND_PASSES`] passes, while `points` has room. Returns the route's length, metres.
+pub fn round_corners<const N: usize>(
+    mem: &Occupancy,
+    start: Vec2,
+    points: &mut heapless::Vec<Vec2, N>,
+    clearance_m: f32,
+    max_turn_rad: f32,
+) -> f32 {
+    for _ in 0..ROUND_PASSES {
+        let mut out: heapless::Vec<Vec2, N> = heapless::Vec::new();
+        let mut rounded = false;
+        let mut prev = start;
+        let n = points.len();
+        for (i, &v) in points.iter().enumerate() {
+            let next = points.get(i + 1).copied();
+            let room = out.len() + (n - i) < N;
+            let cut = next
+                .filter(|_| room)
+                .and_then(|next| chamfer(mem, prev, v, next, clearance_m, max_turn_rad));
+            match cut {
+                Some((a, b)) => {
+                    // Both fit: `out` holds fewer than N − (n − i) points before these two.
+                    let _ = out.push(a);
+                    let _ = out.push(b);
+                    rounded = true;
+                }
+                None => {
+                    let _ = out.push(v);
+                }
+            }
+            prev = v;
+        }
+        if !rounded {
+            break;
+        }
+        *points = out;
+    }
+    let mut at = start;
+    let mut length = 0.0;
+    for &p in points.iter() {
+        length += distance(at, p);
+        at = p;
+    }
+    length
+}
+
+/// The chamfer of the corner `v` between the legs from `prev` and to `next`, if it turns by
+/// more than `max_turn_rad` and a cut of [`CHAMFERS_M`] keeps `clearance_m` over cells seen
+/// free: the cut's ends on the two legs.
+fn chamfer(
+    mem: &Occupancy,
+    prev: Vec2,
+    v: Vec2,
+    next: Vec2,
+    clearance_m: f32,
+    max_turn_rad: f32,
+) -> Option<(Vec2, Vec2)> {
+    let (d_in, d_out) = (distance(prev, v), distance(v, next));
+    if d_in <= 0.0 || d_out <= 0.0 {
+        return None;
+    }
+    let (u_in, u_out) = ((v - prev) / d_in, (next - v) / d_out);
+    let turn = libm::acosf(u_in.dot(&u_out).clamp(-1.0, 1.0));
+    if !(turn > max_turn_rad) {
+        return None;
+    }
+    CHAMFERS_M.iter().find_map(|&d| {
+        let d = d.min(CHAMFER_SHARE * d_in).min(CHAMFER_SHARE * d_out);
+        let (a, b) = (v - u_in * d, v + u_out * d);
+        known_free_line(mem, a, b, clearance_m).then_some((a, b))
+    })
 }
 
 /// Whether the eight neighbours of `c` are all believed free (a robot centre in `c` has at
@@ -943,13 +1068,20 @@ mod tests {
         let mut r = RouteField::new();
         solve(&mut r, &mem, Vec2::new(7.0, 5.0), Vec2::new(5.0, 5.0), Passage::KnownFree);
         assert_eq!(r.length_m(Vec2::new(5.0, 5.0)), None, "nothing seen yet");
-        // A corridor seen free along y = 5.
-        for i in 0..=30 {
-            mem.note_body(Vec2::new(4.0 + 0.1 * i as f32, 5.0), 0.2);
+        // A strip one cell wide seen free along y = 5: no room beside it, so no route far
+        // from start and goal.
+        for i in 0..=50 {
+            mem.note_body(Vec2::new(3.0 + 0.1 * i as f32, 5.0), 0.2);
         }
-        solve(&mut r, &mem, Vec2::new(7.0, 5.0), Vec2::new(5.0, 5.0), Passage::KnownFree);
-        let d = r.length_m(Vec2::new(5.0, 5.0)).unwrap();
-        assert!((d - 2.1).abs() < 0.31, "{d}");
+        solve(&mut r, &mem, Vec2::new(8.0, 5.0), Vec2::new(3.0, 5.0), Passage::KnownFree);
+        assert_eq!(r.length_m(Vec2::new(3.0, 5.0)), None, "a strip without a ring");
+        // A corridor seen free three cells wide along y = 5.
+        for i in 0..=50 {
+            mem.note_body(Vec2::new(3.0 + 0.1 * i as f32, 5.0), 0.45);
+        }
+        solve(&mut r, &mem, Vec2::new(8.0, 5.0), Vec2::new(3.0, 5.0), Passage::KnownFree);
+        let d = r.length_m(Vec2::new(3.0, 5.0)).unwrap();
+        assert!((d - 5.1).abs() < 0.31, "{d}");
     }
 
     #[test]
