@@ -26,9 +26,9 @@
 use super::{ControlLoop, Mode};
 use crate::config::PlannerMode;
 use crate::geometry::{Pose, Vec2, distance};
-use crate::improve::{self, MAX_WAYPOINTS, Waypoint};
-use crate::occupancy::Occupancy;
-use crate::route::{Passage, RouteField, RouteStatus, pull_string};
+use crate::improve::{self, MAX_WAYPOINTS, Route, Waypoint};
+use crate::occupancy::{Belief, MEMORY_SIDE, Occupancy};
+use crate::route::{Passage, RouteField, RouteStatus, pull_string, round_corners};
 
 /// What the loop keeps for guidance (see the module docs).
 #[derive(Clone, Debug)]
@@ -42,14 +42,75 @@ pub(super) struct Guidance {
     /// Whether the field's wave was begun for the plan about to be set up (used even if the
     /// memory changed while it ran).
     for_plan: bool,
-    /// Length of the best earlier attempt that reached, while this attempt's route through
-    /// cells seen free is still to be computed.
-    learn_from_m: Option<f32>,
-    /// Whether this attempt's regional goals were learned through the memory (each leg then
-    /// starts where the robot stands).
+    /// Whether this attempt's route through cells seen free is still to be computed (at its
+    /// first plan).
+    learn_pending: bool,
+    /// Whether this attempt's regional goals are a route of the loop's own (learned through
+    /// the memory, or the best attempt's): each leg then starts where the robot stands.
     pub(super) learned: bool,
+    /// Whether this attempt has kept to its route so far: its regional goals reached in
+    /// turn, none dropped (a leg planned by the route field instead of its corridor still
+    /// keeps to them).
+    kept_route: bool,
+    /// Whether this attempt found a leg of its route blocked where the memory had seen it
+    /// free: the world changed.
+    pub(super) world_changed: bool,
+    /// Whether the current leg's narrow corridor was found cut: it is tried in a wider one.
+    pub(super) widened: bool,
+    /// The best attempt so far: its length and the route that drives it again.
+    best: Option<Best>,
+    /// Driven length over route length of the last attempt that kept to its route (≥ 1):
+    /// what a learned route is expected to cost beyond its own length.
+    overhead: f32,
     /// Where the last too-close stop fired: no tight approach into it again.
     pub(super) last_stop: Option<Vec2>,
+}
+
+/// The best attempt that reached so far (see the module docs).
+#[derive(Clone, Debug)]
+struct Best {
+    /// Its stored path's length, metres.
+    length_m: f32,
+    /// Where its route starts.
+    start: Vec2,
+    /// The regional goals of the route that drives it again (every leg a corridor): the
+    /// route it kept to, or the improvement of its stored path (§2.3).
+    goals: heapless::Vec<Vec2, MAX_WAYPOINTS>,
+}
+
+impl Best {
+    /// The route's length, metres.
+    fn route_m(&self) -> f32 {
+        let mut at = self.start;
+        let mut sum = 0.0;
+        for &p in &self.goals {
+            sum += distance(at, p);
+            at = p;
+        }
+        sum
+    }
+
+    /// Keeps `route` as the best attempt's route.
+    fn keep(&mut self, route: &Route) {
+        self.start = route.start;
+        self.goals.clear();
+        for w in &route.waypoints {
+            if self.goals.push(w.position).is_err() {
+                break;
+            }
+        }
+    }
+
+    /// Writes the best attempt's route into `route`, every leg a corridor.
+    fn write(&self, route: &mut Route) {
+        route.start = self.start;
+        route.waypoints.clear();
+        for &position in &self.goals {
+            if route.waypoints.push(Waypoint { position, corridor: true }).is_err() {
+                break;
+            }
+        }
+    }
 }
 
 impl Guidance {
@@ -60,30 +121,62 @@ impl Guidance {
             route: RouteField::new(),
             anchored: false,
             for_plan: false,
-            learn_from_m: None,
+            learn_pending: false,
             learned: false,
+            kept_route: false,
+            world_changed: false,
+            widened: false,
+            best: None,
+            overhead: 1.0,
             last_stop: None,
         }
     }
 
-    /// Forgets the whole run (a reset): the memory is placed again at the next step.
+    /// Forgets the whole run (a reset): the memory is placed again at the next step, and no
+    /// attempt is best.
     pub(super) fn reset(&mut self) {
         self.anchored = false;
+        self.best = None;
+        self.overhead = 1.0;
         self.restart();
     }
 
-    /// Forgets the attempt's route state; the memory stays.
+    /// Forgets the attempt's route state; the memory and the best attempt stay.
     pub(super) fn restart(&mut self) {
         self.route.clear();
         self.for_plan = false;
-        self.learn_from_m = None;
+        self.learn_pending = false;
         self.learned = false;
+        self.kept_route = false;
+        self.world_changed = false;
+        self.widened = false;
         self.last_stop = None;
+    }
+
+    /// Length of the best attempt so far that reached, metres.
+    pub(super) fn best_m(&self) -> Option<f32> {
+        self.best.as_ref().map(|b| b.length_m)
     }
 }
 
 /// Cells a learned route may walk through the memory before it is cut short.
 const MAX_LEARN_STEPS: usize = 4096;
+
+/// How much shorter than the best attempt a learned route must be expected to come out
+/// (its length times the overhead) to be driven instead of the best attempt's route.
+const LEARN_MARGIN: f32 = 0.01;
+
+/// How much shorter the paper's improvement of a stored path must be than the path pulled
+/// straight over cells seen free to be preferred as the best attempt's route.
+const IMPROVE_MARGIN: f32 = 0.03;
+
+/// Corners of a learned route turning more than this are rounded (20°): the follower drives
+/// two gentle turns more smoothly than one sharp one.
+const CORNER_TURN_RAD: f32 = 20.0 * core::f32::consts::PI / 180.0;
+
+/// Largest overhead a driven route is expected to cost (a bad attempt does not rule
+/// learning out for ever).
+const MAX_OVERHEAD: f32 = 1.5;
 
 impl<const W: usize, const H: usize> ControlLoop<W, H> {
     /// Whether Step 3 is guided by the route field.
@@ -116,11 +209,73 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         }
     }
 
-    /// After an attempt that reached: the next attempt learns from the best one.
-    pub(super) fn guide_learn_from(&mut self, best_m: Option<f32>) {
-        if self.guided() {
-            self.guidance.learn_from_m = best_m;
+    /// At the end of an attempt (before the next is opened): if it reached and is the best
+    /// so far, it becomes the best attempt, with the route it kept to or, if it did not keep
+    /// to one, the improvement of its stored path (§2.3; every leg a corridor); an attempt
+    /// that kept to its route measures the overhead of driving one.
+    pub(super) fn guide_attempt_ended(&mut self) {
+        if !self.guided() {
+            return;
         }
+        let Some(i) = self.memory.attempts().checked_sub(1) else { return };
+        if !self.memory.reached(i) {
+            return;
+        }
+        let driven = self.memory.path_length_m(i);
+        let g = &mut self.guidance;
+        let route_m = self.route.length_m();
+        if g.kept_route && route_m > 0.0 {
+            g.overhead = (driven / route_m).clamp(1.0, MAX_OVERHEAD);
+        }
+        if g.best.as_ref().is_some_and(|b| b.length_m <= driven) {
+            return;
+        }
+        let empty = Best { length_m: driven, start: Vec2::zeros(), goals: heapless::Vec::new() };
+        let best = g.best.get_or_insert(empty);
+        best.length_m = driven;
+        if !g.kept_route {
+            // The route the attempt did not keep to is of no use; what it drove is, improved
+            // as the paper does (§2.3: loops cut, corners cut where the sonar saw room) or
+            // pulled straight over cells seen free, whichever is clearly shorter: the paper's
+            // cuts trust each point's echo clearance, the memory's pull its cells (built in the
+            // loop's own route, which the next attempt sets anew).
+            let path = self.memory.attempt(i).unwrap_or(&[]);
+            let start = path.first().map_or(self.route.start, |p| p.position);
+            self.improve_report = improve::improve(path, self.goal, &self.cfg, &mut self.route);
+            let improved_m = self.route.length_m();
+            let mut kept: heapless::Vec<Vec2, MAX_WAYPOINTS> = heapless::Vec::new();
+            let clearance = self.cfg.inflation_m();
+            let (mem, goal) = (&g.occupancy, self.goal);
+            let walk = path.iter().map(|p| p.position);
+            let pulled = pull_string(mem, start, goal, walk, clearance, &mut kept)
+                .map(|_| round_corners(mem, start, &mut kept, clearance, CORNER_TURN_RAD));
+            if pulled.is_some_and(|m| improved_m >= m * (1.0 - IMPROVE_MARGIN)) {
+                self.route.clear();
+                self.route.start = start;
+                for &position in &kept {
+                    let _ = self.route.waypoints.push(Waypoint { position, corridor: true });
+                }
+            }
+        }
+        best.keep(&self.route);
+        log::info!(
+            "the attempt is the best so far: {driven:.2} m, route of {} regional goals, {:.2} m",
+            best.goals.len(),
+            best.route_m()
+        );
+    }
+
+    /// At the start of an improved attempt: it learns at its first plan if an attempt has
+    /// reached.
+    pub(super) fn guide_learn_from(&mut self) {
+        if self.guided() {
+            self.guidance.learn_pending = self.guidance.best.is_some();
+        }
+    }
+
+    /// Whether this attempt found its route blocked where the memory had seen it free.
+    pub(super) fn guide_world_changed(&self) -> bool {
+        self.guidance.world_changed
     }
 
     /// The wave the next plan from `pose` waits for, if any.
@@ -129,7 +284,7 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
             return None;
         }
         let g = &self.guidance;
-        if g.learn_from_m.is_some() {
+        if g.learn_pending {
             return Some(WaveNeed::Learn);
         }
         // A corridor leg is planned on its corridor (§2.3 case 4): no field needed.
@@ -168,8 +323,8 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
 
     /// After a wave is done: a learning wave becomes the attempt's route.
     pub(super) fn wave_done(&mut self, pose: Pose) {
-        if let Some(best_m) = self.guidance.learn_from_m.take() {
-            self.learn_route(pose.position, best_m);
+        if core::mem::take(&mut self.guidance.learn_pending) {
+            self.learn_route(pose.position);
             self.guidance.route.clear();
         }
     }
@@ -180,30 +335,36 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
     }
 
     /// §2.3 through the memory (see the module docs): the regional goals from `q_s` along the
-    /// string-pulled route through cells seen free, or the improvement of the best stored path
-    /// (`best_m` long) when that route is no shorter or cannot be walked.
-    fn learn_route(&mut self, q_s: Vec2, best_m: f32) {
+    /// string-pulled route through cells seen free if it is expected to come out shorter than
+    /// the best attempt, else the best attempt's route.
+    fn learn_route(&mut self, q_s: Vec2) {
+        let Some((best_m, best_route_m)) =
+            self.guidance.best.as_ref().map(|b| (b.length_m, b.route_m()))
+        else {
+            return;
+        };
         self.route.clear();
         self.route.start = q_s;
+        let overhead = self.guidance.overhead;
         let learned = self.pull_learned_route(q_s);
-        match learned.filter(|&(l, _)| l < best_m) {
+        let g = &mut self.guidance;
+        g.learned = true;
+        g.kept_route = true;
+        match learned.filter(|&(l, _)| l * overhead < best_m * (1.0 - LEARN_MARGIN)) {
             Some((length, legs)) => {
-                self.guidance.learned = true;
                 log::info!(
-                    "attempt learns a route through cells seen free: {legs} legs, {length:.2} m (best so far {best_m:.2} m)"
+                    "attempt learns a route through cells seen free: {legs} legs, {length:.2} m, expected {:.2} m (best so far {best_m:.2} m)",
+                    length * overhead
                 );
             }
             None => {
-                self.route.clear();
-                self.guidance.learned = false;
-                if let Some(i) = self.memory.best_attempt() {
-                    let stored = self.memory.attempt(i).unwrap_or(&[]);
-                    self.improve_report =
-                        improve::improve(stored, self.goal, &self.cfg, &mut self.route);
+                if let Some(b) = g.best.as_ref() {
+                    b.write(&mut self.route);
                 }
                 log::info!(
-                    "no shorter route through cells seen free ({:?}): improving the best stored path ({best_m:.2} m)",
-                    learned.map(|l| l.0)
+                    "no route through cells seen free expected shorter ({:?} m, overhead {overhead:.3}): the best attempt's route again ({} regional goals, {best_route_m:.2} m; {best_m:.2} m driven)",
+                    learned.map(|l| l.0),
+                    self.route.waypoints.len()
                 );
             }
         }
@@ -221,23 +382,47 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         // The clearance the local grid inflates by, so a leg is a corridor there too.
         let clearance = self.cfg.inflation_m();
         let cells = g.route.walk_from(&g.occupancy, q_s, MAX_LEARN_STEPS);
-        let length = pull_string(&g.occupancy, q_s, self.goal, cells, clearance, &mut kept)?;
+        pull_string(&g.occupancy, q_s, self.goal, cells, clearance, &mut kept)?;
+        let length = round_corners(&g.occupancy, q_s, &mut kept, clearance, CORNER_TURN_RAD);
         self.route.waypoints.clear();
         for p in &kept {
+            log::debug!("learned waypoint ({:.2}, {:.2})", p.x, p.y);
             self.route.waypoints.push(Waypoint { position: *p, corridor: true }).ok()?;
         }
         Some((length, kept.len()))
     }
 
-    /// A regional goal found out of reach: the world changed, so the rest of the route is
-    /// dropped and the robot plans by the route field to the goal from here.
-    pub(super) fn drop_learned_route(&mut self) {
-        log::info!("regional goal out of reach: the world changed; planning by the route to the goal");
+    /// A regional goal found out of reach: the rest of the route is dropped and the robot
+    /// plans by the route field to the goal from here. The world changed if the memory now
+    /// holds an obstacle on the leg to it.
+    pub(super) fn drop_learned_route(&mut self, q_s: Vec2) {
+        self.note_blocked_leg(q_s);
+        log::info!("regional goal out of reach: planning by the route to the goal");
         self.route.clear();
         self.route_index = 0;
         self.guidance.learned = false;
+        self.guidance.kept_route = false;
         self.guidance.route.clear();
         self.mode = Mode::Plan;
+    }
+
+    /// The current leg of the route, from `q_s`, cannot be planned as its corridor (it is
+    /// planned by the route field to its regional goal instead, so the attempt still keeps to
+    /// its route's regional goals): the world changed if the memory now holds an obstacle on
+    /// the leg.
+    pub(super) fn note_blocked_leg(&mut self, q_s: Vec2) {
+        let Some(to) = self.route.waypoints.get(self.route_index).map(|w| w.position) else {
+            return;
+        };
+        let mem = &self.guidance.occupancy;
+        if !self.guidance.world_changed && obstacle_on_line(mem, q_s, to) {
+            log::info!(
+                "the leg to ({:.2}, {:.2}) is blocked where it was seen free: the world changed",
+                to.x,
+                to.y
+            );
+            self.guidance.world_changed = true;
+        }
     }
 
     /// Closes the memory cell at `gap` to the route; true if it was closed (the route is then
@@ -261,6 +446,19 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         let r = self.cfg.too_close_factor * self.cfg.robot_radius_m + self.cfg.clearance_margin_m;
         self.guidance.last_stop.is_some_and(|p| distance(p, q_s) < 2.0 * r)
     }
+}
+
+/// Whether the memory believes a cell occupied on the segment `a`–`b`, away from its ends
+/// (sampled every half cell; the cells within one of either end do not count: a start or a
+/// goal may stand by a wall).
+fn obstacle_on_line(mem: &Occupancy, a: Vec2, b: Vec2) -> bool {
+    let (len, cell) = (distance(a, b), mem.cell_m());
+    let n = libm::ceilf(len / (0.5 * cell));
+    let n = if n.is_finite() { (n as usize).min(4 * MEMORY_SIDE) } else { return false };
+    (0..=n).any(|i| {
+        let p = a + (b - a) * (i as f32 / n.max(1) as f32);
+        distance(p, a) > cell && distance(p, b) > cell && mem.belief_at(p) == Some(Belief::Occupied)
+    })
 }
 
 /// What the next plan needs from the route field.

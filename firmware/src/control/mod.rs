@@ -70,11 +70,11 @@ use crate::geometry::{Pose, Vec2, distance};
 use crate::grid::{GridError, LocalGrid};
 use crate::improve::{self, ImproveReport, Route};
 use crate::memory::{PathMemory, PathPoint};
+use crate::occupancy::Occupancy;
 use crate::planner::{Masks, Planner};
+use crate::route::RouteField;
 use crate::sensing::Scan;
 use crate::solver::{Solver, Start};
-use crate::occupancy::Occupancy;
-use crate::route::RouteField;
 use follow::Follow;
 use guide::Guidance;
 
@@ -311,19 +311,19 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         if self.status == Status::Running {
             return Err(Error::Busy);
         }
-        self.route.clear();
-        self.improve_report = ImproveReport::default();
         // The agent learns from its best attempt so far: the shortest that reached the goal
-        // (guided: through the memory, at the attempt's first plan, `guide.rs`).
-        let best = self.memory.best_attempt();
-        let best_m = best.map(|i| self.memory.path_length_m(i));
-        if let Some(i) = best.filter(|_| !self.guided()) {
+        // (guided: kept with the route that drives it again, and the route through the
+        // memory at the attempt's first plan, `guide.rs`).
+        self.improve_report = ImproveReport::default();
+        self.guide_attempt_ended();
+        self.route.clear();
+        if let Some(i) = self.memory.best_attempt().filter(|_| !self.guided()) {
             let path = self.memory.attempt(i).unwrap_or(&[]);
             self.improve_report = improve::improve(path, self.goal, &self.cfg, &mut self.route);
         }
         self.memory.begin_attempt()?;
         self.restart(Some(now_us));
-        self.guide_learn_from(best_m);
+        self.guide_learn_from();
         log::info!(
             "attempt {}: route of {} regional goals, {:.2} m",
             self.memory.attempts(),
@@ -447,6 +447,19 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
     /// The route field of the current or last guided plan.
     pub fn route_field(&self) -> &RouteField {
         &self.guidance.route
+    }
+
+    /// Whether this attempt found a leg of its route blocked where the occupancy memory had
+    /// seen it free: the world changed since the route was learned (an attempt may then end
+    /// longer than the best one).
+    pub fn world_changed(&self) -> bool {
+        self.guide_world_changed()
+    }
+
+    /// Length of the best attempt before this one that reached the goal, as the loop measured
+    /// its stored path (guided; `None` before one has, or in the paper's mode), metres.
+    pub fn best_length_m(&self) -> Option<f32> {
+        self.guidance.best_m()
     }
 
     /// Counters over the loop's life.
@@ -627,11 +640,11 @@ mod tests {
             core::mem::size_of::<RouteField>(),
         );
         // Grid, solver, occupancy memory and route field are most of it; the rest (planner,
-        // masks, paths, scan) stays under 10 KiB.
+        // masks, paths, the best attempt's route, scan) stays under 10.5 KiB.
         let core = core::mem::size_of::<LocalGrid<64, 64>>()
             + core::mem::size_of::<Solver<64, 64>>()
             + core::mem::size_of::<Occupancy>()
             + core::mem::size_of::<RouteField>();
-        assert!(size - core < 10 * 1024, "{size} - {core}");
+        assert!(size - core < 10 * 1024 + 512, "{size} - {core}");
     }
 }

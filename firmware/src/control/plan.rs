@@ -14,8 +14,8 @@
 //! streamline's.
 
 use super::follow::Follow;
-use super::report::{Event, PlanView, STREAMLINE_POINTS};
 use super::guide::Guidance;
+use super::report::{Event, PlanView, STREAMLINE_POINTS};
 use super::{ControlLoop, Mode, Status};
 use crate::config::Config;
 use crate::field::{self, TraceOutcome};
@@ -25,6 +25,10 @@ use crate::planner::{Choice, Decision, Leg, PlanInput, Planner};
 use crate::route::RouteStatus;
 use crate::sensing::{RasterReport, Scan};
 use crate::solver::Start;
+
+/// How much wider than `corridor_half_width_m` a corridor leg is tried once an obstacle
+/// sensed in its narrow corridor cuts it (guided), before it is planned by the route field.
+const WIDE_CORRIDOR_FACTOR: f32 = 2.0;
 
 /// Travel behind the robot that does not count as an earlier pass, metres.
 const RECENT_PATH_M: f32 = 2.0;
@@ -61,9 +65,9 @@ fn plan_input<'a>(
     extra_m: f32,
     guide: Option<&'a Guidance>,
 ) -> PlanInput<'a> {
-    let route = guide.map(|g| &g.route).filter(|r| {
-        r.goal() == aim.position && r.status() == RouteStatus::Done
-    });
+    let route = guide
+        .map(|g| &g.route)
+        .filter(|r| r.goal() == aim.position && r.status() == RouteStatus::Done);
     PlanInput {
         extra_inflation_m: extra_m,
         memory: guide.map(|g| &g.occupancy),
@@ -99,7 +103,9 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         let guide = self.guided().then_some(&self.guidance);
         let input = plan_input(&self.scan, &self.cfg, q_s, aim, extra, guide);
         let raster = Planner::prepare(&mut self.grid, &mut self.masks, &input);
-        if self.skip_waypoints_in_view() {
+        // A route of the loop's own is string-pulled already: the goal after next is never
+        // in a straight line from here, only reachable round something.
+        if !self.guidance.learned && self.skip_waypoints_in_view() {
             event = Event::WaypointPassed;
         }
         Prepared { q_s, raster, event }
@@ -122,8 +128,15 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
             decision = self.planner.decide_corridor(&mut self.grid, &mut self.masks, &input, leg);
             if decision.is_none() {
                 if self.guided() {
-                    // A stored leg no longer clear: plan to its end by the route field.
-                    self.distrust_leg();
+                    if self.guidance.widened {
+                        // A stored leg no longer clear: plan to its end by the route field.
+                        self.note_blocked_leg(q_s);
+                        self.distrust_leg();
+                    } else {
+                        // A sensed obstacle cuts the narrow corridor: let the field bend
+                        // round it in a wider one first.
+                        self.guidance.widened = true;
+                    }
                     self.mode = Mode::Plan;
                     return event;
                 }
@@ -149,8 +162,8 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
                 Event::WaypointPassed
             }
             Decision::Unreachable if !aim.is_goal && self.guided() => {
-                // A regional goal out of reach (the world changed): on to the goal itself.
-                self.drop_learned_route();
+                // A regional goal out of reach: on to the goal itself.
+                self.drop_learned_route(q_s);
                 event
             }
             Decision::Unreachable => {
@@ -188,7 +201,8 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
             return Decision::Tighten;
         }
         let guide = self.guided().then_some(&self.guidance);
-        let input = PlanInput { tight: true, ..plan_input(&self.scan, &self.cfg, q_s, aim, extra, guide) };
+        let input =
+            PlanInput { tight: true, ..plan_input(&self.scan, &self.cfg, q_s, aim, extra, guide) };
         Planner::prepare(&mut self.grid, &mut self.masks, &input);
         self.planner.decide(&self.grid, &self.masks, &input)
     }
@@ -203,7 +217,7 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
                 Event::Rotating
             }
             _ if !self.aim().is_goal => {
-                self.drop_learned_route();
+                self.drop_learned_route(pose.position);
                 Event::None
             }
             _ => {
@@ -260,15 +274,17 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
     /// starts where the robot stands (`start`), a stored one at the previous regional goal.
     pub(super) fn corridor_leg(&self, start: Vec2) -> Option<Leg> {
         let w = self.route.waypoints.get(self.route_index).filter(|w| w.corridor)?;
+        let half = self.cfg.corridor_half_width_m;
+        let half_width_m = if self.guidance.widened { WIDE_CORRIDOR_FACTOR * half } else { half };
         if self.guidance.learned {
-            return Some(Leg { from: start, to: w.position });
+            return Some(Leg { from: start, to: w.position, half_width_m });
         }
         let from = self
             .route_index
             .checked_sub(1)
             .and_then(|i| self.route.waypoints.get(i))
             .map_or(self.route.start, |p| p.position);
-        Some(Leg { from, to: w.position })
+        Some(Leg { from, to: w.position, half_width_m })
     }
 
     /// Places q_s and q_p of choice `c` on the grid and opens the plan's view toward `aim`;
@@ -335,6 +351,7 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
 
     /// Moves on to the next regional goal.
     fn pass_waypoint(&mut self) {
+        self.guidance.widened = false;
         if self.route_index < self.route.waypoints.len() {
             self.route_index += 1;
             self.planner.reset_progress();

@@ -28,6 +28,9 @@ pub struct Leg {
     pub from: Vec2,
     /// q_r, where it ends, world metres.
     pub to: Vec2,
+    /// Half the corridor's width, metres (`corridor_half_width_m`, or more for a leg whose
+    /// narrow corridor a sensed obstacle cuts).
+    pub half_width_m: f32,
 }
 
 impl Planner {
@@ -43,12 +46,11 @@ impl Planner {
         input: &PlanInput<'_, N>,
         leg: Leg,
     ) -> Option<Decision> {
-        let (cfg, q_s, Leg { from, to }) = (input.cfg, input.start, leg);
+        let (cfg, q_s, Leg { from, to, half_width_m: half }) = (input.cfg, input.start, leg);
         let d_aim = distance(q_s, to);
         if d_aim <= input.aim_tolerance_m {
             return Some(Decision::Arrived);
         }
-        let half = cfg.corridor_half_width_m;
         if point_segment_distance(q_s, from, to) > half {
             return None;
         }
@@ -59,7 +61,7 @@ impl Planner {
         let seed = grid.cell_at(q_s)?;
         grid.set_kind(seed, CellKind::Free);
         masks.build(grid, seed, 0);
-        let target = corridor_target(grid, from, to)?;
+        let target = even_piece(q_s, from, to, corridor_target(grid, from, to)?);
         let cell = grid.cell_at(target)?;
         if !masks.is_reachable(cell) || distance(target, q_s) < cfg.min_segment_m.min(d_aim) {
             log::debug!(
@@ -146,6 +148,25 @@ fn trust_memory_far<const W: usize, const H: usize>(
     freed
 }
 
+/// A leg longer than the grid is driven in pieces: with `seen` the farthest point of the leg
+/// `from`–`to` in the grid, the end of the first of the equal pieces the rest of the leg from
+/// (the projection of) `q_s` takes, so that no piece is a short remnant (a corridor of a few
+/// cells gives a poor field). `seen` itself if it is the leg's end.
+fn even_piece(q_s: Vec2, from: Vec2, to: Vec2, seen: Vec2) -> Vec2 {
+    let len = distance(from, to);
+    if seen == to || len <= 0.0 {
+        return seen;
+    }
+    let u = (to - from) / len;
+    let at = (q_s - from).dot(&u).clamp(0.0, len);
+    let reach = (seen - from).dot(&u) - at;
+    let pieces = libm::ceilf((len - at) / reach);
+    if !(pieces.is_finite() && pieces >= 1.0) {
+        return seen;
+    }
+    from + u * (at + (len - at) / pieces)
+}
+
 /// The far end of the corridor `from`–`to` as seen in `grid`: `to` if it lies two cells
 /// inside the grid, else the last point of the segment that does.
 pub fn corridor_target<const W: usize, const H: usize>(
@@ -175,7 +196,7 @@ mod tests {
     #[test]
     fn a_corridor_leg_is_planned_to_its_far_end() {
         let mut at = prepared(&open_room(), Pose::new(0.0, 0.0, 0.0));
-        let leg = Leg { from: Vec2::new(-1.0, 0.0), to: Vec2::new(2.0, 0.0) };
+        let leg = Leg { from: Vec2::new(-1.0, 0.0), to: Vec2::new(2.0, 0.0), half_width_m: 0.15 };
         let input = PlanInput {
             scan: &at.scan,
             cfg: &at.cfg,
