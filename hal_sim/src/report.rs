@@ -250,6 +250,11 @@ pub struct AttemptReport {
     /// The path, `[x, y]` metres.
     #[serde(serialize_with = "ser_path")]
     pub path: Vec<Vec2>,
+    /// EHPF attempts only: whether the firmware found its learned route blocked where it had
+    /// seen it free (the world changed; such an attempt may end longer than the best earlier
+    /// one). Not written for a baseline.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub world_changed: Option<bool>,
 }
 
 impl AttemptReport {
@@ -275,7 +280,7 @@ impl AttemptReport {
             cycles,
             max_sor_sweeps_per_cycle,
         };
-        Self { metrics, path }
+        Self { metrics, path, world_changed: None }
     }
 }
 
@@ -291,6 +296,12 @@ pub struct RunReport {
     /// Final attempt's path, `[x, y]` metres.
     #[serde(serialize_with = "ser_path")]
     pub path: Vec<Vec2>,
+    /// Index (from 0) of the shortest attempt that reached the goal; `null` if none did.
+    pub best_attempt: Option<usize>,
+    /// The first attempt's path length, metres (0 without attempts).
+    pub first_path_length_m: f64,
+    /// Whether any attempt found the world changed (see [`AttemptReport::world_changed`]).
+    pub world_changed: bool,
 }
 
 impl RunReport {
@@ -306,7 +317,34 @@ impl RunReport {
             max_sor_sweeps_per_cycle: each().map(|m| m.max_sor_sweeps_per_cycle).max().unwrap_or(0),
             ..last.metrics
         };
-        Some(Self { metrics, path: last.path, attempts })
+        let best_attempt = attempts
+            .iter()
+            .enumerate()
+            .filter(|(_, a)| a.metrics.reached)
+            .min_by(|a, b| a.1.metrics.path_length_m.total_cmp(&b.1.metrics.path_length_m))
+            .map(|(i, _)| i);
+        let first_path_length_m = attempts.first().map_or(0.0, |a| a.metrics.path_length_m);
+        let world_changed = attempts.iter().any(|a| a.world_changed == Some(true));
+        Some(Self {
+            metrics,
+            path: last.path,
+            attempts,
+            best_attempt,
+            first_path_length_m,
+            world_changed,
+        })
+    }
+
+    /// The report of a run in which no attempt ran.
+    pub fn empty(metrics: Metrics) -> Self {
+        Self {
+            metrics,
+            attempts: Vec::new(),
+            path: Vec::new(),
+            best_attempt: None,
+            first_path_length_m: 0.0,
+            world_changed: false,
+        }
     }
 
     /// The report as pretty JSON.

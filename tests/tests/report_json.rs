@@ -3,7 +3,7 @@
 use ehpf_tests::{load, run_setup};
 use hal_sim::sim::SimSetup;
 
-const RUN_KEYS: [&str; 12] = [
+const RUN_KEYS: [&str; 15] = [
     "status",
     "reached",
     "path_length_m",
@@ -16,7 +16,13 @@ const RUN_KEYS: [&str; 12] = [
     "max_sor_sweeps_per_cycle",
     "attempts",
     "path",
+    "best_attempt",
+    "first_path_length_m",
+    "world_changed",
 ];
+
+/// Keys of the whole run only, not of each attempt.
+const RUN_ONLY_KEYS: [&str; 3] = ["attempts", "best_attempt", "first_path_length_m"];
 
 fn keys(v: &serde_json::Value) -> Vec<String> {
     let mut k: Vec<String> = v.as_object().unwrap().keys().cloned().collect();
@@ -42,10 +48,16 @@ fn run_report_has_every_design_key_and_one_object_per_attempt() {
     let attempts = v["attempts"].as_array().unwrap();
     assert_eq!(attempts.len(), 2);
     let mut attempt_keys = RUN_KEYS.to_vec();
-    attempt_keys.retain(|k| *k != "attempts");
+    attempt_keys.retain(|k| !RUN_ONLY_KEYS.contains(k));
     for a in attempts {
         assert_eq!(keys(a), sorted(&attempt_keys));
     }
+    // The shortest attempt that reached, and the first attempt's length.
+    let lengths: Vec<f64> = attempts.iter().map(|a| a["path_length_m"].as_f64().unwrap()).collect();
+    let best = v["best_attempt"].as_u64().unwrap() as usize;
+    assert!(lengths.iter().all(|&l| lengths[best] <= l), "{best} of {lengths:?}");
+    assert_eq!(v["first_path_length_m"].as_f64().unwrap(), lengths[0]);
+    assert_eq!(v["world_changed"], false, "the paper's world stays as it is");
     let path = v["path"].as_array().unwrap();
     assert!(path.len() > 100);
     assert_eq!(path[0], serde_json::json!([10.0, 11.0]));

@@ -370,6 +370,7 @@ impl<'a, 'w, 'm, const W: usize, const H: usize> Simulation<'a, 'w, 'm, W, H> {
 
     fn end_attempt<O: Observer<W, H>>(&mut self, end: AttemptEnd, observer: &mut O) {
         self.current.end = Some(end);
+        self.current.world_changed = self.control.world_changed();
         observer.on_attempt_end(&self.current, self.control);
     }
 

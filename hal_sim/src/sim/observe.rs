@@ -75,6 +75,9 @@ pub struct AttemptSummary {
     pub too_close_stops: u32,
     /// Plans set up.
     pub plans: u32,
+    /// Whether the firmware found its learned route blocked where it had seen it free (the
+    /// world changed), [`ControlLoop::world_changed`].
+    pub world_changed: bool,
 }
 
 impl AttemptSummary {
@@ -92,6 +95,7 @@ impl AttemptSummary {
             overruns: 0,
             too_close_stops: 0,
             plans: 0,
+            world_changed: false,
         }
     }
 

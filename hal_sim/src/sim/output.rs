@@ -54,22 +54,25 @@ impl RunOutput {
                     Some(AttemptEnd::Fault) => Outcome::Fault,
                     Some(AttemptEnd::Timeout) | None => Outcome::Timeout,
                 };
-                AttemptReport::new(
-                    status,
-                    path,
-                    m,
-                    s.collisions,
-                    s.sim_time_s(),
-                    u64::from(s.cycles),
-                    s.max_sweeps,
-                )
+                AttemptReport {
+                    world_changed: Some(s.world_changed),
+                    ..AttemptReport::new(
+                        status,
+                        path,
+                        m,
+                        s.collisions,
+                        s.sim_time_s(),
+                        u64::from(s.cycles),
+                        s.max_sweeps,
+                    )
+                }
             })
             .collect();
         RunReport::from_attempts(attempts).unwrap_or_else(|| {
             // No attempt ran: a fault with nothing driven.
             let empty = report::measure_path(&[], radius, |_| 0.0);
             let nothing = AttemptReport::new(Outcome::Fault, Vec::new(), empty, 0, 0.0, 0, 0);
-            RunReport { metrics: nothing.metrics, attempts: Vec::new(), path: Vec::new() }
+            RunReport::empty(nothing.metrics)
         })
     }
 
@@ -166,6 +169,13 @@ impl RunOutput {
                 plans,
                 stops
             );
+            if a.world_changed == Some(true) {
+                let _ = writeln!(
+                    s,
+                    "    the world changed: a leg of the learned route was found blocked where it \
+                     had been seen free"
+                );
+            }
         }
         s
     }
