@@ -872,7 +872,8 @@ pub const ROUND_PASSES: usize = 3;
 /// two points on its legs, the largest chamfer of [`CHAMFERS_M`] whose cut stays in a straight
 /// line with `clearance_m` over cells seen free ([`known_free_line`]), so the turn is shared
 /// between them (a follower drives two gentle turns better than one sharp one). At most
-/// [`ROUND_PASSES`] passes, while `points` has room. Returns the route's length, metres.
+/// [`ROUND_PASSES`] passes, while `points` has room, over its first [`MAX_ROUNDED`] points;
+/// in place (no second buffer on the stack). Returns the route's length, metres.
 pub fn round_corners<const N: usize>(
     mem: &Occupancy,
     start: Vec2,
@@ -880,34 +881,53 @@ pub fn round_corners<const N: usize>(
     clearance_m: f32,
     max_turn_rad: f32,
 ) -> f32 {
+    let cut = |prev: Vec2, v: Vec2, next: Option<Vec2>| {
+        next.and_then(|next| chamfer(mem, prev, v, next, clearance_m, max_turn_rad))
+    };
     for _ in 0..ROUND_PASSES {
-        let mut out: heapless::Vec<Vec2, N> = heapless::Vec::new();
-        let mut rounded = false;
-        let mut prev = start;
+        // Which corners are cut (each cut is decided on the legs as they are: two cuts on one
+        // leg take at most CHAMFER_SHARE of it each, so they never cross).
         let n = points.len();
-        for (i, &v) in points.iter().enumerate() {
-            let next = points.get(i + 1).copied();
-            let room = out.len() + (n - i) < N;
-            let cut = next
-                .filter(|_| room)
-                .and_then(|next| chamfer(mem, prev, v, next, clearance_m, max_turn_rad));
-            match cut {
-                Some((a, b)) => {
-                    // Both fit: `out` holds fewer than N − (n − i) points before these two.
-                    let _ = out.push(a);
-                    let _ = out.push(b);
-                    rounded = true;
-                }
-                None => {
-                    let _ = out.push(v);
-                }
+        let (mut corners, mut cuts) = (0u64, 0);
+        let mut prev = start;
+        for (i, &v) in points.iter().enumerate().take(MAX_ROUNDED) {
+            if n + cuts < N && cut(prev, v, points.get(i + 1).copied()).is_some() {
+                corners |= 1 << i;
+                cuts += 1;
             }
             prev = v;
         }
-        if !rounded {
+        if cuts == 0 {
             break;
         }
-        *points = out;
+        // Grown in place from the back: every write lands at or after the point it replaces,
+        // so the points before it are still as they were; the one after is carried along.
+        for _ in 0..cuts {
+            let _ = points.push(Vec2::zeros());
+        }
+        let mut write = n + cuts;
+        let mut next: Option<Vec2> = None;
+        for i in (0..n).rev() {
+            let Some(&v) = points.get(i) else { break };
+            let prev = i.checked_sub(1).and_then(|k| points.get(k)).copied().unwrap_or(start);
+            let chamfered = if corners & (1u64 << i.min(63)) != 0 && i < MAX_ROUNDED {
+                cut(prev, v, next)
+            } else {
+                None
+            };
+            match chamfered {
+                Some((a, b)) => {
+                    write = write.saturating_sub(2);
+                    set(points, write, a);
+                    set(points, write + 1, b);
+                }
+                None => {
+                    write = write.saturating_sub(1);
+                    set(points, write, v);
+                }
+            }
+            next = Some(v);
+        }
     }
     let mut at = start;
     let mut length = 0.0;
@@ -916,6 +936,16 @@ pub fn round_corners<const N: usize>(
         at = p;
     }
     length
+}
+
+/// Corners [`round_corners`] looks at: one bit each.
+pub const MAX_ROUNDED: usize = 64;
+
+/// Writes `p` at `i` of `points` if `i` is in it.
+fn set<const N: usize>(points: &mut heapless::Vec<Vec2, N>, i: usize, p: Vec2) {
+    if let Some(slot) = points.get_mut(i) {
+        *slot = p;
+    }
 }
 
 /// The chamfer of the corner `v` between the legs from `prev` and to `next`, if it turns by
