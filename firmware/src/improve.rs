@@ -44,7 +44,7 @@ use crate::geometry::{Vec2, angle_of, distance, wrap_angle};
 use crate::memory::{MAX_PATH_POINTS, PathPoint};
 
 /// Most regional goals in a route.
-pub const MAX_WAYPOINTS: usize = 32;
+pub const MAX_WAYPOINTS: usize = 48;
 
 /// Most steps [`known_free`] takes along one segment.
 pub const MAX_COVER_STEPS: usize = 2048;
