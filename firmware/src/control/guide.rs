@@ -28,7 +28,9 @@ use crate::config::PlannerMode;
 use crate::geometry::{Pose, Vec2, distance};
 use crate::improve::{self, MAX_WAYPOINTS, Route, Waypoint};
 use crate::occupancy::{Belief, MEMORY_SIDE, Occupancy};
-use crate::route::{Passage, RouteField, RouteStatus, pull_string, round_corners};
+use crate::route::{
+    Ends, Passage, RouteField, RouteStatus, known_free_tapered, pull_string, round_corners,
+};
 
 /// What the loop keeps for guidance (see the module docs).
 #[derive(Clone, Debug)]
@@ -57,6 +59,9 @@ pub(super) struct Guidance {
     pub(super) world_changed: bool,
     /// Whether the current leg's narrow corridor was found cut: it is tried in a wider one.
     pub(super) widened: bool,
+    /// The route's legs whose every cell the memory had seen free when it was set, one bit
+    /// each (the first 64): only on those can the world be found changed.
+    seen_free_legs: u64,
     /// The best attempt so far: its length and the route that drives it again.
     best: Option<Best>,
     /// Driven length over route length of the last attempt that kept to its route (≥ 1):
@@ -76,6 +81,9 @@ struct Best {
     /// The regional goals of the route that drives it again (every leg a corridor): the
     /// route it kept to, or the improvement of its stored path (§2.3).
     goals: heapless::Vec<Vec2, MAX_WAYPOINTS>,
+    /// Whether the route was cut short (full): its last leg, to the goal, is then no
+    /// corridor but planned by the route field.
+    cut_short: bool,
 }
 
 impl Best {
@@ -90,9 +98,10 @@ impl Best {
         sum
     }
 
-    /// Keeps `route` as the best attempt's route.
-    fn keep(&mut self, route: &Route) {
+    /// Keeps `route` as the best attempt's route; `cut_short` if it was full.
+    fn keep(&mut self, route: &Route, cut_short: bool) {
         self.start = route.start;
+        self.cut_short = cut_short;
         self.goals.clear();
         for w in &route.waypoints {
             if self.goals.push(w.position).is_err() {
@@ -101,12 +110,15 @@ impl Best {
         }
     }
 
-    /// Writes the best attempt's route into `route`, every leg a corridor.
+    /// Writes the best attempt's route into `route`, every leg a corridor (but a last leg cut
+    /// short).
     fn write(&self, route: &mut Route) {
         route.start = self.start;
         route.waypoints.clear();
-        for &position in &self.goals {
-            if route.waypoints.push(Waypoint { position, corridor: true }).is_err() {
+        let n = self.goals.len();
+        for (i, &position) in self.goals.iter().enumerate() {
+            let corridor = !(self.cut_short && i + 1 == n);
+            if route.waypoints.push(Waypoint { position, corridor }).is_err() {
                 break;
             }
         }
@@ -126,6 +138,7 @@ impl Guidance {
             kept_route: false,
             world_changed: false,
             widened: false,
+            seen_free_legs: 0,
             best: None,
             overhead: 1.0,
             last_stop: None,
@@ -150,6 +163,7 @@ impl Guidance {
         self.kept_route = false;
         self.world_changed = false;
         self.widened = false;
+        self.seen_free_legs = 0;
         self.last_stop = None;
     }
 
@@ -165,10 +179,6 @@ const MAX_LEARN_STEPS: usize = 4096;
 /// How much shorter than the best attempt a learned route must be expected to come out
 /// (its length times the overhead) to be driven instead of the best attempt's route.
 const LEARN_MARGIN: f32 = 0.01;
-
-/// How much shorter the paper's improvement of a stored path must be than the path pulled
-/// straight over cells seen free to be preferred as the best attempt's route.
-const IMPROVE_MARGIN: f32 = 0.03;
 
 /// Corners of a learned route turning more than this are rounded (20°): the follower drives
 /// two gentle turns more smoothly than one sharp one.
@@ -230,34 +240,25 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         if g.best.as_ref().is_some_and(|b| b.length_m <= driven) {
             return;
         }
-        let empty = Best { length_m: driven, start: Vec2::zeros(), goals: heapless::Vec::new() };
+        let empty = Best {
+            length_m: driven,
+            start: Vec2::zeros(),
+            goals: heapless::Vec::new(),
+            cut_short: false,
+        };
         let best = g.best.get_or_insert(empty);
         best.length_m = driven;
+        // A route kept to is kept as it was: its legs are corridors but a cut-short last one.
+        let mut cut_short = self.route.waypoints.last().is_some_and(|w| !w.corridor);
         if !g.kept_route {
             // The route the attempt did not keep to is of no use; what it drove is, improved
-            // as the paper does (§2.3: loops cut, corners cut where the sonar saw room) or
-            // pulled straight over cells seen free, whichever is clearly shorter: the paper's
-            // cuts trust each point's echo clearance, the memory's pull its cells (built in the
-            // loop's own route, which the next attempt sets anew).
+            // as the paper does (§2.3: loops cut, corners cut where the sonar saw room; built
+            // in the loop's own route, which the next attempt sets anew).
             let path = self.memory.attempt(i).unwrap_or(&[]);
-            let start = path.first().map_or(self.route.start, |p| p.position);
             self.improve_report = improve::improve(path, self.goal, &self.cfg, &mut self.route);
-            let improved_m = self.route.length_m();
-            let mut kept: heapless::Vec<Vec2, MAX_WAYPOINTS> = heapless::Vec::new();
-            let clearance = self.cfg.inflation_m();
-            let (mem, goal) = (&g.occupancy, self.goal);
-            let walk = path.iter().map(|p| p.position);
-            let pulled = pull_string(mem, start, goal, walk, clearance, &mut kept)
-                .map(|_| round_corners(mem, start, &mut kept, clearance, CORNER_TURN_RAD));
-            if pulled.is_some_and(|m| improved_m >= m * (1.0 - IMPROVE_MARGIN)) {
-                self.route.clear();
-                self.route.start = start;
-                for &position in &kept {
-                    let _ = self.route.waypoints.push(Waypoint { position, corridor: true });
-                }
-            }
+            cut_short = self.improve_report.dropped > 0;
         }
-        best.keep(&self.route);
+        best.keep(&self.route, cut_short);
         log::info!(
             "the attempt is the best so far: {driven:.2} m, route of {} regional goals, {:.2} m",
             best.goals.len(),
@@ -368,6 +369,23 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
                 );
             }
         }
+        self.note_seen_free_legs();
+    }
+
+    /// Notes which legs of the route the memory has seen free, every cell (see
+    /// `seen_free_legs`).
+    fn note_seen_free_legs(&mut self) {
+        let mem = &self.guidance.occupancy;
+        let (mut at, n) = (self.route.start, self.route.waypoints.len());
+        let mut seen = 0u64;
+        for (k, w) in self.route.waypoints.iter().enumerate().take(64) {
+            let ends = Ends { from: k == 0, to: k + 1 == n };
+            if known_free_tapered(mem, at, w.position, 0.0, ends) {
+                seen |= 1 << k;
+            }
+            at = w.position;
+        }
+        self.guidance.seen_free_legs = seen;
     }
 
     /// Walks the finished wave back from `q_s` to the goal, string-pulling as it goes, into the
@@ -411,11 +429,16 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
     /// its route's regional goals): the world changed if the memory now holds an obstacle on
     /// the leg.
     pub(super) fn note_blocked_leg(&mut self, q_s: Vec2) {
-        let Some(to) = self.route.waypoints.get(self.route_index).map(|w| w.position) else {
+        let k = self.route_index;
+        let Some(to) = self.route.waypoints.get(k).map(|w| w.position) else {
             return;
         };
+        let seen_free = k < 64 && self.guidance.seen_free_legs & (1 << k) != 0;
+        let from = k.checked_sub(1).and_then(|i| self.route.waypoints.get(i));
+        let from = from.map_or(self.route.start, |w| w.position);
         let mem = &self.guidance.occupancy;
-        if !self.guidance.world_changed && obstacle_on_line(mem, q_s, to) {
+        let blocked = obstacle_on_line(mem, from, to) || obstacle_on_line(mem, q_s, to);
+        if !self.guidance.world_changed && seen_free && blocked {
             log::info!(
                 "the leg to ({:.2}, {:.2}) is blocked where it was seen free: the world changed",
                 to.x,
