@@ -62,6 +62,9 @@ pub(super) struct Guidance {
     /// The route's legs whose every cell the memory had seen free when it was set, one bit
     /// each (the first 64): only on those can the world be found changed.
     seen_free_legs: u64,
+    /// Those of them found blocked in this attempt: the world changed if the memory comes
+    /// to hold an obstacle on one (echoes from a few poses make it one).
+    blocked_legs: u64,
     /// The best attempt so far: its length and the route that drives it again.
     best: Option<Best>,
     /// Driven length over route length of the last attempt that kept to its route (≥ 1):
@@ -139,6 +142,7 @@ impl Guidance {
             world_changed: false,
             widened: false,
             seen_free_legs: 0,
+            blocked_legs: 0,
             best: None,
             overhead: 1.0,
             last_stop: None,
@@ -164,6 +168,7 @@ impl Guidance {
         self.world_changed = false;
         self.widened = false;
         self.seen_free_legs = 0;
+        self.blocked_legs = 0;
         self.last_stop = None;
     }
 
@@ -227,6 +232,11 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         if !self.guided() {
             return;
         }
+        if self.guide_world_changed() {
+            log::info!(
+                "a leg of the route was blocked where it had been seen free: the world changed"
+            );
+        }
         let Some(i) = self.memory.attempts().checked_sub(1) else { return };
         if !self.memory.reached(i) {
             return;
@@ -274,9 +284,22 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         }
     }
 
-    /// Whether this attempt found its route blocked where the memory had seen it free.
+    /// Whether this attempt found its route blocked where the memory had seen it free: a leg
+    /// once seen free in every cell, found blocked, on which the memory now holds an obstacle.
     pub(super) fn guide_world_changed(&self) -> bool {
-        self.guidance.world_changed
+        let g = &self.guidance;
+        let legs = g.blocked_legs & g.seen_free_legs;
+        if g.world_changed || legs == 0 {
+            return g.world_changed;
+        }
+        let mut at = self.route.start;
+        for (k, w) in self.route.waypoints.iter().enumerate().take(64) {
+            if legs & (1 << k) != 0 && obstacle_on_line(&g.occupancy, at, w.position) {
+                return true;
+            }
+            at = w.position;
+        }
+        false
     }
 
     /// The wave the next plan from `pose` waits for, if any.
@@ -415,6 +438,10 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
     /// holds an obstacle on the leg to it.
     pub(super) fn drop_learned_route(&mut self, q_s: Vec2) {
         self.note_blocked_leg(q_s);
+        if !self.guidance.world_changed && self.guide_world_changed() {
+            log::info!("a leg of the route is blocked where it was seen free: the world changed");
+            self.guidance.world_changed = true;
+        }
         log::info!("regional goal out of reach: planning by the route to the goal");
         self.route.clear();
         self.route_index = 0;
@@ -426,25 +453,20 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
 
     /// The current leg of the route, from `q_s`, cannot be planned as its corridor (it is
     /// planned by the route field to its regional goal instead, so the attempt still keeps to
-    /// its route's regional goals): the world changed if the memory now holds an obstacle on
-    /// the leg.
+    /// its route's regional goals): noted, for [`guide_world_changed`](Self::guide_world_changed).
     pub(super) fn note_blocked_leg(&mut self, q_s: Vec2) {
         let k = self.route_index;
-        let Some(to) = self.route.waypoints.get(k).map(|w| w.position) else {
-            return;
-        };
-        let seen_free = k < 64 && self.guidance.seen_free_legs & (1 << k) != 0;
-        let from = k.checked_sub(1).and_then(|i| self.route.waypoints.get(i));
-        let from = from.map_or(self.route.start, |w| w.position);
-        let mem = &self.guidance.occupancy;
-        let blocked = obstacle_on_line(mem, from, to) || obstacle_on_line(mem, q_s, to);
-        if !self.guidance.world_changed && seen_free && blocked {
+        if k < 64 {
+            self.guidance.blocked_legs |= 1 << k;
+        }
+        if let Some(to) = self.route.waypoints.get(k) {
             log::info!(
-                "the leg to ({:.2}, {:.2}) is blocked where it was seen free: the world changed",
-                to.x,
-                to.y
+                "the leg from ({:.2}, {:.2}) to ({:.2}, {:.2}) is blocked",
+                q_s.x,
+                q_s.y,
+                to.position.x,
+                to.position.y
             );
-            self.guidance.world_changed = true;
         }
     }
 
@@ -493,4 +515,66 @@ pub(super) enum WaveNeed {
     Continue,
     /// The learning wave of an improved attempt (begun if not running).
     Learn,
+}
+
+#[cfg(test)]
+mod tests {
+    extern crate std;
+    use core::cell::RefCell;
+
+    use crate::config::Config;
+    use crate::control::{ControlLoop, Status};
+    use crate::geometry::Vec2;
+    use crate::testkit::{PAPER_START, Run, World, boxed, in_paper_world, run};
+
+    /// Puts the robot back at the start and runs attempt `n` (from 2).
+    fn attempt(lp: &mut ControlLoop, world: &RefCell<World>, n: u64) -> Run {
+        let t0 = n * 1_000_000_000;
+        lp.begin_attempt(t0).unwrap();
+        {
+            let mut w = world.borrow_mut();
+            w.pose = PAPER_START;
+            w.wheels = (0.0, 0.0);
+        }
+        run(lp, world, t0, 6000)
+    }
+
+    #[test]
+    fn the_best_route_is_driven_again_when_nothing_learned_is_shorter() {
+        let (mut lp, world) = in_paper_world(Config::default());
+        let first = run(&mut lp, &world, 0, 6000);
+        assert_eq!(first.status, Status::Reached);
+        let second = attempt(&mut lp, &world, 2);
+        assert_eq!(second.status, Status::Reached);
+        let learned = lp.route().clone();
+        assert!(learned.waypoints.len() >= 2, "{learned:?}");
+        assert!(second.path_m < first.path_m, "{} vs {}", second.path_m, first.path_m);
+        // The second attempt is the best; the third finds nothing shorter through the memory
+        // and drives the second's route again, to within 2 %.
+        let third = attempt(&mut lp, &world, 3);
+        assert_eq!(third.status, Status::Reached);
+        assert_eq!(lp.route().waypoints, learned.waypoints);
+        assert!(third.path_m <= 1.02 * second.path_m, "{} vs {}", third.path_m, second.path_m);
+        assert!(!lp.world_changed());
+        let best = lp.best_length_m().unwrap_or(f32::INFINITY);
+        assert!(best < first.path_m, "best {best} of {} and {}", first.path_m, second.path_m);
+    }
+
+    #[test]
+    fn a_learned_route_found_blocked_is_left_and_the_goal_still_reached() {
+        let (mut lp, world) = in_paper_world(Config::default());
+        assert_eq!(run(&mut lp, &world, 0, 6000).status, Status::Reached);
+        let second = attempt(&mut lp, &world, 2);
+        assert_eq!(second.status, Status::Reached);
+        assert!(!lp.world_changed());
+        // A box appears on the route's first leg, from the start toward the bar's end (the
+        // leg passes (7.0, 9.55)).
+        world.borrow_mut().walls.extend(boxed(Vec2::new(6.7, 9.25), Vec2::new(7.3, 9.85)));
+        let third = attempt(&mut lp, &world, 3);
+        assert_eq!(third.status, Status::Reached, "cases {:?}", third.cases);
+        assert_eq!(third.collisions, 0, "clearance {}", third.min_clearance);
+        assert!(lp.world_changed(), "the blocked leg is reported");
+        // Round the box, not lost: a detour of a few metres at most.
+        assert!(third.path_m < second.path_m + 4.0, "{} vs {}", third.path_m, second.path_m);
+    }
 }
