@@ -544,7 +544,10 @@ fn run_pair(data: &MapSetData, pair: &Pair, cfg: &MapsBenchConfig) -> Result<Pai
         timed(&|| dstar::dstar_lite(&world, &data.raster, start, goal, &dcfg));
     let (optimal_run, optimal_s) = timed(&|| baseline::theta_star(&data.raster, start, goal));
     let bcfg = crate::baseline::BaselineConfig::for_setup(&setup);
-    let (field_run, field_s) = timed(&|| baseline::Baseline::Harmonic(baseline::HarmonicProblem::Neumann).plan(&world, start, goal, &bcfg));
+    let (field_run, field_s) = timed(&|| {
+        baseline::Baseline::Harmonic(baseline::HarmonicProblem::Neumann)
+            .plan(&world, start, goal, &bcfg)
+    });
     let measure =
         |run: &BaselineRun, s: f64| BaselineRow::new(run, &run.report(&world, radius, speed), s);
     let dstar_lite = measure(&dstar_run, dstar_s);
@@ -663,7 +666,8 @@ fn write_svg(
     optimal_run: &BaselineRun,
 ) -> Result<String, String> {
     let len = |r: &BaselineRun| crate::report::path_length_m(&r.path);
-    let svg = output.picture(world, scenario, report)
+    let svg = output
+        .picture(world, scenario, report)
         .path(&format!("D* Lite: {}, {:.1} m", dstar_run.outcome, len(dstar_run)), &dstar_run.path)
         .path(&format!("optimal (Theta*): {:.1} m", len(optimal_run)), &optimal_run.path)
         .render();

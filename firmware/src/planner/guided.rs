@@ -83,7 +83,12 @@ impl Planner {
         self.visited.visit(q_s, cfg.visit_cell_m);
         if let Some(c) = grid.cell_at(aim).filter(|&c| masks.is_reachable(c)) {
             self.enclosed = 0;
-            return Decision::Plan(Choice { target: aim, cell: c, case: PlanCase::Goal, side: None });
+            return Decision::Plan(Choice {
+                target: aim,
+                cell: c,
+                case: PlanCase::Goal,
+                side: None,
+            });
         }
         let near = route.length_units(q_s).is_some_and(|r| r <= NEAR_GOAL_UNITS);
         if near || d_aim <= cfg.inflation_m() + input.aim_tolerance_m + cfg.cell_m {
