@@ -748,8 +748,8 @@ pub fn known_free_line(mem: &Occupancy, a: Vec2, b: Vec2, clearance_m: f32) -> b
 }
 
 /// Which ends of a segment may stand by a wall, as a start or a goal may: there the clearance
-/// asked for shrinks to nothing, by a metre per metre nearer the end (so the leg must head
-/// away from the wall at once), and the end's own cell need not have been seen free.
+/// asked for shrinks to nothing, by [`TAPER`] metres per metre nearer the end (so the leg must
+/// head away from the wall), and the end's own cell need not have been seen free.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Ends {
     /// The segment's first point may stand by a wall.
@@ -762,6 +762,10 @@ impl Ends {
     /// Both ends are held to the full clearance.
     pub const NONE: Self = Self { from: false, to: false };
 }
+
+/// Clearance a leg from or to a start or goal by a wall is asked for per metre from it
+/// ([`Ends`]).
+pub const TAPER: f32 = 0.5;
 
 /// [`known_free_line`], with the clearance tapered toward the `ends` that may stand by a wall.
 pub fn known_free_tapered(mem: &Occupancy, a: Vec2, b: Vec2, clearance_m: f32, ends: Ends) -> bool {
@@ -780,7 +784,7 @@ pub fn known_free_tapered(mem: &Occupancy, a: Vec2, b: Vec2, clearance_m: f32, e
                 if d < step {
                     return true;
                 }
-                r = r.min(d);
+                r = r.min(TAPER * d);
             }
         }
         let (across, along) = (side * r, u * r);
@@ -819,6 +823,11 @@ pub fn pull_string<const N: usize>(
     let mut length = 0.0;
     let mut walked = false;
     for p in cells {
+        // The walk's first point is the centre of the start's own cell: no goal to aim at.
+        if !walked && distance(p, start) < mem.cell_m() {
+            walked = true;
+            continue;
+        }
         walked = true;
         if in_view(anchor, p) {
             last = Some(p);
@@ -857,12 +866,13 @@ pub fn pull_string<const N: usize>(
     Some(length + distance(anchor, goal))
 }
 
-/// Chamfers tried at a corner, metres along each leg (each at most [`CHAMFER_SHARE`] of the
-/// leg), largest first.
+/// Chamfers tried at a corner, metres along each leg, largest first (each leaves at least
+/// [`MIN_CHAMFER_M`] of either leg uncut, even if the leg's other end is cut too).
 pub const CHAMFERS_M: [f32; 3] = [0.4, 0.25, 0.15];
 
-/// Most of a leg one chamfer may take.
-pub const CHAMFER_SHARE: f32 = 0.45;
+/// Shortest chamfer taken, metres: a shorter cut would leave points closer than the follower
+/// can tell apart.
+pub const MIN_CHAMFER_M: f32 = 0.1;
 
 /// Passes [`round_corners`] makes over a route.
 pub const ROUND_PASSES: usize = 3;
@@ -886,7 +896,7 @@ pub fn round_corners<const N: usize>(
     };
     for _ in 0..ROUND_PASSES {
         // Which corners are cut (each cut is decided on the legs as they are: two cuts on one
-        // leg take at most CHAMFER_SHARE of it each, so they never cross).
+        // leg leave MIN_CHAMFER_M of it between them, so they never cross).
         let n = points.len();
         let (mut corners, mut cuts) = (0u64, 0);
         let mut prev = start;
@@ -965,11 +975,14 @@ fn chamfer(
     }
     let (u_in, u_out) = ((v - prev) / d_in, (next - v) / d_out);
     let turn = libm::acosf(u_in.dot(&u_out).clamp(-1.0, 1.0));
-    if !(turn > max_turn_rad) {
+    if turn.is_nan() || turn <= max_turn_rad {
         return None;
     }
     CHAMFERS_M.iter().find_map(|&d| {
-        let d = d.min(CHAMFER_SHARE * d_in).min(CHAMFER_SHARE * d_out);
+        let d = d.min(0.5 * (d_in - MIN_CHAMFER_M)).min(0.5 * (d_out - MIN_CHAMFER_M));
+        if d < MIN_CHAMFER_M {
+            return None;
+        }
         let (a, b) = (v - u_in * d, v + u_out * d);
         known_free_line(mem, a, b, clearance_m).then_some((a, b))
     })
@@ -1165,5 +1178,117 @@ mod tests {
         r.begin(&mem, Vec2::new(7.0, 5.0), Vec2::new(5.0, 5.0), Passage::Optimistic);
         mem.follow(Vec2::new(20.0, 5.0), Vec2::new(90.0, 5.0)).unwrap();
         assert_eq!(r.step(&mem, 1_000), RouteStatus::Idle);
+    }
+
+    /// Marks the box `lo`..`hi` seen free (evidence at its least).
+    fn seen_free(mem: &mut Occupancy, lo: Vec2, hi: Vec2) {
+        let mut y = lo.y;
+        while y <= hi.y {
+            let mut x = lo.x;
+            while x <= hi.x {
+                if let Some(c) = mem.cell_at(Vec2::new(x, y)) {
+                    mem.add(c, crate::occupancy::EVIDENCE_MIN);
+                }
+                x += 0.1;
+            }
+            y += 0.1;
+        }
+    }
+
+    /// The largest turn at a point of the route `start` → `points`, radians.
+    fn max_turn(start: Vec2, points: &[Vec2]) -> f32 {
+        let mut all = std::vec![start];
+        all.extend_from_slice(points);
+        all.windows(3)
+            .map(|w| {
+                let (a, b) = ((w[1] - w[0]).normalize(), (w[2] - w[1]).normalize());
+                a.dot(&b).clamp(-1.0, 1.0).acos()
+            })
+            .fold(0.0, f32::max)
+    }
+
+    #[test]
+    fn a_learned_route_through_a_room_seen_free_is_one_straight_leg_and_round_a_wall_two() {
+        let mut mem = memory();
+        seen_free(&mut mem, Vec2::new(1.0, 1.0), Vec2::new(9.0, 9.0));
+        let (start, goal) = (Vec2::new(2.0, 2.0), Vec2::new(8.0, 8.0));
+        let mut r = RouteField::new();
+        r.begin_path(&mem, goal, start, Passage::KnownFree);
+        while r.step(&mem, 1_000) == RouteStatus::Running {}
+        let mut out: heapless::Vec<Vec2, 16> = heapless::Vec::new();
+        let len = pull_string(&mem, start, goal, r.walk_from(&mem, start, 1_000), 0.3, &mut out);
+        assert_eq!(out.as_slice(), &[goal], "one leg: {out:?}");
+        assert!((len.unwrap() - distance(start, goal)).abs() < 1e-4);
+        // A wall across the diagonal, with its ends open: round one end, every leg clear.
+        wall(&mut mem, Vec2::new(3.0, 7.0), Vec2::new(7.0, 3.0));
+        r.begin_path(&mem, goal, start, Passage::KnownFree);
+        while r.step(&mem, 1_000) == RouteStatus::Running {}
+        let len =
+            pull_string(&mem, start, goal, r.walk_from(&mem, start, 1_000), 0.3, &mut out).unwrap();
+        assert!(out.len() >= 2 && out.len() <= 4, "{out:?}");
+        let mut at = start;
+        for &p in &out {
+            assert!(known_free_line(&mem, at, p, 0.3), "leg {at:?} -> {p:?} of {out:?}");
+            at = p;
+        }
+        // Round the wall's end at (7, 3) or (3, 7): about 2 × √(5² + 1²) ≈ 10.2 m.
+        assert!(len > 9.5 && len < 11.5, "{len}");
+    }
+
+    #[test]
+    fn a_start_by_a_wall_still_gets_a_pulled_route() {
+        let mut mem = memory();
+        seen_free(&mut mem, Vec2::new(1.0, 1.0), Vec2::new(9.0, 9.0));
+        wall(&mut mem, Vec2::new(1.0, 1.95), Vec2::new(9.0, 1.95));
+        // 0.25 m from the wall: no leg from here keeps 0.3 m all along, but a leg heading away
+        // from the wall keeps it from 0.3 m on.
+        let (start, goal) = (Vec2::new(2.0, 2.25), Vec2::new(8.0, 8.0));
+        let mut r = RouteField::new();
+        r.begin_path(&mem, goal, start, Passage::KnownFree);
+        while r.step(&mem, 1_000) == RouteStatus::Running {}
+        let mut out: heapless::Vec<Vec2, 16> = heapless::Vec::new();
+        pull_string(&mem, start, goal, r.walk_from(&mem, start, 1_000), 0.3, &mut out).unwrap();
+        assert!(out.len() <= 2, "{out:?}");
+        assert!(!known_free_line(&mem, start, goal, 0.3), "the untapered line is refused");
+        assert!(known_free_tapered(&mem, start, goal, 0.3, Ends { from: true, to: false }));
+    }
+
+    #[test]
+    fn round_corners_shares_a_sharp_turn_where_there_is_room_and_keeps_it_where_not() {
+        let mut mem = memory();
+        seen_free(&mut mem, Vec2::new(1.0, 1.0), Vec2::new(9.0, 9.0));
+        let (start, corner, goal) = (Vec2::new(2.0, 2.0), Vec2::new(8.0, 2.0), Vec2::new(8.0, 8.0));
+        let mut points: heapless::Vec<Vec2, 16> = heapless::Vec::new();
+        points.extend([corner, goal]);
+        let max = 20f32.to_radians();
+        let len = round_corners(&mem, start, &mut points, 0.3, max);
+        assert!(max_turn(start, &points) <= 46f32.to_radians(), "{points:?}");
+        assert!(points.len() >= 3, "{points:?}");
+        assert!(len < 12.0 && len > 11.5, "{len}");
+        for w in points.windows(2) {
+            // Two cuts on one leg leave exactly MIN_CHAMFER_M between them: allow rounding.
+            assert!(distance(w[0], w[1]) >= MIN_CHAMFER_M - 1e-4, "{points:?}");
+        }
+        assert_eq!(points.last(), Some(&goal));
+        let mut at = start;
+        for &p in &points {
+            assert!(known_free_line(&mem, at, p, 0.3), "{at:?} -> {p:?}");
+            at = p;
+        }
+        // The same corner hard round a post inside it: no cut keeps the clearance, so it
+        // stays.
+        let mut mem = memory();
+        seen_free(&mut mem, Vec2::new(1.0, 1.0), Vec2::new(9.0, 9.0));
+        wall(&mut mem, Vec2::new(7.65, 2.25), Vec2::new(7.65, 2.25));
+        let mut points: heapless::Vec<Vec2, 16> = heapless::Vec::new();
+        points.extend([corner, goal]);
+        let len = round_corners(&mem, start, &mut points, 0.3, max);
+        assert_eq!(points.as_slice(), &[corner, goal]);
+        assert!((len - 12.0).abs() < 1e-4);
+        // Full: nothing is added.
+        let mut full: heapless::Vec<Vec2, 2> = heapless::Vec::new();
+        full.extend([corner, goal]);
+        round_corners(&memory(), start, &mut full, 0.3, max);
+        assert_eq!(full.as_slice(), &[corner, goal]);
     }
 }
