@@ -13,11 +13,14 @@
 //! diagonal one (2 : 3 ≈ 1 : √2; a unit is half a cell). What counts as passable is the
 //! [`Passage`]:
 //!
-//! - [`Passage::Optimistic`] (first attempts): every cell not believed occupied — unknown space
-//!   is passable, as D* Lite and frontier exploration assume. Following the field either
-//!   reaches the goal or turns unknown cells into known ones, of which there are finitely
-//!   many; when no cell the robot can reach has a route, no way exists through anything the
-//!   robot has not seen blocked, and the goal is unreachable.
+//! - [`Passage::Believed`] (first attempts): every cell not believed occupied — unknown space
+//!   is passable, as D* Lite and frontier exploration assume; walls seen from afar block.
+//! - [`Passage::Optimistic`] (when nothing believed leads on): only walls confirmed by near
+//!   echoes block, so a door hidden in the smear of far arcs is tried. Following the field
+//!   either reaches the goal or turns unknown and unconfirmed cells into known ones, of which
+//!   there are finitely many; when no cell the robot can reach has a route even so, no way
+//!   exists through anything the robot has not seen blocked from close by, and the goal is
+//!   unreachable.
 //! - [`Passage::KnownFree`] (improved attempts): only cells believed free — a route the robot
 //!   has seen.
 //!
@@ -47,8 +50,16 @@
 //! Nothing here panics or allocates; [`RouteField::step`] does at most its budget of work,
 //! every other loop is bounded by [`MEMORY_SIDE`], [`ROUTE_WINDOW`] or [`MAX_CLOSED`].
 
-use crate::geometry::{Vec2, distance};
-use crate::occupancy::{Belief, MEMORY_SIDE, MemCell, Occupancy, ROW_BYTES};
+use crate::geometry::Vec2;
+use crate::occupancy::{Belief, CONFIRMED_EVIDENCE, MEMORY_SIDE, MemCell, Occupancy, ROW_BYTES};
+
+mod learned;
+mod seeds;
+pub use learned::{
+    CHAMFERS_M, Ends, MAX_ROUNDED, MIN_CHAMFER_M, ROUND_PASSES, TAPER, known_free_line,
+    known_free_tapered, pull_string, round_corners,
+};
+use seeds::EdgeSeeds;
 
 /// Cost of a step to an edge neighbour, units (a unit is half a cell).
 pub const ORTH_COST: u32 = 2;
@@ -62,8 +73,6 @@ const MODULUS: u32 = 7;
 
 /// Cells per side of the window whose route lengths are kept.
 pub const ROUTE_WINDOW: usize = 28;
-
-const _: () = assert!(ROUTE_WINDOW <= 32, "fix: a window row of local bits is one u32");
 
 /// How far past the cells at the window's centre (where the plan is made) the wave goes
 /// before it stops, units: further than any way round inside the window.
@@ -101,10 +110,18 @@ const NEIGHBOURS: [(i32, i32, u32); 8] = [
     (-1, -1, DIAG_COST),
 ];
 
+/// For each diagonal of [`NEIGHBOURS`] (from index 4 on), the indices of the two edge
+/// neighbours it passes between.
+const CORNER_SIDES: [(usize, usize); 4] = [(0, 2), (1, 2), (0, 3), (1, 3)];
+
 /// Which memory cells a route may cross.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Passage {
-    /// Every cell not believed occupied (unknown space too).
+    /// Every cell not believed occupied (unknown space too): what the robot believes.
+    Believed,
+    /// Every cell not confirmed occupied by near echoes ([`CONFIRMED_EVIDENCE`]): walls seen
+    /// only from afar, where a door may hide in the smear of the arcs, may be tried — the
+    /// fallback when nothing believed leads on.
     Optimistic,
     /// Only cells believed free.
     KnownFree,
@@ -143,8 +160,8 @@ pub enum RouteStatus {
 #[derive(Clone, Debug)]
 pub struct RouteField {
     state: [[u8; ROW_BYTES]; MEMORY_SIDE],
-    /// Open cells per row and key class.
-    open_in_row: [[u8; MODULUS as usize]; MEMORY_SIDE],
+    /// Open cells per row (any key class).
+    open_in_row: [u8; MEMORY_SIDE],
     window: [[u16; ROUTE_WINDOW]; ROUTE_WINDOW],
     /// World-lattice index of window cell (0, 0).
     window_origin: (i32, i32),
@@ -159,6 +176,10 @@ pub struct RouteField {
     key: u32,
     open: u32,
     next_seed: u32,
+    /// The edge cells still to seed, in key order.
+    seeds: EdgeSeeds,
+    /// The goal's cell, if it lies in the memory.
+    goal_cell: Option<MemCell>,
     /// With the goal inside: the first edge cell the wave settled (centre, key), where a route
     /// may leave the memory and come back in elsewhere through the unknown world beyond.
     exit: Option<(Vec2, u32)>,
@@ -168,11 +189,6 @@ pub struct RouteField {
     status: RouteStatus,
     work: u32,
     closed: heapless::Vec<(i32, i32), MAX_CLOSED>,
-    /// What the plan's local grid says of the window's cells, one bit a cell per row: seen
-    /// free there (passable, whatever the memory holds) ...
-    local_open: [u32; ROUTE_WINDOW],
-    /// ... or wholly obstacle, inflated by δ + margin (impassable).
-    local_blocked: [u32; ROUTE_WINDOW],
 }
 
 impl Default for RouteField {
@@ -186,7 +202,7 @@ impl RouteField {
     pub const fn new() -> Self {
         Self {
             state: [[0; ROW_BYTES]; MEMORY_SIDE],
-            open_in_row: [[0; MODULUS as usize]; MEMORY_SIDE],
+            open_in_row: [0; MEMORY_SIDE],
             window: [[NO_ROUTE; ROUTE_WINDOW]; ROUTE_WINDOW],
             window_origin: (0, 0),
             memory_origin: (0, 0),
@@ -194,18 +210,18 @@ impl RouteField {
             cell_m: crate::occupancy::DEFAULT_MEMORY_CELL_M,
             goal: Vec2::new(0.0, 0.0),
             goal_inside: false,
-            passage: Passage::Optimistic,
+            passage: Passage::Believed,
             key: 0,
             open: 0,
             next_seed: u32::MAX,
+            seeds: EdgeSeeds::none(),
+            goal_cell: None,
             exit: None,
             stop_at: u32::MAX,
             to_centre: false,
             status: RouteStatus::Idle,
             work: 0,
             closed: heapless::Vec::new(),
-            local_open: [0; ROUTE_WINDOW],
-            local_blocked: [0; ROUTE_WINDOW],
         }
     }
 
@@ -219,7 +235,7 @@ impl RouteField {
     /// window centred on `centre` (where the next plan will be made).
     pub fn begin(&mut self, mem: &Occupancy, goal: Vec2, centre: Vec2, passage: Passage) {
         self.state = [[UNREACHED; ROW_BYTES]; MEMORY_SIDE];
-        self.open_in_row = [[0; MODULUS as usize]; MEMORY_SIDE];
+        self.open_in_row = [0; MEMORY_SIDE];
         self.window = [[NO_ROUTE; ROUTE_WINDOW]; ROUTE_WINDOW];
         self.cell_m = mem.cell_m();
         self.memory_origin = mem.origin_index();
@@ -232,72 +248,26 @@ impl RouteField {
         };
         self.goal = goal;
         self.passage = passage;
-        self.local_open = [0; ROUTE_WINDOW];
-        self.local_blocked = [0; ROUTE_WINDOW];
         self.open = 0;
         self.stop_at = u32::MAX;
         self.to_centre = false;
         self.exit = None;
         self.work = 0;
         self.status = RouteStatus::Running;
-        match mem.cell_at(goal) {
+        self.goal_cell = mem.cell_at(goal);
+        match self.goal_cell {
             Some(g) => {
                 self.goal_inside = true;
                 self.key = 0;
+                self.seeds = EdgeSeeds::none();
                 self.next_seed = u32::MAX;
                 self.open_cell(g, 0);
             }
             None => {
                 self.goal_inside = false;
-                self.next_seed = self.min_seed_above(mem, None);
+                self.seeds = EdgeSeeds::new(mem, goal, 0, self.unit_m());
+                self.next_seed = self.seeds.next_key(mem);
                 self.key = self.next_seed;
-            }
-        }
-    }
-
-    /// Lets the plan's local grid, drawn from the latest scan at its finer resolution, speak
-    /// for the window's memory cells before the wave reaches them: a cell with a free grid
-    /// cell is passable, one whose grid cells are all (inflated) obstacles is not, and the
-    /// memory decides the rest. So the route agrees with what the robot sees right now — a
-    /// far echo's wall, which the memory does not hold, is one the route goes round.
-    pub fn see_local<const W: usize, const H: usize>(
-        &mut self,
-        mem: &Occupancy,
-        grid: &crate::grid::LocalGrid<W, H>,
-    ) {
-        use crate::grid::CellKind;
-        let cell = self.cell_m;
-        let sub = libm::floorf(0.5 * cell / grid.cell_m());
-        let sub = if sub.is_finite() { (sub as i32).clamp(0, 2) } else { 0 };
-        for (wr, (open, blocked)) in
-            self.local_open.iter_mut().zip(self.local_blocked.iter_mut()).enumerate()
-        {
-            for wc in 0..ROUTE_WINDOW {
-                let centre = Vec2::new(
-                    (self.window_origin.0 + wc as i32) as f32 + 0.5,
-                    (self.window_origin.1 + wr as i32) as f32 + 0.5,
-                ) * cell;
-                if mem.cell_at(centre).is_none() {
-                    continue;
-                }
-                let (mut free, mut walls, mut seen) = (false, 0, 0);
-                for i in -sub..=sub {
-                    for j in -sub..=sub {
-                        let p = centre + Vec2::new(i as f32, j as f32) * grid.cell_m();
-                        let Some(c) = grid.cell_at(p) else { continue };
-                        seen += 1;
-                        match grid.kind(c) {
-                            CellKind::Free | CellKind::Fixed => free = true,
-                            CellKind::Obstacle => walls += 1,
-                            CellKind::Unknown => {}
-                        }
-                    }
-                }
-                if free {
-                    *open |= 1 << wc;
-                } else if seen > 0 && walls == seen {
-                    *blocked |= 1 << wc;
-                }
             }
         }
     }
@@ -331,7 +301,7 @@ impl RouteField {
             }
             let corner_ok = dc == 0
                 || dr == 0
-                || self.passage != Passage::Optimistic
+                || self.passage == Passage::KnownFree
                 || (self.at(mem, col + dc, row).is_some_and(|a| self.passable(mem, a))
                     && self.at(mem, col, row + dr).is_some_and(|b| self.passable(mem, b)));
             corner_ok.then_some(n)
@@ -358,7 +328,7 @@ impl RouteField {
         let mut spent = 0u32;
         while spent < budget {
             if self.key == self.next_seed {
-                self.seed_edges(mem);
+                spent = spent.saturating_add(self.seed_edges(mem));
             }
             if self.open == 0 {
                 if self.next_seed == u32::MAX {
@@ -379,25 +349,37 @@ impl RouteField {
         self.status
     }
 
-    /// Settles every open cell whose key is the current one; returns the work done.
+    /// Settles every open cell whose key is the current one; returns the work done (one unit
+    /// per row searched and per cell settled).
     fn settle_key(&mut self, mem: &Occupancy) -> u32 {
         let class = (self.key % MODULUS) as usize;
+        // Eight states a word: a word holding the wanted one has a zero nibble after the XOR.
+        let wanted = u32::from(OPEN + class as u8) * 0x1111_1111;
         let mut work = 1;
         for row in 0..MEMORY_SIDE {
-            let waiting = self.open_in_row.get(row).and_then(|r| r.get(class)).copied();
+            let waiting = self.open_in_row.get(row).copied();
             if waiting.unwrap_or(0) == 0 {
                 continue;
             }
             work += 1;
-            for col in 0..MEMORY_SIDE {
-                let Some(c) = mem.cell(col, row) else { continue };
-                if self.state_of(c) != OPEN + class as u8 {
+            for word in 0..ROW_BYTES / 4 {
+                let bytes = self.state.get(row).and_then(|r| r.get(4 * word..4 * word + 4));
+                let Some(bytes) = bytes.and_then(|b| <[u8; 4]>::try_from(b).ok()) else {
+                    continue;
+                };
+                let x = u32::from_le_bytes(bytes) ^ wanted;
+                if x.wrapping_sub(0x1111_1111) & !x & 0x8888_8888 == 0 {
                     continue;
                 }
-                self.settle(mem, c);
-                work += 1;
-                if self.passage == Passage::KnownFree {
-                    work += KNOWN_FREE_SETTLE_WORK;
+                for col in 8 * word..8 * word + 8 {
+                    let Some(c) = mem.cell(col, row) else { continue };
+                    if self.state_of(c) == OPEN + class as u8 {
+                        self.settle(mem, c);
+                        work += 1;
+                        if self.passage == Passage::KnownFree {
+                            work += KNOWN_FREE_SETTLE_WORK;
+                        }
+                    }
                 }
             }
         }
@@ -409,9 +391,7 @@ impl RouteField {
         let key = self.key;
         self.set_state(c, SETTLED + (key % MODULUS) as u8);
         self.open = self.open.saturating_sub(1);
-        if let Some(n) =
-            self.open_in_row.get_mut(c.row()).and_then(|r| r.get_mut((key % MODULUS) as usize))
-        {
+        if let Some(n) = self.open_in_row.get_mut(c.row()) {
             *n = n.saturating_sub(1);
         }
         let last = MEMORY_SIDE - 1;
@@ -419,7 +399,10 @@ impl RouteField {
         if on_edge && self.goal_inside && self.exit.is_none() {
             // Beyond the edge lies unknown world: the route may come back in anywhere.
             self.exit = Some((mem.centre(c), key));
-            self.next_seed = self.min_seed_above(mem, Some(key));
+            self.seeds = EdgeSeeds::new(mem, mem.centre(c), key, self.unit_m());
+            // Cells as near as the exit itself are the wave's already.
+            while self.seeds.take_at_most(mem, key).is_some() {}
+            self.next_seed = self.seeds.next_key(mem);
         }
         if let Some(slot) = self.window_slot(mem, c) {
             *slot = key.min(u32::from(NO_ROUTE - 1)) as u16;
@@ -439,17 +422,20 @@ impl RouteField {
             }
         }
         let (col, row) = (c.col() as i32, c.row() as i32);
-        for (dc, dr, cost) in NEIGHBOURS {
-            let Some(n) = self.at(mem, col + dc, row + dr) else { continue };
-            if !self.passable(mem, n) {
-                continue;
-            }
-            if dc != 0 && dr != 0 && self.passage == Passage::Optimistic {
+        // Each neighbour's passability once: the edge ones also decide the diagonals.
+        let mut open = [None; 8];
+        for (slot, &(dc, dr, _)) in open.iter_mut().zip(NEIGHBOURS.iter()) {
+            *slot = self.at(mem, col + dc, row + dr).filter(|&n| self.passable(mem, n));
+        }
+        let cuts_corners = self.passage == Passage::KnownFree;
+        for (i, (n, &(_, _, cost))) in open.iter().zip(NEIGHBOURS.iter()).enumerate() {
+            let Some(n) = *n else { continue };
+            if let Some(&(a, b)) = i.checked_sub(4).and_then(|d| CORNER_SIDES.get(d)) {
                 // No cutting corners: both edge neighbours on the way must be open too. (A
                 // route through cells seen free may: the robot drove there.)
-                let side_a = self.at(mem, col + dc, row).is_some_and(|a| self.passable(mem, a));
-                let side_b = self.at(mem, col, row + dr).is_some_and(|b| self.passable(mem, b));
-                if !(side_a && side_b) {
+                let sides_open = open.get(a).is_some_and(Option::is_some)
+                    && open.get(b).is_some_and(Option::is_some);
+                if !(cuts_corners || sides_open) {
                     continue;
                 }
             }
@@ -467,9 +453,7 @@ impl RouteField {
                 let class = u32::from(s - OPEN);
                 let now = self.key + (class + MODULUS - self.key % MODULUS) % MODULUS;
                 if t < now {
-                    if let Some(n) =
-                        self.open_in_row.get_mut(c.row()).and_then(|r| r.get_mut(class as usize))
-                    {
+                    if let Some(n) = self.open_in_row.get_mut(c.row()) {
                         *n = n.saturating_sub(1);
                     }
                     self.open = self.open.saturating_sub(1);
@@ -483,48 +467,24 @@ impl RouteField {
         let class = (key % MODULUS) as u8;
         self.set_state(c, OPEN + class);
         self.open = self.open.saturating_add(1);
-        if let Some(n) =
-            self.open_in_row.get_mut(c.row()).and_then(|r| r.get_mut(usize::from(class)))
-        {
+        if let Some(n) = self.open_in_row.get_mut(c.row()) {
             *n = n.saturating_add(1);
         }
     }
 
     /// Opens the passable, unreached edge cells whose seed key is the current one, and finds
-    /// the next seed key.
-    fn seed_edges(&mut self, mem: &Occupancy) {
+    /// the next seed key; returns the work done (a cell looked at each).
+    fn seed_edges(&mut self, mem: &Occupancy) -> u32 {
         let key = self.key;
-        for c in edge_cells(mem) {
-            if self.state_of(c) < SETTLED
-                && self.passable(mem, c)
-                && self.seed_key(mem, c) == Some(key)
-            {
+        let mut work = 1u32;
+        while let Some((c, _)) = self.seeds.take_at_most(mem, key) {
+            work = work.saturating_add(1);
+            if self.state_of(c) < SETTLED && self.passable(mem, c) {
                 self.offer(c, key);
             }
         }
-        self.next_seed = self.min_seed_above(mem, Some(key));
-    }
-
-    /// The smallest seed key of a passable edge cell above `after` (any with `None`).
-    fn min_seed_above(&self, mem: &Occupancy, after: Option<u32>) -> u32 {
-        edge_cells(mem)
-            .filter(|&c| self.passable(mem, c))
-            .filter_map(|c| self.seed_key(mem, c))
-            .filter(|&k| after.is_none_or(|a| k > a))
-            .min()
-            .unwrap_or(u32::MAX)
-    }
-
-    /// The key an edge cell starts the wave at: its straight-line distance to the goal beyond
-    /// the memory, or (goal inside) to where the wave first left the memory plus that key.
-    fn seed_key(&self, mem: &Occupancy, c: MemCell) -> Option<u32> {
-        let (from, base) = match (self.goal_inside, self.exit) {
-            (false, _) => (self.goal, 0),
-            (true, Some((p, k))) => (p, k),
-            (true, None) => return None,
-        };
-        let units = libm::roundf(distance(mem.centre(c), from) / self.unit_m());
-        (units.is_finite() && units < 1e9).then(|| base.saturating_add(units as u32))
+        self.next_seed = self.seeds.next_key(mem);
+        work
     }
 
     /// Whether a route may cross `c`.
@@ -535,25 +495,12 @@ impl RouteField {
                 return false;
             }
         }
-        if self.goal_inside && mem.cell_at(self.goal) == Some(c) {
+        if self.goal_cell == Some(c) {
             return true;
         }
-        if self.passage == Passage::Optimistic {
-            let o = mem.origin_index();
-            let wc = usize::try_from(o.0 + c.col() as i32 - self.window_origin.0).ok();
-            let wr = usize::try_from(o.1 + c.row() as i32 - self.window_origin.1).ok();
-            if let (Some(wc), Some(wr)) = (wc.filter(|&x| x < ROUTE_WINDOW), wr) {
-                let bit = 1u32 << wc;
-                if self.local_open.get(wr).is_some_and(|w| w & bit != 0) {
-                    return true;
-                }
-                if self.local_blocked.get(wr).is_some_and(|w| w & bit != 0) {
-                    return false;
-                }
-            }
-        }
         match self.passage {
-            Passage::Optimistic => mem.belief(c) != Belief::Occupied,
+            Passage::Believed => mem.belief(c) != Belief::Occupied,
+            Passage::Optimistic => mem.evidence(c) < CONFIRMED_EVIDENCE,
             Passage::KnownFree => {
                 mem.belief(c) == Belief::Free && (self.near_ends(mem, c) || free_ring(mem, c))
             }
@@ -615,6 +562,14 @@ impl RouteField {
             && mem.changes() == self.memory_changes
     }
 
+    /// Whether the window's centre is within one cell of `p` (its route lengths are around
+    /// there).
+    pub fn centred_near(&self, p: Vec2) -> bool {
+        let half = (ROUTE_WINDOW / 2) as f32 + 0.5;
+        let centre = self.window_origin_m() + Vec2::new(half, half) * self.cell_m;
+        (p.x - centre.x).abs() <= 1.5 * self.cell_m && (p.y - centre.y).abs() <= 1.5 * self.cell_m
+    }
+
     /// Whether the wave began on `mem` as it is now (no change since), done or not.
     pub fn began_on(&self, mem: &Occupancy) -> bool {
         self.status != RouteStatus::Idle
@@ -661,6 +616,12 @@ impl RouteField {
     /// [`length_units`](Self::length_units)).
     pub fn length_m(&self, p: Vec2) -> Option<f32> {
         self.length_units(p).map(|u| u as f32 * self.unit_m())
+    }
+
+    /// Lower-left corner of the window of kept route lengths, world metres (its side is
+    /// [`ROUTE_WINDOW`] cells of [`cell_m`](Self::cell_m)).
+    pub fn window_origin_m(&self) -> Vec2 {
+        Vec2::new(self.window_origin.0 as f32, self.window_origin.1 as f32) * self.cell_m
     }
 
     /// Size of a memory cell, metres.
@@ -740,254 +701,6 @@ impl Iterator for Walk<'_> {
     }
 }
 
-/// Whether the straight segment `a`–`b` keeps `clearance_m` from every memory cell a
-/// [`Passage::KnownFree`] route may not cross: sampled every half cell, at the point and
-/// `clearance_m` to either side across the segment and along it.
-pub fn known_free_line(mem: &Occupancy, a: Vec2, b: Vec2, clearance_m: f32) -> bool {
-    known_free_tapered(mem, a, b, clearance_m, Ends::NONE)
-}
-
-/// Which ends of a segment may stand by a wall, as a start or a goal may: there the clearance
-/// asked for shrinks to nothing, by [`TAPER`] metres per metre nearer the end (so the leg must
-/// head away from the wall), and the end's own cell need not have been seen free.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct Ends {
-    /// The segment's first point may stand by a wall.
-    pub from: bool,
-    /// The segment's last point may stand by a wall.
-    pub to: bool,
-}
-
-impl Ends {
-    /// Both ends are held to the full clearance.
-    pub const NONE: Self = Self { from: false, to: false };
-}
-
-/// Clearance a leg from or to a start or goal by a wall is asked for per metre from it
-/// ([`Ends`]).
-pub const TAPER: f32 = 0.5;
-
-/// [`known_free_line`], with the clearance tapered toward the `ends` that may stand by a wall.
-pub fn known_free_tapered(mem: &Occupancy, a: Vec2, b: Vec2, clearance_m: f32, ends: Ends) -> bool {
-    let len = distance(a, b);
-    let step = 0.5 * mem.cell_m();
-    let n = libm::ceilf(len / step);
-    let n = if n.is_finite() { (n as usize).min(4 * MEMORY_SIDE) } else { return false };
-    let u = if len > 0.0 { (b - a) / len } else { Vec2::new(1.0, 0.0) };
-    let side = Vec2::new(-u.y, u.x);
-    (0..=n).all(|i| {
-        let p = a + (b - a) * (i as f32 / n.max(1) as f32);
-        let mut r = clearance_m;
-        for (tapered, end) in [(ends.from, a), (ends.to, b)] {
-            if tapered {
-                let d = distance(p, end);
-                if d < step {
-                    return true;
-                }
-                r = r.min(TAPER * d);
-            }
-        }
-        let (across, along) = (side * r, u * r);
-        [p, p + across, p - across, p + along, p - along]
-            .iter()
-            .all(|&q| mem.belief_at(q) == Some(Belief::Free))
-    })
-}
-
-/// String-pulls a route from `start` through `cells` (a walk toward the goal,
-/// [`RouteField::walk_from`]) to `goal` over cells seen free: the farthest point of the walk
-/// still in a straight line with `clearance_m` from the last kept one ([`known_free_line`])
-/// is kept, and so on; the goal is kept last. Toward the start and the goal, which may stand
-/// by a wall, the clearance tapers ([`Ends`]). Every kept leg is in such a line, except where
-/// no line has the clearance: there the walk's own points are kept, one step each (any walk
-/// the robot can pass will do: a wave's cells, or a path it drove). Writes the kept points
-/// into `out` and returns the pulled length, metres; `None` if the walk is empty or `out` is
-/// too short.
-pub fn pull_string<const N: usize>(
-    mem: &Occupancy,
-    start: Vec2,
-    goal: Vec2,
-    cells: impl Iterator<Item = Vec2>,
-    clearance_m: f32,
-    out: &mut heapless::Vec<Vec2, N>,
-) -> Option<f32> {
-    out.clear();
-    // Start and goal may stand by a wall: legs from or to them taper the clearance.
-    let in_view = |a: Vec2, b: Vec2| {
-        let ends = Ends { from: a == start, to: b == goal };
-        known_free_tapered(mem, a, b, clearance_m, ends)
-    };
-    let mut anchor = start;
-    // The farthest point of the walk so far in view from the anchor.
-    let mut last: Option<Vec2> = None;
-    let mut length = 0.0;
-    let mut walked = false;
-    for p in cells {
-        // The walk's first point is the centre of the start's own cell: no goal to aim at.
-        if !walked && distance(p, start) < mem.cell_m() {
-            walked = true;
-            continue;
-        }
-        walked = true;
-        if in_view(anchor, p) {
-            last = Some(p);
-            continue;
-        }
-        // `p` is hidden from the anchor: the last point in view becomes a regional goal (with
-        // none in view, `p` itself: a step of the walk).
-        let kept = last.unwrap_or(p);
-        out.push(kept).ok()?;
-        length += distance(anchor, kept);
-        anchor = kept;
-        last = None;
-        if kept != p {
-            if in_view(anchor, p) {
-                last = Some(p);
-            } else {
-                // Next to the kept point but without the clearance: a step of the walk.
-                out.push(p).ok()?;
-                length += distance(anchor, p);
-                anchor = p;
-            }
-        }
-    }
-    if !walked {
-        return None;
-    }
-    // The walk ends in the goal's cell: its last leg ends at the goal itself.
-    if let Some(p) = last.filter(|_| !in_view(anchor, goal)) {
-        if distance(p, goal) > 0.5 * mem.cell_m() {
-            out.push(p).ok()?;
-            length += distance(anchor, p);
-            anchor = p;
-        }
-    }
-    out.push(goal).ok()?;
-    Some(length + distance(anchor, goal))
-}
-
-/// Chamfers tried at a corner, metres along each leg, largest first (each leaves at least
-/// [`MIN_CHAMFER_M`] of either leg uncut, even if the leg's other end is cut too).
-pub const CHAMFERS_M: [f32; 3] = [0.4, 0.25, 0.15];
-
-/// Shortest chamfer taken, metres: a shorter cut would leave points closer than the follower
-/// can tell apart.
-pub const MIN_CHAMFER_M: f32 = 0.1;
-
-/// Passes [`round_corners`] makes over a route.
-pub const ROUND_PASSES: usize = 3;
-
-/// Rounds the corners of a string-pulled route from `start` through `points` (its regional
-/// goals, the goal last) where it turns by more than `max_turn_rad`: the corner is replaced by
-/// two points on its legs, the largest chamfer of [`CHAMFERS_M`] whose cut stays in a straight
-/// line with `clearance_m` over cells seen free ([`known_free_line`]), so the turn is shared
-/// between them (a follower drives two gentle turns better than one sharp one). At most
-/// [`ROUND_PASSES`] passes, while `points` has room, over its first [`MAX_ROUNDED`] points;
-/// in place (no second buffer on the stack). Returns the route's length, metres.
-pub fn round_corners<const N: usize>(
-    mem: &Occupancy,
-    start: Vec2,
-    points: &mut heapless::Vec<Vec2, N>,
-    clearance_m: f32,
-    max_turn_rad: f32,
-) -> f32 {
-    let cut = |prev: Vec2, v: Vec2, next: Option<Vec2>| {
-        next.and_then(|next| chamfer(mem, prev, v, next, clearance_m, max_turn_rad))
-    };
-    for _ in 0..ROUND_PASSES {
-        // Which corners are cut (each cut is decided on the legs as they are: two cuts on one
-        // leg leave MIN_CHAMFER_M of it between them, so they never cross).
-        let n = points.len();
-        let (mut corners, mut cuts) = (0u64, 0);
-        let mut prev = start;
-        for (i, &v) in points.iter().enumerate().take(MAX_ROUNDED) {
-            if n + cuts < N && cut(prev, v, points.get(i + 1).copied()).is_some() {
-                corners |= 1 << i;
-                cuts += 1;
-            }
-            prev = v;
-        }
-        if cuts == 0 {
-            break;
-        }
-        // Grown in place from the back: every write lands at or after the point it replaces,
-        // so the points before it are still as they were; the one after is carried along.
-        for _ in 0..cuts {
-            let _ = points.push(Vec2::zeros());
-        }
-        let mut write = n + cuts;
-        let mut next: Option<Vec2> = None;
-        for i in (0..n).rev() {
-            let Some(&v) = points.get(i) else { break };
-            let prev = i.checked_sub(1).and_then(|k| points.get(k)).copied().unwrap_or(start);
-            let chamfered = if corners & (1u64 << i.min(63)) != 0 && i < MAX_ROUNDED {
-                cut(prev, v, next)
-            } else {
-                None
-            };
-            match chamfered {
-                Some((a, b)) => {
-                    write = write.saturating_sub(2);
-                    set(points, write, a);
-                    set(points, write + 1, b);
-                }
-                None => {
-                    write = write.saturating_sub(1);
-                    set(points, write, v);
-                }
-            }
-            next = Some(v);
-        }
-    }
-    let mut at = start;
-    let mut length = 0.0;
-    for &p in points.iter() {
-        length += distance(at, p);
-        at = p;
-    }
-    length
-}
-
-/// Corners [`round_corners`] looks at: one bit each.
-pub const MAX_ROUNDED: usize = 64;
-
-/// Writes `p` at `i` of `points` if `i` is in it.
-fn set<const N: usize>(points: &mut heapless::Vec<Vec2, N>, i: usize, p: Vec2) {
-    if let Some(slot) = points.get_mut(i) {
-        *slot = p;
-    }
-}
-
-/// The chamfer of the corner `v` between the legs from `prev` and to `next`, if it turns by
-/// more than `max_turn_rad` and a cut of [`CHAMFERS_M`] keeps `clearance_m` over cells seen
-/// free: the cut's ends on the two legs.
-fn chamfer(
-    mem: &Occupancy,
-    prev: Vec2,
-    v: Vec2,
-    next: Vec2,
-    clearance_m: f32,
-    max_turn_rad: f32,
-) -> Option<(Vec2, Vec2)> {
-    let (d_in, d_out) = (distance(prev, v), distance(v, next));
-    if d_in <= 0.0 || d_out <= 0.0 {
-        return None;
-    }
-    let (u_in, u_out) = ((v - prev) / d_in, (next - v) / d_out);
-    let turn = libm::acosf(u_in.dot(&u_out).clamp(-1.0, 1.0));
-    if turn.is_nan() || turn <= max_turn_rad {
-        return None;
-    }
-    CHAMFERS_M.iter().find_map(|&d| {
-        let d = d.min(0.5 * (d_in - MIN_CHAMFER_M)).min(0.5 * (d_out - MIN_CHAMFER_M));
-        if d < MIN_CHAMFER_M {
-            return None;
-        }
-        let (a, b) = (v - u_in * d, v + u_out * d);
-        known_free_line(mem, a, b, clearance_m).then_some((a, b))
-    })
-}
-
 /// Whether the eight neighbours of `c` are all believed free (a robot centre in `c` has at
 /// least a cell of room on every side; a cell on the memory's edge has not).
 fn free_ring(mem: &Occupancy, c: MemCell) -> bool {
@@ -1001,23 +714,14 @@ fn free_ring(mem: &Occupancy, c: MemCell) -> bool {
     })
 }
 
-/// The memory's edge cells, each once.
-fn edge_cells(mem: &Occupancy) -> impl Iterator<Item = MemCell> + '_ {
-    let last = MEMORY_SIDE - 1;
-    let south = (0..MEMORY_SIDE).filter_map(move |c| mem.cell(c, 0));
-    let north = (0..MEMORY_SIDE).filter_map(move |c| mem.cell(c, last));
-    let west = (1..last).filter_map(move |r| mem.cell(0, r));
-    let east = (1..last).filter_map(move |r| mem.cell(last, r));
-    south.chain(north).chain(west).chain(east)
-}
-
 #[cfg(test)]
 mod tests {
     extern crate std;
     use super::*;
+    use crate::geometry::distance;
     use crate::occupancy::EVIDENCE_MAX;
 
-    fn memory() -> Occupancy {
+    pub(super) fn memory() -> Occupancy {
         let mut m = Occupancy::new();
         m.reset(0.3, Vec2::new(5.0, 5.0)).unwrap();
         m
@@ -1033,7 +737,7 @@ mod tests {
         assert_eq!(route.status(), RouteStatus::Done);
     }
 
-    fn wall(mem: &mut Occupancy, from: Vec2, to: Vec2) {
+    pub(super) fn wall(mem: &mut Occupancy, from: Vec2, to: Vec2) {
         let n = (distance(from, to) / 0.1) as usize + 1;
         for i in 0..=n {
             let p = from + (to - from) * (i as f32 / n as f32);
@@ -1178,117 +882,5 @@ mod tests {
         r.begin(&mem, Vec2::new(7.0, 5.0), Vec2::new(5.0, 5.0), Passage::Optimistic);
         mem.follow(Vec2::new(20.0, 5.0), Vec2::new(90.0, 5.0)).unwrap();
         assert_eq!(r.step(&mem, 1_000), RouteStatus::Idle);
-    }
-
-    /// Marks the box `lo`..`hi` seen free (evidence at its least).
-    fn seen_free(mem: &mut Occupancy, lo: Vec2, hi: Vec2) {
-        let mut y = lo.y;
-        while y <= hi.y {
-            let mut x = lo.x;
-            while x <= hi.x {
-                if let Some(c) = mem.cell_at(Vec2::new(x, y)) {
-                    mem.add(c, crate::occupancy::EVIDENCE_MIN);
-                }
-                x += 0.1;
-            }
-            y += 0.1;
-        }
-    }
-
-    /// The largest turn at a point of the route `start` → `points`, radians.
-    fn max_turn(start: Vec2, points: &[Vec2]) -> f32 {
-        let mut all = std::vec![start];
-        all.extend_from_slice(points);
-        all.windows(3)
-            .map(|w| {
-                let (a, b) = ((w[1] - w[0]).normalize(), (w[2] - w[1]).normalize());
-                a.dot(&b).clamp(-1.0, 1.0).acos()
-            })
-            .fold(0.0, f32::max)
-    }
-
-    #[test]
-    fn a_learned_route_through_a_room_seen_free_is_one_straight_leg_and_round_a_wall_two() {
-        let mut mem = memory();
-        seen_free(&mut mem, Vec2::new(1.0, 1.0), Vec2::new(9.0, 9.0));
-        let (start, goal) = (Vec2::new(2.0, 2.0), Vec2::new(8.0, 8.0));
-        let mut r = RouteField::new();
-        r.begin_path(&mem, goal, start, Passage::KnownFree);
-        while r.step(&mem, 1_000) == RouteStatus::Running {}
-        let mut out: heapless::Vec<Vec2, 16> = heapless::Vec::new();
-        let len = pull_string(&mem, start, goal, r.walk_from(&mem, start, 1_000), 0.3, &mut out);
-        assert_eq!(out.as_slice(), &[goal], "one leg: {out:?}");
-        assert!((len.unwrap() - distance(start, goal)).abs() < 1e-4);
-        // A wall across the diagonal, with its ends open: round one end, every leg clear.
-        wall(&mut mem, Vec2::new(3.0, 7.0), Vec2::new(7.0, 3.0));
-        r.begin_path(&mem, goal, start, Passage::KnownFree);
-        while r.step(&mem, 1_000) == RouteStatus::Running {}
-        let len =
-            pull_string(&mem, start, goal, r.walk_from(&mem, start, 1_000), 0.3, &mut out).unwrap();
-        assert!(out.len() >= 2 && out.len() <= 4, "{out:?}");
-        let mut at = start;
-        for &p in &out {
-            assert!(known_free_line(&mem, at, p, 0.3), "leg {at:?} -> {p:?} of {out:?}");
-            at = p;
-        }
-        // Round the wall's end at (7, 3) or (3, 7): about 2 × √(5² + 1²) ≈ 10.2 m.
-        assert!(len > 9.5 && len < 11.5, "{len}");
-    }
-
-    #[test]
-    fn a_start_by_a_wall_still_gets_a_pulled_route() {
-        let mut mem = memory();
-        seen_free(&mut mem, Vec2::new(1.0, 1.0), Vec2::new(9.0, 9.0));
-        wall(&mut mem, Vec2::new(1.0, 1.95), Vec2::new(9.0, 1.95));
-        // 0.25 m from the wall: no leg from here keeps 0.3 m all along, but a leg heading away
-        // from the wall keeps it from 0.3 m on.
-        let (start, goal) = (Vec2::new(2.0, 2.25), Vec2::new(8.0, 8.0));
-        let mut r = RouteField::new();
-        r.begin_path(&mem, goal, start, Passage::KnownFree);
-        while r.step(&mem, 1_000) == RouteStatus::Running {}
-        let mut out: heapless::Vec<Vec2, 16> = heapless::Vec::new();
-        pull_string(&mem, start, goal, r.walk_from(&mem, start, 1_000), 0.3, &mut out).unwrap();
-        assert!(out.len() <= 2, "{out:?}");
-        assert!(!known_free_line(&mem, start, goal, 0.3), "the untapered line is refused");
-        assert!(known_free_tapered(&mem, start, goal, 0.3, Ends { from: true, to: false }));
-    }
-
-    #[test]
-    fn round_corners_shares_a_sharp_turn_where_there_is_room_and_keeps_it_where_not() {
-        let mut mem = memory();
-        seen_free(&mut mem, Vec2::new(1.0, 1.0), Vec2::new(9.0, 9.0));
-        let (start, corner, goal) = (Vec2::new(2.0, 2.0), Vec2::new(8.0, 2.0), Vec2::new(8.0, 8.0));
-        let mut points: heapless::Vec<Vec2, 16> = heapless::Vec::new();
-        points.extend([corner, goal]);
-        let max = 20f32.to_radians();
-        let len = round_corners(&mem, start, &mut points, 0.3, max);
-        assert!(max_turn(start, &points) <= 46f32.to_radians(), "{points:?}");
-        assert!(points.len() >= 3, "{points:?}");
-        assert!(len < 12.0 && len > 11.5, "{len}");
-        for w in points.windows(2) {
-            // Two cuts on one leg leave exactly MIN_CHAMFER_M between them: allow rounding.
-            assert!(distance(w[0], w[1]) >= MIN_CHAMFER_M - 1e-4, "{points:?}");
-        }
-        assert_eq!(points.last(), Some(&goal));
-        let mut at = start;
-        for &p in &points {
-            assert!(known_free_line(&mem, at, p, 0.3), "{at:?} -> {p:?}");
-            at = p;
-        }
-        // The same corner hard round a post inside it: no cut keeps the clearance, so it
-        // stays.
-        let mut mem = memory();
-        seen_free(&mut mem, Vec2::new(1.0, 1.0), Vec2::new(9.0, 9.0));
-        wall(&mut mem, Vec2::new(7.65, 2.25), Vec2::new(7.65, 2.25));
-        let mut points: heapless::Vec<Vec2, 16> = heapless::Vec::new();
-        points.extend([corner, goal]);
-        let len = round_corners(&mem, start, &mut points, 0.3, max);
-        assert_eq!(points.as_slice(), &[corner, goal]);
-        assert!((len - 12.0).abs() < 1e-4);
-        // Full: nothing is added.
-        let mut full: heapless::Vec<Vec2, 2> = heapless::Vec::new();
-        full.extend([corner, goal]);
-        round_corners(&memory(), start, &mut full, 0.3, max);
-        assert_eq!(full.as_slice(), &[corner, goal]);
     }
 }
