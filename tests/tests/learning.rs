@@ -113,11 +113,9 @@ fn map_pairs_never_end_longer_than_the_best() {
 }
 
 #[test]
-#[ignore = "known bad: from a start by a wall the learned route's first leg leaves at the \
-            taper's clearance, but its corridor solve is cut by the inflated wall and refused; \
-            the fallback stops too close twice and attempt 2 ends 17 % longer than attempt 1"]
 fn a_start_by_a_wall_never_ends_longer_than_the_best() {
-    // `ehpf-sim bench maps --quick`, arena pair 1.
+    // `ehpf-sim bench maps --quick`, arena pair 1: the start stands by a wall, so the learned
+    // route's first leg leaves it at the taper's clearance.
     let file = shared_maps_dir().join("movingai/gppc/arena.map");
     let start = Pose::new(0.75, 17.75, 96f32.to_radians());
     let sc = Scenario::on_map(&file, Some(0.5), start, Vec2::new(4.75, 11.25))

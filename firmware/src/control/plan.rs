@@ -20,8 +20,8 @@ use super::{ControlLoop, Mode, Status};
 use crate::config::Config;
 use crate::field::{self, TraceOutcome};
 use crate::geometry::{Pose, Vec2, distance, polyline_length, wrap_angle};
-use crate::grid::GridError;
-use crate::planner::{Choice, Decision, Leg, PlanCase, PlanInput, Planner};
+use crate::grid::{GridError, LocalGrid};
+use crate::planner::{Choice, Decision, Leg, Masks, PlanCase, PlanInput, Planner};
 use crate::route::RouteStatus;
 use crate::sensing::{RasterReport, Scan};
 use crate::solver::Start;
@@ -76,6 +76,19 @@ fn plan_input<'a>(
     }
 }
 
+/// §2.3 case 4 on the grid drawn again with δ alone ([`PlanInput::tight`]).
+fn corridor_tight<const W: usize, const H: usize>(
+    planner: &mut Planner,
+    grid: &mut LocalGrid<W, H>,
+    masks: &mut Masks<H>,
+    input: PlanInput<'_>,
+    leg: Leg,
+) -> Option<Decision> {
+    let tight = PlanInput { tight: true, ..input };
+    Planner::prepare(grid, masks, &tight);
+    planner.decide_corridor(grid, masks, &tight, leg)
+}
+
 impl<const W: usize, const H: usize> ControlLoop<W, H> {
     /// The aim of the next plan: the current regional goal, or the goal.
     pub(super) fn aim(&self) -> Aim {
@@ -126,6 +139,10 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         let mut decision = None;
         if let Some(leg) = leg {
             decision = self.planner.decide_corridor(&mut self.grid, &mut self.masks, &input, leg);
+            if decision.is_none() && self.may_leave_tight(q_s) {
+                let (planner, grid, masks) = (&mut self.planner, &mut self.grid, &mut self.masks);
+                decision = corridor_tight(planner, grid, masks, input, leg);
+            }
             if decision.is_none() {
                 if self.guided() {
                     if self.guidance.widened {
@@ -198,6 +215,14 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
                 event
             }
         }
+    }
+
+    /// Whether a refused corridor leg from `q_s` is tried again on the grid drawn with δ
+    /// alone ([`corridor_tight`]): the first leg of a learned route, which may leave a start
+    /// by a wall (its clearance tapers there, closer than the grid's margin) — unless the
+    /// too-close stop fired near here.
+    fn may_leave_tight(&self, q_s: Vec2) -> bool {
+        self.guided() && self.guidance.learned && self.route_index == 0 && !self.stopped_near(q_s)
     }
 
     /// The last metres to a goal in the clearance margin: the grid drawn again with δ alone
