@@ -288,6 +288,11 @@ pub struct AttemptReport {
     /// The path, `[x, y]` metres.
     #[serde(serialize_with = "ser_path")]
     pub path: Vec<Vec2>,
+    /// EHPF attempts only: whether the firmware found its learned route blocked where it had
+    /// seen it free (the world changed; such an attempt may end longer than the best earlier
+    /// one). Not written for a baseline.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub world_changed: Option<bool>,
 }
 
 impl AttemptReport {
@@ -314,7 +319,7 @@ impl AttemptReport {
             max_sor_sweeps_per_cycle,
             odometry_error_m: 0.0,
         };
-        Self { metrics, path }
+        Self { metrics, path, world_changed: None }
     }
 
     /// The same report with the odometry's error at the end, metres.
@@ -337,6 +342,12 @@ pub struct RunReport {
     /// Final attempt's path, `[x, y]` metres.
     #[serde(serialize_with = "ser_path")]
     pub path: Vec<Vec2>,
+    /// Index (from 0) of the shortest attempt that reached the goal; `null` if none did.
+    pub best_attempt: Option<usize>,
+    /// The first attempt's path length, metres (0 without attempts).
+    pub first_path_length_m: f64,
+    /// Whether any attempt found the world changed (see [`AttemptReport::world_changed`]).
+    pub world_changed: bool,
 }
 
 impl RunReport {
@@ -352,7 +363,34 @@ impl RunReport {
             max_sor_sweeps_per_cycle: each().map(|m| m.max_sor_sweeps_per_cycle).max().unwrap_or(0),
             ..last.metrics
         };
-        Some(Self { metrics, path: last.path, attempts })
+        let best_attempt = attempts
+            .iter()
+            .enumerate()
+            .filter(|(_, a)| a.metrics.reached)
+            .min_by(|a, b| a.1.metrics.path_length_m.total_cmp(&b.1.metrics.path_length_m))
+            .map(|(i, _)| i);
+        let first_path_length_m = attempts.first().map_or(0.0, |a| a.metrics.path_length_m);
+        let world_changed = attempts.iter().any(|a| a.world_changed == Some(true));
+        Some(Self {
+            metrics,
+            path: last.path,
+            attempts,
+            best_attempt,
+            first_path_length_m,
+            world_changed,
+        })
+    }
+
+    /// The report of a run in which no attempt ran.
+    pub fn empty(metrics: Metrics) -> Self {
+        Self {
+            metrics,
+            attempts: Vec::new(),
+            path: Vec::new(),
+            best_attempt: None,
+            first_path_length_m: 0.0,
+            world_changed: false,
+        }
     }
 
     /// The report as pretty JSON.

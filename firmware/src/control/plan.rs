@@ -20,11 +20,15 @@ use super::{ControlLoop, Mode, Status};
 use crate::config::Config;
 use crate::field::{self, TraceOutcome};
 use crate::geometry::{Pose, Vec2, distance, polyline_length, wrap_angle};
-use crate::grid::GridError;
-use crate::planner::{Choice, Decision, Leg, PlanCase, PlanInput, Planner};
+use crate::grid::{GridError, LocalGrid};
+use crate::planner::{Choice, Decision, Leg, Masks, PlanCase, PlanInput, Planner};
 use crate::route::RouteStatus;
 use crate::sensing::{RasterReport, Scan};
 use crate::solver::Start;
+
+/// How much wider than `corridor_half_width_m` a corridor leg is tried once an obstacle
+/// sensed in its narrow corridor cuts it (guided), before it is planned by the route field.
+const WIDE_CORRIDOR_FACTOR: f32 = 2.0;
 
 /// Travel behind the robot that does not count as an earlier pass, metres.
 const RECENT_PATH_M: f32 = 2.0;
@@ -72,6 +76,19 @@ fn plan_input<'a>(
     }
 }
 
+/// §2.3 case 4 on the grid drawn again with δ alone ([`PlanInput::tight`]).
+fn corridor_tight<const W: usize, const H: usize>(
+    planner: &mut Planner,
+    grid: &mut LocalGrid<W, H>,
+    masks: &mut Masks<H>,
+    input: PlanInput<'_>,
+    leg: Leg,
+) -> Option<Decision> {
+    let tight = PlanInput { tight: true, ..input };
+    Planner::prepare(grid, masks, &tight);
+    planner.decide_corridor(grid, masks, &tight, leg)
+}
+
 impl<const W: usize, const H: usize> ControlLoop<W, H> {
     /// The aim of the next plan: the current regional goal, or the goal.
     pub(super) fn aim(&self) -> Aim {
@@ -99,7 +116,9 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         let guide = self.guided().then_some(&self.guidance);
         let input = plan_input(&self.scan, &self.cfg, q_s, aim, extra, guide);
         let raster = Planner::prepare(&mut self.grid, &mut self.masks, &input);
-        if self.skip_waypoints_in_view() {
+        // A route of the loop's own is string-pulled already: the goal after next is never
+        // in a straight line from here, only reachable round something.
+        if !self.guidance.learned && self.skip_waypoints_in_view() {
             event = Event::WaypointPassed;
         }
         Prepared { q_s, raster, event }
@@ -120,10 +139,21 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         let mut decision = None;
         if let Some(leg) = leg {
             decision = self.planner.decide_corridor(&mut self.grid, &mut self.masks, &input, leg);
+            if decision.is_none() && self.may_leave_tight(q_s) {
+                let (planner, grid, masks) = (&mut self.planner, &mut self.grid, &mut self.masks);
+                decision = corridor_tight(planner, grid, masks, input, leg);
+            }
             if decision.is_none() {
                 if self.guided() {
-                    // A stored leg no longer clear: plan to its end by the route field.
-                    self.distrust_leg();
+                    if self.guidance.widened {
+                        // A stored leg no longer clear: plan to its end by the route field.
+                        self.note_blocked_leg(q_s);
+                        self.distrust_leg();
+                    } else {
+                        // A sensed obstacle cuts the narrow corridor: let the field bend
+                        // round it in a wider one first.
+                        self.guidance.widened = true;
+                    }
                     self.mode = Mode::Plan;
                     return event;
                 }
@@ -149,8 +179,8 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
                 Event::WaypointPassed
             }
             Decision::Unreachable if !aim.is_goal && self.guided() => {
-                // A regional goal out of reach (the world changed): on to the goal itself.
-                self.drop_learned_route();
+                // A regional goal out of reach: on to the goal itself.
+                self.drop_learned_route(q_s);
                 event
             }
             Decision::Unreachable => {
@@ -187,6 +217,14 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         }
     }
 
+    /// Whether a refused corridor leg from `q_s` is tried again on the grid drawn with δ
+    /// alone ([`corridor_tight`]): the first leg of a learned route, which may leave a start
+    /// by a wall (its clearance tapers there, closer than the grid's margin) — unless the
+    /// too-close stop fired near here.
+    fn may_leave_tight(&self, q_s: Vec2) -> bool {
+        self.guided() && self.guidance.learned && self.route_index == 0 && !self.stopped_near(q_s)
+    }
+
     /// The last metres to a goal in the clearance margin: the grid drawn again with δ alone
     /// and decided again — unless the too-close stop fired near here (no creeping in).
     fn decide_tight(&mut self, q_s: Vec2, aim: Aim, extra: f32) -> Decision {
@@ -210,7 +248,7 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
                 Event::Rotating
             }
             _ if !self.aim().is_goal => {
-                self.drop_learned_route();
+                self.drop_learned_route(pose.position);
                 Event::None
             }
             _ => {
@@ -267,15 +305,17 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
     /// starts where the robot stands (`start`), a stored one at the previous regional goal.
     pub(super) fn corridor_leg(&self, start: Vec2) -> Option<Leg> {
         let w = self.route.waypoints.get(self.route_index).filter(|w| w.corridor)?;
+        let half = self.cfg.corridor_half_width_m;
+        let half_width_m = if self.guidance.widened { WIDE_CORRIDOR_FACTOR * half } else { half };
         if self.guidance.learned {
-            return Some(Leg { from: start, to: w.position });
+            return Some(Leg { from: start, to: w.position, half_width_m });
         }
         let from = self
             .route_index
             .checked_sub(1)
             .and_then(|i| self.route.waypoints.get(i))
             .map_or(self.route.start, |p| p.position);
-        Some(Leg { from, to: w.position })
+        Some(Leg { from, to: w.position, half_width_m })
     }
 
     /// Places q_s and q_p of choice `c` on the grid and opens the plan's view toward `aim`;
@@ -361,6 +401,7 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
 
     /// Moves on to the next regional goal.
     fn pass_waypoint(&mut self) {
+        self.guidance.widened = false;
         if self.route_index < self.route.waypoints.len() {
             self.route_index += 1;
             self.planner.reset_progress();

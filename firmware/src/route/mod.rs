@@ -50,10 +50,15 @@
 //! Nothing here panics or allocates; [`RouteField::step`] does at most its budget of work,
 //! every other loop is bounded by [`MEMORY_SIDE`], [`ROUTE_WINDOW`] or [`MAX_CLOSED`].
 
-use crate::geometry::{Vec2, distance};
+use crate::geometry::Vec2;
 use crate::occupancy::{Belief, CONFIRMED_EVIDENCE, MEMORY_SIDE, MemCell, Occupancy, ROW_BYTES};
 
+mod learned;
 mod seeds;
+pub use learned::{
+    CHAMFERS_M, Ends, MAX_ROUNDED, MIN_CHAMFER_M, ROUND_PASSES, TAPER, known_free_line,
+    known_free_tapered, pull_string, round_corners,
+};
 use seeds::EdgeSeeds;
 
 /// Cost of a step to an edge neighbour, units (a unit is half a cell).
@@ -72,6 +77,14 @@ pub const ROUTE_WINDOW: usize = 28;
 /// How far past the cells at the window's centre (where the plan is made) the wave goes
 /// before it stops, units: further than any way round inside the window.
 pub const STOP_SPAN_UNITS: u32 = 4 * ROUTE_WINDOW as u32 * ORTH_COST;
+
+/// Cells (Chebyshev) around a [`Passage::KnownFree`] wave's goal and start within which a
+/// route needs no ring of free cells.
+pub const END_SLACK_CELLS: usize = 2;
+
+/// Work a [`Passage::KnownFree`] wave counts per settled cell beyond the usual one: its
+/// passability tests read a cell's eight neighbours too.
+const KNOWN_FREE_SETTLE_WORK: u32 = 2;
 
 /// Most cells that can be [closed](RouteField::close).
 pub const MAX_CLOSED: usize = 32;
@@ -363,6 +376,9 @@ impl RouteField {
                     if self.state_of(c) == OPEN + class as u8 {
                         self.settle(mem, c);
                         work += 1;
+                        if self.passage == Passage::KnownFree {
+                            work += KNOWN_FREE_SETTLE_WORK;
+                        }
                     }
                 }
             }
@@ -485,8 +501,24 @@ impl RouteField {
         match self.passage {
             Passage::Believed => mem.belief(c) != Belief::Occupied,
             Passage::Optimistic => mem.evidence(c) < CONFIRMED_EVIDENCE,
-            Passage::KnownFree => mem.belief(c) == Belief::Free,
+            Passage::KnownFree => {
+                mem.belief(c) == Belief::Free && (self.near_ends(mem, c) || free_ring(mem, c))
+            }
         }
+    }
+
+    /// Whether `c` lies within [`END_SLACK_CELLS`] of the wave's goal or of the cell its
+    /// whole path is wanted from (the window's centre), where a [`Passage::KnownFree`] route
+    /// may pass without a ring of free cells: start and goal may stand by a wall.
+    fn near_ends(&self, mem: &Occupancy, c: MemCell) -> bool {
+        let near = |a: MemCell| {
+            c.col().abs_diff(a.col()) <= END_SLACK_CELLS
+                && c.row().abs_diff(a.row()) <= END_SLACK_CELLS
+        };
+        let half = (ROUTE_WINDOW / 2) as i32;
+        let centre = mem.cell_of_index(self.window_origin.0 + half, self.window_origin.1 + half);
+        let goal = if self.goal_inside { mem.cell_at(self.goal) } else { None };
+        centre.is_some_and(near) || goal.is_some_and(near)
     }
 
     fn at(&self, mem: &Occupancy, col: i32, row: i32) -> Option<MemCell> {
@@ -669,78 +701,27 @@ impl Iterator for Walk<'_> {
     }
 }
 
-/// Whether the straight segment `a`–`b` keeps `clearance_m` from every memory cell a
-/// [`Passage::KnownFree`] route may not cross: sampled every half cell, at the point and
-/// `clearance_m` to either side across the segment and along it.
-pub fn known_free_line(mem: &Occupancy, a: Vec2, b: Vec2, clearance_m: f32) -> bool {
-    let len = distance(a, b);
-    let step = 0.5 * mem.cell_m();
-    let n = libm::ceilf(len / step);
-    let n = if n.is_finite() { (n as usize).min(4 * MEMORY_SIDE) } else { return false };
-    let u = if len > 0.0 { (b - a) / len } else { Vec2::new(1.0, 0.0) };
-    let across = Vec2::new(-u.y, u.x) * clearance_m;
-    let along = u * clearance_m;
-    (0..=n).all(|i| {
-        let p = a + (b - a) * (i as f32 / n.max(1) as f32);
-        [p, p + across, p - across, p + along, p - along]
-            .iter()
-            .all(|&q| mem.belief_at(q) == Some(Belief::Free))
+/// Whether the eight neighbours of `c` are all believed free (a robot centre in `c` has at
+/// least a cell of room on every side; a cell on the memory's edge has not).
+fn free_ring(mem: &Occupancy, c: MemCell) -> bool {
+    let (col, row) = (c.col(), c.row());
+    NEIGHBOURS.iter().all(|&(dc, dr, _)| {
+        let n = col
+            .checked_add_signed(dc as isize)
+            .zip(row.checked_add_signed(dr as isize))
+            .and_then(|(x, y)| mem.cell(x, y));
+        n.is_some_and(|n| mem.belief(n) == Belief::Free)
     })
-}
-
-/// String-pulls a route from `start` through `cells` (a walk toward the goal,
-/// [`RouteField::walk_from`]) to `goal` over cells seen free: the farthest point of the walk
-/// still in a straight line with `clearance_m` from the last kept one ([`known_free_line`])
-/// is kept, and so on; the goal is kept last. Writes the kept points into `out` and returns
-/// the pulled length, metres; `None` if the walk is empty or `out` is too short.
-pub fn pull_string<const N: usize>(
-    mem: &Occupancy,
-    start: Vec2,
-    goal: Vec2,
-    cells: impl Iterator<Item = Vec2>,
-    clearance_m: f32,
-    out: &mut heapless::Vec<Vec2, N>,
-) -> Option<f32> {
-    out.clear();
-    let mut anchor = start;
-    let mut last: Option<Vec2> = None;
-    let mut length = 0.0;
-    let mut walked = false;
-    for p in cells {
-        walked = true;
-        if last.is_none() || known_free_line(mem, anchor, p, clearance_m) {
-            last = Some(p);
-            continue;
-        }
-        // `p` is hidden from the anchor: the last point in sight becomes a regional goal.
-        let kept = last?;
-        out.push(kept).ok()?;
-        length += distance(anchor, kept);
-        anchor = kept;
-        last = Some(p);
-    }
-    if !walked {
-        return None;
-    }
-    // The walk ends in the goal's cell: its last leg ends at the goal itself.
-    if let Some(p) = last.filter(|_| !known_free_line(mem, anchor, goal, clearance_m)) {
-        if distance(p, goal) > 0.5 * mem.cell_m() {
-            out.push(p).ok()?;
-            length += distance(anchor, p);
-            anchor = p;
-        }
-    }
-    out.push(goal).ok()?;
-    Some(length + distance(anchor, goal))
 }
 
 #[cfg(test)]
 mod tests {
     extern crate std;
     use super::*;
+    use crate::geometry::distance;
     use crate::occupancy::EVIDENCE_MAX;
 
-    fn memory() -> Occupancy {
+    pub(super) fn memory() -> Occupancy {
         let mut m = Occupancy::new();
         m.reset(0.3, Vec2::new(5.0, 5.0)).unwrap();
         m
@@ -756,7 +737,7 @@ mod tests {
         assert_eq!(route.status(), RouteStatus::Done);
     }
 
-    fn wall(mem: &mut Occupancy, from: Vec2, to: Vec2) {
+    pub(super) fn wall(mem: &mut Occupancy, from: Vec2, to: Vec2) {
         let n = (distance(from, to) / 0.1) as usize + 1;
         for i in 0..=n {
             let p = from + (to - from) * (i as f32 / n as f32);
@@ -834,13 +815,20 @@ mod tests {
         let mut r = RouteField::new();
         solve(&mut r, &mem, Vec2::new(7.0, 5.0), Vec2::new(5.0, 5.0), Passage::KnownFree);
         assert_eq!(r.length_m(Vec2::new(5.0, 5.0)), None, "nothing seen yet");
-        // A corridor seen free along y = 5.
-        for i in 0..=30 {
-            mem.note_body(Vec2::new(4.0 + 0.1 * i as f32, 5.0), 0.2);
+        // A strip one cell wide seen free along y = 5: no room beside it, so no route far
+        // from start and goal.
+        for i in 0..=50 {
+            mem.note_body(Vec2::new(3.0 + 0.1 * i as f32, 5.0), 0.2);
         }
-        solve(&mut r, &mem, Vec2::new(7.0, 5.0), Vec2::new(5.0, 5.0), Passage::KnownFree);
-        let d = r.length_m(Vec2::new(5.0, 5.0)).unwrap();
-        assert!((d - 2.1).abs() < 0.31, "{d}");
+        solve(&mut r, &mem, Vec2::new(8.0, 5.0), Vec2::new(3.0, 5.0), Passage::KnownFree);
+        assert_eq!(r.length_m(Vec2::new(3.0, 5.0)), None, "a strip without a ring");
+        // A corridor seen free three cells wide along y = 5.
+        for i in 0..=50 {
+            mem.note_body(Vec2::new(3.0 + 0.1 * i as f32, 5.0), 0.45);
+        }
+        solve(&mut r, &mem, Vec2::new(8.0, 5.0), Vec2::new(3.0, 5.0), Passage::KnownFree);
+        let d = r.length_m(Vec2::new(3.0, 5.0)).unwrap();
+        assert!((d - 5.1).abs() < 0.31, "{d}");
     }
 
     #[test]

@@ -90,6 +90,9 @@ pub struct AttemptSummary {
     /// Distance from the true position to the goal at its last step, metres (what its
     /// `Reached`, a claim of the firmware's, is judged by).
     pub goal_distance_m: f32,
+    /// Whether the firmware found its learned route blocked where it had seen it free (the
+    /// world changed), [`ControlLoop::world_changed`].
+    pub world_changed: bool,
 }
 
 impl AttemptSummary {
@@ -109,6 +112,7 @@ impl AttemptSummary {
             plans: 0,
             odometry_error_m: 0.0,
             goal_distance_m: f32::INFINITY,
+            world_changed: false,
         }
     }
 

@@ -54,23 +54,26 @@ impl RunOutput {
                     f64::from(world.clearance_at(p, at(i)))
                 });
                 let s = log.summary.unwrap_or(AttemptSummary::new(0, 0));
-                AttemptReport::new(
-                    self.outcome(&s),
-                    path,
-                    m,
-                    s.collisions,
-                    s.sim_time_s(),
-                    u64::from(s.cycles),
-                    s.max_sweeps,
-                )
-                .with_odometry_error(f64::from(s.odometry_error_m))
+                AttemptReport {
+                    world_changed: Some(s.world_changed),
+                    ..AttemptReport::new(
+                        self.outcome(&s),
+                        path,
+                        m,
+                        s.collisions,
+                        s.sim_time_s(),
+                        u64::from(s.cycles),
+                        s.max_sweeps,
+                    )
+                    .with_odometry_error(f64::from(s.odometry_error_m))
+                }
             })
             .collect();
         RunReport::from_attempts(attempts).unwrap_or_else(|| {
             // No attempt ran: a fault with nothing driven.
             let empty = report::measure_path(&[], radius, |_| 0.0);
             let nothing = AttemptReport::new(Outcome::Fault, Vec::new(), empty, 0, 0.0, 0, 0);
-            RunReport { metrics: nothing.metrics, attempts: Vec::new(), path: Vec::new() }
+            RunReport::empty(nothing.metrics)
         })
     }
 
@@ -202,6 +205,13 @@ impl RunOutput {
                 stops,
                 m.odometry_error_m
             );
+            if a.world_changed == Some(true) {
+                let _ = writeln!(
+                    s,
+                    "    the world changed: a leg of the learned route was found blocked where it \
+                     had been seen free"
+                );
+            }
         }
         s
     }
