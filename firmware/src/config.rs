@@ -419,10 +419,7 @@ impl Config {
         require(non_negative(self.visit_penalty_m), E::VisitPenalty)?;
         require(non_negative(self.dead_end_radius_m), E::DeadEndRadius)?;
         require(self.max_follow_cycles >= 1, E::MaxFollowCycles)?;
-        require(
-            positive(self.memory_cell_m) && self.memory_cell_m >= self.cell_m,
-            E::MemoryCell,
-        )?;
+        require(positive(self.memory_cell_m) && self.memory_cell_m >= self.cell_m, E::MemoryCell)?;
         Ok(())
     }
 

@@ -296,12 +296,13 @@ impl Occupancy {
     #[inline]
     pub fn cell(&self, col: usize, row: usize) -> Option<MemCell> {
         (col < MEMORY_SIDE && row < MEMORY_SIDE)
-            .then(|| MemCell { col: col as u8, row: row as u8 })
+            .then_some(MemCell { col: col as u8, row: row as u8 })
     }
 
     /// The cell at world-lattice index (`x`, `y`), if it lies in the memory.
     pub fn cell_of_index(&self, x: i32, y: i32) -> Option<MemCell> {
-        let (c, r) = (i64::from(x) - i64::from(self.origin.0), i64::from(y) - i64::from(self.origin.1));
+        let (c, r) =
+            (i64::from(x) - i64::from(self.origin.0), i64::from(y) - i64::from(self.origin.1));
         let (Ok(c), Ok(r)) = (usize::try_from(c), usize::try_from(r)) else { return None };
         self.cell(c, r)
     }
@@ -503,7 +504,9 @@ impl Occupancy {
         let goal_at = (lattice(goal.x, self.cell_m), lattice(goal.y, self.cell_m));
         let (mut cols, mut rows) = ([0u16; MEMORY_SIDE], [0u16; MEMORY_SIDE]);
         let (rel_x, rel_y) = (x.saturating_sub(self.origin.0), y.saturating_sub(self.origin.1));
-        let near = |rel: i32| !(SCROLL_MARGIN_CELLS..MEMORY_SIDE as i32 - SCROLL_MARGIN_CELLS).contains(&rel);
+        let near = |rel: i32| {
+            !(SCROLL_MARGIN_CELLS..MEMORY_SIDE as i32 - SCROLL_MARGIN_CELLS).contains(&rel)
+        };
         if !near(rel_x) && !near(rel_y) {
             return None;
         }
@@ -522,8 +525,10 @@ impl Occupancy {
             }
         }
         let g = |v: Option<i32>, o: i32| v.map(|v| v.saturating_sub(o));
-        let dx = if near(rel_x) { shift_for(rel_x, &cols, g(goal_at.0, self.origin.0), 2) } else { 0 };
-        let dy = if near(rel_y) { shift_for(rel_y, &rows, g(goal_at.1, self.origin.1), 1) } else { 0 };
+        let dx =
+            if near(rel_x) { shift_for(rel_x, &cols, g(goal_at.0, self.origin.0), 2) } else { 0 };
+        let dy =
+            if near(rel_y) { shift_for(rel_y, &rows, g(goal_at.1, self.origin.1), 1) } else { 0 };
         if dx == 0 && dy == 0 {
             return None;
         }
@@ -673,7 +678,8 @@ fn seen_through<const N: usize>(scan: &Scan<N>, k: usize, p: Vec2, shy_m: f32) -
     let half = scan.half_beam_rad();
     let cos_half = libm::cosf(half);
     (0..scan.len()).filter(|&j| j != k).any(|j| {
-        let (Some(s), Some(axis), Some(free)) = (scan.sample(j), scan.axis_rad(j), scan.free_range_m(j))
+        let (Some(s), Some(axis), Some(free)) =
+            (scan.sample(j), scan.axis_rad(j), scan.free_range_m(j))
         else {
             return false;
         };

@@ -472,7 +472,8 @@ impl RouteField {
         let class = (key % MODULUS) as u8;
         self.set_state(c, OPEN + class);
         self.open = self.open.saturating_add(1);
-        if let Some(n) = self.open_in_row.get_mut(c.row()).and_then(|r| r.get_mut(usize::from(class)))
+        if let Some(n) =
+            self.open_in_row.get_mut(c.row()).and_then(|r| r.get_mut(usize::from(class)))
         {
             *n = n.saturating_add(1);
         }
@@ -660,9 +661,7 @@ impl RouteField {
                 best = Some((v, nx, ny));
             }
         }
-        best.map(|(v, nx, ny)| {
-            (Vec2::new(nx as f32 + 0.5, ny as f32 + 0.5) * cell, u32::from(v))
-        })
+        best.map(|(v, nx, ny)| (Vec2::new(nx as f32 + 0.5, ny as f32 + 0.5) * cell, u32::from(v)))
     }
 
     /// Whether any window cell has a route.
@@ -869,7 +868,12 @@ mod tests {
     #[test]
     fn an_enclosed_goal_has_no_route_from_outside() {
         let mut mem = memory();
-        for (a, b) in [((6.0, 4.0), (8.0, 4.0)), ((8.0, 4.0), (8.0, 6.0)), ((8.0, 6.0), (6.0, 6.0)), ((6.0, 6.0), (6.0, 4.0))] {
+        for (a, b) in [
+            ((6.0, 4.0), (8.0, 4.0)),
+            ((8.0, 4.0), (8.0, 6.0)),
+            ((8.0, 6.0), (6.0, 6.0)),
+            ((6.0, 6.0), (6.0, 4.0)),
+        ] {
             wall(&mut mem, Vec2::new(a.0, a.1), Vec2::new(b.0, b.1));
         }
         let mut r = RouteField::new();

@@ -155,6 +155,7 @@ pub(crate) fn prepared(world: &[Seg], pose: Pose) -> Prepared {
         tight: false,
         memory: None,
         route: None,
+        near: &[],
     };
     Planner::prepare(&mut at.grid, &mut at.masks, &input);
     at

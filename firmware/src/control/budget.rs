@@ -141,7 +141,14 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
                         Flow::Stop
                     }
                 }
-                Mode::Plan => self.plan_within(&mut budget, pose, prof, report),
+                Mode::Plan => {
+                    // A plan is made outside the padding: back out first (`guard.rs`).
+                    if self.prepared.is_none() && self.begin_escape(pose) {
+                        Flow::Next
+                    } else {
+                        self.plan_within(&mut budget, pose, prof, report)
+                    }
+                }
                 Mode::Solve { start } => self.solve_within(&mut budget, start, prof, report),
                 Mode::Trace => self.trace_within(&mut budget, prof, report),
                 Mode::Follow => {
@@ -155,6 +162,15 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
                     prof.enter(Phase::Follow);
                     report.phase = Phase::Follow;
                     return self.rotate(now_us, pose, heading_rad, cycles);
+                }
+                Mode::Escape { cycles, best_m, stale } => {
+                    prof.enter(Phase::Follow);
+                    report.phase = Phase::Follow;
+                    let target = self.escape(pose, cycles, best_m, stale);
+                    if matches!(self.mode, Mode::Escape { .. }) {
+                        return target;
+                    }
+                    Flow::Next
                 }
             };
             if flow == Flow::Stop {

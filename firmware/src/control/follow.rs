@@ -25,7 +25,12 @@ use super::devices::Drive;
 use super::report::{Event, StepReport};
 use super::{ControlLoop, Mode, Status};
 use crate::error::Error;
-use crate::geometry::{Pose, Vec2, angle_of, distance, norm, polyline_length, within, wrap_angle};
+use core::f32::consts::FRAC_PI_2;
+
+use super::guard::promise_m;
+use crate::geometry::{
+    Pose, Vec2, angle_of, distance, norm, polyline_length, unit, within, wrap_angle,
+};
 
 /// Streamline points searched ahead of the last closest one each cycle.
 const FOLLOW_WINDOW: usize = 40;
@@ -75,17 +80,21 @@ pub(super) struct Follow {
     best_remaining_m: f32,
     /// Cycles since `best_remaining_m` last improved by [`PROGRESS_STEP_M`].
     stale: u32,
+    /// Heading error to the lookahead point last cycle, radians (the too-close stop turns by
+    /// it when the way ahead is shut).
+    pub(super) heading_error_rad: f32,
 }
 
 impl Follow {
     /// A segment not yet followed.
     pub(super) const fn new() -> Self {
-        Self { index: 0, cycles: 0, best_remaining_m: f32::INFINITY, stale: 0 }
-    }
-
-    /// The streamline point last found closest.
-    pub(super) fn index(&self) -> usize {
-        self.index
+        Self {
+            index: 0,
+            cycles: 0,
+            best_remaining_m: f32::INFINITY,
+            stale: 0,
+            heading_error_rad: 0.0,
+        }
     }
 }
 
@@ -120,9 +129,7 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         let end = pts.get(last).copied().unwrap_or(view.target);
         let remaining: f32 = distance(p, pts.get(best.0).copied().unwrap_or(end))
             + polyline_length(pts.get(best.0..).unwrap_or(&[]));
-        // Arrived within the tracer's tolerance, and at least half a cell.
-        let arrive = self.cfg.trace.arrive_m.max(0.5 * self.cfg.cell_m);
-        if distance(p, end) <= arrive {
+        if distance(p, end) <= self.arrive_m() {
             log::info!("segment {} done at ({:.2}, {:.2})", view.index, p.x, p.y);
             self.mode = Mode::Plan;
             return ((0.0, 0.0), Event::SegmentDone);
@@ -140,11 +147,20 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
             self.mode = Mode::Plan;
             return ((0.0, 0.0), Event::SegmentDone);
         }
-        (self.pursue(pose, pts, best.0, end, remaining), Event::None)
+        let (target, e) = self.pursue(pose, pts, best.0, end, remaining);
+        self.follow.heading_error_rad = e;
+        (target, Event::None)
+    }
+
+    /// How near the end of its segment the robot has arrived: the tracer's tolerance, and at
+    /// least half a cell, metres.
+    pub(super) fn arrive_m(&self) -> f32 {
+        self.cfg.trace.arrive_m.max(0.5 * self.cfg.cell_m)
     }
 
     /// Pure pursuit from `pose` on the streamline `pts` from its point `closest` on, which
-    /// ends at `end` `remaining_m` along it: the wheel speed targets.
+    /// ends at `end` `remaining_m` along it: the wheel speed targets and the heading error to
+    /// the lookahead point.
     fn pursue(
         &self,
         pose: Pose,
@@ -152,23 +168,32 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         closest: usize,
         end: Vec2,
         remaining_m: f32,
-    ) -> (f32, f32) {
+    ) -> ((f32, f32), f32) {
         let p = pose.position;
-        // Lookahead point along the streamline, nearer when obstacles are near.
+        // Lookahead point along the streamline, nearer when obstacles are near — except in a
+        // passage narrower than 2(δ + c*), where the follower steers for its middle: the
+        // streamline runs on the grid's cells, up to half a cell off it, the too-close stop
+        // allows only the follower's play there (`guard.rs`), and a short lookahead would
+        // swing it from wall to wall.
         let clearance = self.scan.nearest_echo_m(p) - self.cfg.robot_radius_m;
-        let lookahead = self.cfg.lookahead_m
-            * within(clearance / self.cfg.slow_clearance_m, MIN_LOOKAHEAD_FRACTION, 1.0);
-        let look = pts
+        let width = 2.0 * (self.cfg.robot_radius_m + promise_m(&self.cfg));
+        let passage = self.safety.near.passage_offset_m(pose, width);
+        let near = if passage.is_some() { 1.0 } else { clearance / self.cfg.slow_clearance_m };
+        let lookahead = self.cfg.lookahead_m * within(near, MIN_LOOKAHEAD_FRACTION, 1.0);
+        let mut look = pts
             .iter()
             .skip(closest)
             .find(|q| distance(**q, p) >= lookahead)
             .copied()
             .unwrap_or(end);
+        if let Some(off) = passage {
+            look += unit(pose.heading_rad + FRAC_PI_2) * off;
+        }
         let to_look = look - p;
         let e = wrap_angle(angle_of(to_look) - pose.heading_rad);
         let max_w = self.cfg.max_turn_rate_rps;
         if e.abs() > self.cfg.turn_in_place_rad {
-            return self.turn_in_place(e);
+            return (self.turn_in_place(e), e);
         }
         let ld = norm(to_look).max(MIN_LOOKAHEAD_M);
         let curvature = 2.0 * libm::sinf(e) / ld;
@@ -183,7 +208,7 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
             w = within(w, -max_w, max_w);
             v = (w / curvature).abs().min(v);
         }
-        self.wheel_speeds(v, w)
+        (self.wheel_speeds(v, w), e)
     }
 
     /// One cycle of a turn in place to `heading_rad` (to look again), `cycles` into it: the
@@ -208,14 +233,14 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
 
     /// Wheel speeds turning in place toward a heading error of `e_rad`, within the turn-rate
     /// limit.
-    fn turn_in_place(&self, e_rad: f32) -> (f32, f32) {
+    pub(super) fn turn_in_place(&self, e_rad: f32) -> (f32, f32) {
         let max_w = self.cfg.max_turn_rate_rps;
         let w = within(TURN_GAIN * e_rad, -max_w, max_w);
         self.wheel_speeds(0.0, w)
     }
 
     /// Wheel speeds for (v, ω), scaled down together to the wheel limit.
-    fn wheel_speeds(&self, v_mps: f32, w_rps: f32) -> (f32, f32) {
+    pub(super) fn wheel_speeds(&self, v_mps: f32, w_rps: f32) -> (f32, f32) {
         let half = 0.5 * w_rps * self.cfg.wheel_base_m;
         let (l, r) = (v_mps - half, v_mps + half);
         let top = l.abs().max(r.abs());
@@ -224,7 +249,7 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
     }
 
     /// Limits each wheel's change to `max_accel_mps2 · dt`.
-    fn limit(&self, target: (f32, f32), dt_s: f32) -> (f32, f32) {
+    pub(super) fn limit(&self, target: (f32, f32), dt_s: f32) -> (f32, f32) {
         let step = self.cfg.max_accel_mps2 * dt_s;
         let approach = |from: f32, to: f32| {
             let to = if to.is_finite() { to } else { 0.0 };

@@ -232,7 +232,9 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
     /// A regional goal found out of reach: the world changed, so the rest of the route is
     /// dropped and the robot plans by the route field to the goal from here.
     pub(super) fn drop_learned_route(&mut self) {
-        log::info!("regional goal out of reach: the world changed; planning by the route to the goal");
+        log::info!(
+            "regional goal out of reach: the world changed; planning by the route to the goal"
+        );
         self.route.clear();
         self.route_index = 0;
         self.guidance.learned = false;

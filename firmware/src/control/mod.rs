@@ -70,11 +70,11 @@ use crate::geometry::{Pose, Vec2, distance};
 use crate::grid::{GridError, LocalGrid};
 use crate::improve::{self, ImproveReport, Route};
 use crate::memory::{PathMemory, PathPoint};
+use crate::occupancy::Occupancy;
 use crate::planner::{Masks, Planner};
+use crate::route::RouteField;
 use crate::sensing::Scan;
 use crate::solver::{Solver, Start};
-use crate::occupancy::Occupancy;
-use crate::route::RouteField;
 use follow::Follow;
 use guide::Guidance;
 
@@ -93,6 +93,9 @@ enum Mode {
     Follow,
     /// Turning in place to this heading.
     Rotate { heading_rad: f32, cycles: u32 },
+    /// Backing out of the padding before a plan (`guard.rs`): cycles into it, the best
+    /// clearance so far, cycles of driving without gaining.
+    Escape { cycles: u32, best_m: f32, stale: u32 },
     /// The attempt is over.
     Done,
 }
@@ -167,6 +170,8 @@ pub struct ControlLoop<const W: usize = 64, const H: usize = 64> {
     guidance: Guidance,
     /// The plan whose grid is drawn, waiting for its decision (`plan.rs`).
     prepared: Option<plan::Prepared>,
+    /// The echoes near the body, the too-close stop and backing out (`guard.rs`).
+    safety: guard::Guard,
 }
 
 impl<const W: usize, const H: usize> ControlLoop<W, H> {
@@ -234,6 +239,7 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
             stats: LoopStats::new(),
             guidance: Guidance::new(),
             prepared: None,
+            safety: guard::Guard::new(),
         }
     }
 
@@ -297,6 +303,7 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         self.planner.reset();
         self.guidance.restart();
         self.prepared = None;
+        self.safety.restart();
     }
 
     /// After an attempt (normally [`Status::Reached`]), with the robot back at its start:
@@ -373,10 +380,10 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
             return stopped.map(|()| report);
         }
         self.record(pose);
-        // 3. Guard: the too-close stop.
-        self.guard(now_us, pose, hw, &mut report)?;
-        // 4. Plan, solve and trace within the budget; follow or turn.
+        // 3. Plan, solve and trace within the budget; follow, turn or back out.
         let target = self.work(now_us, pose, prof, &mut report);
+        // 4. Guard: every command kept clear of the echoes near the body; the too-close stop.
+        let target = self.guard(pose, target, hw, &mut report)?;
         // 5. Drive.
         self.drive(target, dt_s, &mut hw.drive, &mut report)?;
         self.tally(&mut report);
@@ -468,6 +475,7 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
                 self.scan.update(k, *reading, fired_pose, fired_us);
                 self.masks.note_reading(&self.grid, &self.scan, k);
                 self.guide_note(k);
+                self.safety.near.note(&self.scan, k);
             }
         }
         let g = self.next_group % groups;
@@ -627,11 +635,12 @@ mod tests {
             core::mem::size_of::<RouteField>(),
         );
         // Grid, solver, occupancy memory and route field are most of it; the rest (planner,
-        // masks, paths, scan) stays under 10 KiB.
+        // masks, paths, scan, and the guard's near echoes: 96 points and their marks, about
+        // 2 KiB) stays under 12 KiB.
         let core = core::mem::size_of::<LocalGrid<64, 64>>()
             + core::mem::size_of::<Solver<64, 64>>()
             + core::mem::size_of::<Occupancy>()
             + core::mem::size_of::<RouteField>();
-        assert!(size - core < 10 * 1024, "{size} - {core}");
+        assert!(size - core < 12 * 1024, "{size} - {core}");
     }
 }

@@ -14,8 +14,8 @@
 //! streamline's.
 
 use super::follow::Follow;
-use super::report::{Event, PlanView, STREAMLINE_POINTS};
 use super::guide::Guidance;
+use super::report::{Event, PlanView, STREAMLINE_POINTS};
 use super::{ControlLoop, Mode, Status};
 use crate::config::Config;
 use crate::field::{self, TraceOutcome};
@@ -60,14 +60,16 @@ fn plan_input<'a>(
     aim: Aim,
     extra_m: f32,
     guide: Option<&'a Guidance>,
+    near: &'a [Vec2],
 ) -> PlanInput<'a> {
-    let route = guide.map(|g| &g.route).filter(|r| {
-        r.goal() == aim.position && r.status() == RouteStatus::Done
-    });
+    let route = guide
+        .map(|g| &g.route)
+        .filter(|r| r.goal() == aim.position && r.status() == RouteStatus::Done);
     PlanInput {
         extra_inflation_m: extra_m,
         memory: guide.map(|g| &g.occupancy),
         route,
+        near,
         ..PlanInput::new(scan, cfg, q_s, aim.position, aim.tolerance_m)
     }
 }
@@ -97,7 +99,8 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         let extra = self.extra_inflation_m();
         let aim = self.aim();
         let guide = self.guided().then_some(&self.guidance);
-        let input = plan_input(&self.scan, &self.cfg, q_s, aim, extra, guide);
+        let input =
+            plan_input(&self.scan, &self.cfg, q_s, aim, extra, guide, self.safety.near.confirmed());
         let raster = Planner::prepare(&mut self.grid, &mut self.masks, &input);
         if self.skip_waypoints_in_view() {
             event = Event::WaypointPassed;
@@ -116,7 +119,8 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         }
         let leg = self.corridor_leg(q_s);
         let guide = self.guided().then_some(&self.guidance);
-        let input = plan_input(&self.scan, &self.cfg, q_s, aim, extra, guide);
+        let input =
+            plan_input(&self.scan, &self.cfg, q_s, aim, extra, guide, self.safety.near.confirmed());
         let mut decision = None;
         if let Some(leg) = leg {
             decision = self.planner.decide_corridor(&mut self.grid, &mut self.masks, &input, leg);
@@ -164,6 +168,12 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
                     Mode::Rotate { heading_rad: wrap_angle(pose.heading_rad + a), cycles: 0 };
                 Event::Rotating
             }
+            // A regional goal whose nearest reachable point is where the robot stands (it lies
+            // in the clearance the too-close stop keeps): passed.
+            Decision::Plan(c) if !aim.is_goal && distance(c.target, q_s) <= self.arrive_m() => {
+                self.pass_waypoint();
+                Event::WaypointPassed
+            }
             Decision::Plan(c) => self.start_plan(c, q_s, aim.position, raster).unwrap_or(event),
             Decision::Close(gap) => {
                 if self.close_gap(gap) {
@@ -188,7 +198,18 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
             return Decision::Tighten;
         }
         let guide = self.guided().then_some(&self.guidance);
-        let input = PlanInput { tight: true, ..plan_input(&self.scan, &self.cfg, q_s, aim, extra, guide) };
+        let input = PlanInput {
+            tight: true,
+            ..plan_input(
+                &self.scan,
+                &self.cfg,
+                q_s,
+                aim,
+                extra,
+                guide,
+                self.safety.near.confirmed(),
+            )
+        };
         Planner::prepare(&mut self.grid, &mut self.masks, &input);
         self.planner.decide(&self.grid, &self.masks, &input)
     }

@@ -137,6 +137,7 @@ mod tests {
             tight: false,
             memory: None,
             route: None,
+            near: &[],
         };
         let mut p = Planner::new();
         // Off the corridor: nothing decided, nothing counted.

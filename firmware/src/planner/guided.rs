@@ -83,7 +83,12 @@ impl Planner {
         self.visited.visit(q_s, cfg.visit_cell_m);
         if let Some(c) = grid.cell_at(aim).filter(|&c| masks.is_reachable(c)) {
             self.enclosed = 0;
-            return Decision::Plan(Choice { target: aim, cell: c, case: PlanCase::Goal, side: None });
+            return Decision::Plan(Choice {
+                target: aim,
+                cell: c,
+                case: PlanCase::Goal,
+                side: None,
+            });
         }
         let near = route.length_units(q_s).is_some_and(|r| r <= NEAR_GOAL_UNITS);
         if near || d_aim <= cfg.inflation_m() + input.aim_tolerance_m + cfg.cell_m {
@@ -131,8 +136,11 @@ fn approach<const W: usize, const H: usize>(
         let m = grid.centre(c);
         Vec2::new(aim.x.max(m.x - h).min(m.x + h), aim.y.max(m.y - h).min(m.y + h))
     };
+    // Not the robot's own cell either: q_s and q_p need cells of their own.
+    let own = grid.cell_at(q_s);
     let (d, cell) = masks
         .reach_cells(grid)
+        .filter(|c| Some(*c) != own)
         .map(|c| (distance(clamp_into(c), aim), c))
         .min_by(|a, b| a.0.total_cmp(&b.0))?;
     let target = clamp_into(cell);

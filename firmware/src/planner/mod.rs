@@ -149,6 +149,10 @@ pub struct PlanInput<'a, const N: usize = MAX_SONARS> {
     pub memory: Option<&'a crate::occupancy::Occupancy>,
     /// The route field toward the aim: Step 3 guided (`None`: the paper's line of sight).
     pub route: Option<&'a crate::route::RouteField>,
+    /// Echoes heard near the body from two views and not seen through since, world metres:
+    /// obstacles in Ω_s whatever the free sectors drew over them (the too-close stop's,
+    /// `control/guard.rs`).
+    pub near: &'a [Vec2],
 }
 
 impl<'a, const N: usize> PlanInput<'a, N> {
@@ -171,6 +175,7 @@ impl<'a, const N: usize> PlanInput<'a, N> {
             tight: false,
             memory: None,
             route: None,
+            near: &[],
         }
     }
 }

@@ -293,6 +293,11 @@ impl<const H: usize> Masks<H> {
         self.reach.iter().map(|w| w.count_ones()).sum()
     }
 
+    /// Cells of the band: the reachable, pulled-back free edge toward unknown space.
+    pub fn band_count(&self) -> u32 {
+        self.band.iter().map(|w| w.count_ones()).sum()
+    }
+
     /// Flood-fills the free cells of `grid` from `seed` into the reach mask, then derives the
     /// interior (reach less cells within `pull_cells` of unknown space or the grid edge) and
     /// the band (interior cells within `pull_cells + 1`).
@@ -474,16 +479,22 @@ fn dilate<const W: usize, const H: usize>(m: &mut [u64; H], open: &[u64; H], ful
     }
 }
 
-/// Fewest reachable cells for a usable Ω_s; with fewer, the scan is drawn again with half
-/// the inflation (the robot stands too close to something).
+/// Fewest reachable cells for a usable Ω_s; with fewer, the scan is drawn again with less
+/// inflation (the robot stands in a passage narrower than the padding).
 const MIN_REACH_CELLS: u32 = 9;
 
 impl Planner {
     /// Step 1 into Ω_s: draws `input.scan` into `grid` around q_s (`input.start`), carries
     /// what earlier scans saw over it and builds `masks`; returns the raster report.
     /// Obstacles are inflated by δ + margin + `input.extra_inflation_m`. If the robot's
-    /// reachable region is tiny (it stands within that of something), the scan is drawn
-    /// again with δ + margin, then half the margin, then half the δ.
+    /// reachable region is tiny, or shut in — no free edge toward unknown space and not the
+    /// aim (it stands in or before a passage narrower than the padding: two δ + margin do not
+    /// fit in a gap of 2δ + 0.15 m) — the scan is drawn again with δ + margin, then half the
+    /// margin, then δ less half a cell only: never less than the body to the grid's
+    /// rounding, so no plan runs where the robot does not fit as sensed (half the δ, as
+    /// before, let plans run into what the robot stood beside). A robot inside the padding
+    /// backs out before it plans, and the too-close stop keeps the clearance a passage allows
+    /// while it drives one (`control/guard.rs`).
     pub fn prepare<const W: usize, const H: usize, const N: usize>(
         grid: &mut LocalGrid<W, H>,
         masks: &mut Masks<H>,
@@ -495,23 +506,41 @@ impl Planner {
         // The last metres to a goal in the clearance margin: δ and a hair, no margin.
         let first = if input.tight { cfg.robot_radius_m + TIGHT_EXTRA_M } else { wide };
         let mut report = RasterReport::default();
-        for inflation in
-            [first, normal, 0.5 * (normal + cfg.robot_radius_m), 0.5 * cfg.robot_radius_m]
-        {
+        // The body, to the grid's rounding: an obstacle cell's centre lies up to half a cell
+        // inside the free space from what was sensed.
+        let body = cfg.robot_radius_m - 0.5 * cfg.cell_m;
+        for inflation in [first, normal, 0.5 * (normal + cfg.robot_radius_m), body] {
             report = draw(scan, q_s, cfg.robot_radius_m, grid);
             masks.remember(grid);
             // What the scan left unknown, the memory may know (seen earlier, elsewhere).
             if let Some(memory) = input.memory {
                 memory.seed(grid);
             }
+            mark_near(grid, input.near);
             finish(grid, q_s, inflation, &mut report);
             let Some(seed) = grid.cell_at(q_s) else { break };
             masks.build(grid, seed, pull_cells(cfg));
-            if masks.reach_count() >= MIN_REACH_CELLS {
+            let at_aim = grid.cell_at(input.aim).is_some_and(|c| masks.is_reachable(c));
+            let open = masks.band_count() > 0 || at_aim;
+            if (masks.reach_count() >= MIN_REACH_CELLS && open) || inflation <= body {
                 break;
             }
         }
         report
+    }
+}
+
+/// Marks the cells of the echoes `near` the body obstacles (the free sectors are drawn from
+/// the robot's centre over the unseen wedges between neighbouring cones, and the memory lets
+/// free win: either can draw a thin post the ring heard as free; the too-close stop's near
+/// echoes are seen through only by a cone that really covers them).
+fn mark_near<const W: usize, const H: usize>(grid: &mut LocalGrid<W, H>, near: &[Vec2]) {
+    for &e in near {
+        if let Some(c) = grid.cell_at(e) {
+            if matches!(grid.kind(c), CellKind::Free | CellKind::Unknown) {
+                grid.set_kind(c, CellKind::Obstacle);
+            }
+        }
     }
 }
 
@@ -545,6 +574,7 @@ mod tests {
             tight: false,
             memory: None,
             route: None,
+            near: &[],
         };
         Planner::prepare(grid, masks, &input);
     }
