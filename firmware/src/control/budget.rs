@@ -142,7 +142,7 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
                     }
                 }
                 Mode::Plan => {
-                    // A plan is made outside the padding: back out first (`guard.rs`).
+                    // A plan is made outside the padding: back out first (`guard/escape.rs`).
                     if self.prepared.is_none() && self.begin_escape(pose) {
                         Flow::Next
                     } else {

@@ -173,7 +173,7 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         // Lookahead point along the streamline, nearer when obstacles are near — except in a
         // passage narrower than 2(δ + c*), where the follower steers for its middle: the
         // streamline runs on the grid's cells, up to half a cell off it, the too-close stop
-        // allows only the follower's play there (`guard.rs`), and a short lookahead would
+        // allows only the follower's play there (`guard/`), and a short lookahead would
         // swing it from wall to wall.
         let clearance = self.scan.nearest_echo_m(p) - self.cfg.robot_radius_m;
         let width = 2.0 * (self.cfg.robot_radius_m + promise_m(&self.cfg));

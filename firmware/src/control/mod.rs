@@ -17,12 +17,14 @@
 //!    (an SRF08 needs up to 65 ms, so one group per 100 ms cycle) into the scan — each
 //!    reading with the pose it was fired from — and into the planner's memory of what was
 //!    seen, fire the next group, and record the path (Eq. 4).
-//! 3. **Guard** (`guard.rs`, Step 3's note): the too-close stop.
-//! 4. **Plan, solve, trace within the budget** (`budget.rs`, `plan.rs`): at the start of a plan
+//! 3. **Plan, solve, trace within the budget** (`budget.rs`, `plan.rs`): at the start of a plan
 //!    the scan is rasterised and q_p chosen ([`crate::planner`], Steps 1–4); then SOR sweeps
 //!    of Eq. 3 ([`Phase::Solve`]); once converged (or after `max_sweeps_per_plan`) the
 //!    streamline q_s → q_p ([`Phase::Trace`]). A plan spans cycles; a cycle never spends
 //!    more than `max_sweeps_per_cycle` sweeps.
+//! 4. **Guard** (`guard/`, Step 3's note): the command of the mode (a follow, a turn, a
+//!    back-out of the padding before a plan) checked against the echoes near the body,
+//!    and the too-close stop when the way is shut.
 //! 5. **Drive** (`follow.rs`, [`Phase::Follow`]): pure pursuit on the streamline, or a turn in
 //!    place, within the speed, turn-rate and wheel-acceleration limits.
 //!
@@ -93,7 +95,7 @@ enum Mode {
     Follow,
     /// Turning in place to this heading.
     Rotate { heading_rad: f32, cycles: u32 },
-    /// Backing out of the padding before a plan (`guard.rs`): cycles into it, the best
+    /// Backing out of the padding before a plan (`guard/escape.rs`): cycles into it, the best
     /// clearance so far, cycles of driving without gaining.
     Escape { cycles: u32, best_m: f32, stale: u32 },
     /// The attempt is over.
@@ -170,7 +172,7 @@ pub struct ControlLoop<const W: usize = 64, const H: usize = 64> {
     guidance: Guidance,
     /// The plan whose grid is drawn, waiting for its decision (`plan.rs`).
     prepared: Option<plan::Prepared>,
-    /// The echoes near the body, the too-close stop and backing out (`guard.rs`).
+    /// The echoes near the body, the too-close stop and backing out (`guard/`).
     safety: guard::Guard,
 }
 

@@ -151,7 +151,7 @@ pub struct PlanInput<'a, const N: usize = MAX_SONARS> {
     pub route: Option<&'a crate::route::RouteField>,
     /// Echoes heard near the body from two views and not seen through since, world metres:
     /// obstacles in Ω_s whatever the free sectors drew over them (the too-close stop's,
-    /// `control/guard.rs`).
+    /// `control/guard/`).
     pub near: &'a [Vec2],
 }
 

@@ -494,7 +494,7 @@ impl Planner {
     /// rounding, so no plan runs where the robot does not fit as sensed (half the δ, as
     /// before, let plans run into what the robot stood beside). A robot inside the padding
     /// backs out before it plans, and the too-close stop keeps the clearance a passage allows
-    /// while it drives one (`control/guard.rs`).
+    /// while it drives one (`control/guard/`).
     pub fn prepare<const W: usize, const H: usize, const N: usize>(
         grid: &mut LocalGrid<W, H>,
         masks: &mut Masks<H>,
