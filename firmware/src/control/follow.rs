@@ -25,6 +25,7 @@ use super::devices::Drive;
 use super::report::{Event, StepReport};
 use super::{ControlLoop, Mode, Status};
 use crate::error::Error;
+use crate::planner::PlanCase;
 use core::f32::consts::FRAC_PI_2;
 
 use super::guard::promise_m;
@@ -34,6 +35,9 @@ use crate::geometry::{
 
 /// Streamline points searched ahead of the last closest one each cycle.
 const FOLLOW_WINDOW: usize = 40;
+
+/// How near the end of a segment to the goal the robot drives before planning again, metres.
+const FINAL_ARRIVE_M: f32 = 0.02;
 
 /// Cycles without getting [`PROGRESS_STEP_M`] nearer the end of the segment before it is
 /// given up.
@@ -129,7 +133,10 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         let end = pts.get(last).copied().unwrap_or(view.target);
         let remaining: f32 = distance(p, pts.get(best.0).copied().unwrap_or(end))
             + polyline_length(pts.get(best.0..).unwrap_or(&[]));
-        if distance(p, end) <= self.arrive_m() {
+        // Arrived within the tracer's tolerance, and at least half a cell; the last piece to
+        // the goal is driven to its end (Step 5 ends it on the way).
+        let arrive = if view.case == PlanCase::Goal { FINAL_ARRIVE_M } else { self.arrive_m() };
+        if distance(p, end) <= arrive {
             log::info!("segment {} done at ({:.2}, {:.2})", view.index, p.x, p.y);
             self.mode = Mode::Plan;
             return ((0.0, 0.0), Event::SegmentDone);

@@ -13,11 +13,14 @@
 //! diagonal one (2 : 3 ≈ 1 : √2; a unit is half a cell). What counts as passable is the
 //! [`Passage`]:
 //!
-//! - [`Passage::Optimistic`] (first attempts): every cell not believed occupied — unknown space
-//!   is passable, as D* Lite and frontier exploration assume. Following the field either
-//!   reaches the goal or turns unknown cells into known ones, of which there are finitely
-//!   many; when no cell the robot can reach has a route, no way exists through anything the
-//!   robot has not seen blocked, and the goal is unreachable.
+//! - [`Passage::Believed`] (first attempts): every cell not believed occupied — unknown space
+//!   is passable, as D* Lite and frontier exploration assume; walls seen from afar block.
+//! - [`Passage::Optimistic`] (when nothing believed leads on): only walls confirmed by near
+//!   echoes block, so a door hidden in the smear of far arcs is tried. Following the field
+//!   either reaches the goal or turns unknown and unconfirmed cells into known ones, of which
+//!   there are finitely many; when no cell the robot can reach has a route even so, no way
+//!   exists through anything the robot has not seen blocked from close by, and the goal is
+//!   unreachable.
 //! - [`Passage::KnownFree`] (improved attempts): only cells believed free — a route the robot
 //!   has seen.
 //!
@@ -48,7 +51,10 @@
 //! every other loop is bounded by [`MEMORY_SIDE`], [`ROUTE_WINDOW`] or [`MAX_CLOSED`].
 
 use crate::geometry::{Vec2, distance};
-use crate::occupancy::{Belief, MEMORY_SIDE, MemCell, Occupancy, ROW_BYTES};
+use crate::occupancy::{Belief, CONFIRMED_EVIDENCE, MEMORY_SIDE, MemCell, Occupancy, ROW_BYTES};
+
+mod seeds;
+use seeds::EdgeSeeds;
 
 /// Cost of a step to an edge neighbour, units (a unit is half a cell).
 pub const ORTH_COST: u32 = 2;
@@ -62,8 +68,6 @@ const MODULUS: u32 = 7;
 
 /// Cells per side of the window whose route lengths are kept.
 pub const ROUTE_WINDOW: usize = 28;
-
-const _: () = assert!(ROUTE_WINDOW <= 32, "fix: a window row of local bits is one u32");
 
 /// How far past the cells at the window's centre (where the plan is made) the wave goes
 /// before it stops, units: further than any way round inside the window.
@@ -93,10 +97,18 @@ const NEIGHBOURS: [(i32, i32, u32); 8] = [
     (-1, -1, DIAG_COST),
 ];
 
+/// For each diagonal of [`NEIGHBOURS`] (from index 4 on), the indices of the two edge
+/// neighbours it passes between.
+const CORNER_SIDES: [(usize, usize); 4] = [(0, 2), (1, 2), (0, 3), (1, 3)];
+
 /// Which memory cells a route may cross.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Passage {
-    /// Every cell not believed occupied (unknown space too).
+    /// Every cell not believed occupied (unknown space too): what the robot believes.
+    Believed,
+    /// Every cell not confirmed occupied by near echoes ([`CONFIRMED_EVIDENCE`]): walls seen
+    /// only from afar, where a door may hide in the smear of the arcs, may be tried — the
+    /// fallback when nothing believed leads on.
     Optimistic,
     /// Only cells believed free.
     KnownFree,
@@ -135,8 +147,8 @@ pub enum RouteStatus {
 #[derive(Clone, Debug)]
 pub struct RouteField {
     state: [[u8; ROW_BYTES]; MEMORY_SIDE],
-    /// Open cells per row and key class.
-    open_in_row: [[u8; MODULUS as usize]; MEMORY_SIDE],
+    /// Open cells per row (any key class).
+    open_in_row: [u8; MEMORY_SIDE],
     window: [[u16; ROUTE_WINDOW]; ROUTE_WINDOW],
     /// World-lattice index of window cell (0, 0).
     window_origin: (i32, i32),
@@ -151,6 +163,10 @@ pub struct RouteField {
     key: u32,
     open: u32,
     next_seed: u32,
+    /// The edge cells still to seed, in key order.
+    seeds: EdgeSeeds,
+    /// The goal's cell, if it lies in the memory.
+    goal_cell: Option<MemCell>,
     /// With the goal inside: the first edge cell the wave settled (centre, key), where a route
     /// may leave the memory and come back in elsewhere through the unknown world beyond.
     exit: Option<(Vec2, u32)>,
@@ -160,11 +176,6 @@ pub struct RouteField {
     status: RouteStatus,
     work: u32,
     closed: heapless::Vec<(i32, i32), MAX_CLOSED>,
-    /// What the plan's local grid says of the window's cells, one bit a cell per row: seen
-    /// free there (passable, whatever the memory holds) ...
-    local_open: [u32; ROUTE_WINDOW],
-    /// ... or wholly obstacle, inflated by δ + margin (impassable).
-    local_blocked: [u32; ROUTE_WINDOW],
 }
 
 impl Default for RouteField {
@@ -178,7 +189,7 @@ impl RouteField {
     pub const fn new() -> Self {
         Self {
             state: [[0; ROW_BYTES]; MEMORY_SIDE],
-            open_in_row: [[0; MODULUS as usize]; MEMORY_SIDE],
+            open_in_row: [0; MEMORY_SIDE],
             window: [[NO_ROUTE; ROUTE_WINDOW]; ROUTE_WINDOW],
             window_origin: (0, 0),
             memory_origin: (0, 0),
@@ -186,18 +197,18 @@ impl RouteField {
             cell_m: crate::occupancy::DEFAULT_MEMORY_CELL_M,
             goal: Vec2::new(0.0, 0.0),
             goal_inside: false,
-            passage: Passage::Optimistic,
+            passage: Passage::Believed,
             key: 0,
             open: 0,
             next_seed: u32::MAX,
+            seeds: EdgeSeeds::none(),
+            goal_cell: None,
             exit: None,
             stop_at: u32::MAX,
             to_centre: false,
             status: RouteStatus::Idle,
             work: 0,
             closed: heapless::Vec::new(),
-            local_open: [0; ROUTE_WINDOW],
-            local_blocked: [0; ROUTE_WINDOW],
         }
     }
 
@@ -211,7 +222,7 @@ impl RouteField {
     /// window centred on `centre` (where the next plan will be made).
     pub fn begin(&mut self, mem: &Occupancy, goal: Vec2, centre: Vec2, passage: Passage) {
         self.state = [[UNREACHED; ROW_BYTES]; MEMORY_SIDE];
-        self.open_in_row = [[0; MODULUS as usize]; MEMORY_SIDE];
+        self.open_in_row = [0; MEMORY_SIDE];
         self.window = [[NO_ROUTE; ROUTE_WINDOW]; ROUTE_WINDOW];
         self.cell_m = mem.cell_m();
         self.memory_origin = mem.origin_index();
@@ -224,72 +235,26 @@ impl RouteField {
         };
         self.goal = goal;
         self.passage = passage;
-        self.local_open = [0; ROUTE_WINDOW];
-        self.local_blocked = [0; ROUTE_WINDOW];
         self.open = 0;
         self.stop_at = u32::MAX;
         self.to_centre = false;
         self.exit = None;
         self.work = 0;
         self.status = RouteStatus::Running;
-        match mem.cell_at(goal) {
+        self.goal_cell = mem.cell_at(goal);
+        match self.goal_cell {
             Some(g) => {
                 self.goal_inside = true;
                 self.key = 0;
+                self.seeds = EdgeSeeds::none();
                 self.next_seed = u32::MAX;
                 self.open_cell(g, 0);
             }
             None => {
                 self.goal_inside = false;
-                self.next_seed = self.min_seed_above(mem, None);
+                self.seeds = EdgeSeeds::new(mem, goal, 0, self.unit_m());
+                self.next_seed = self.seeds.next_key(mem);
                 self.key = self.next_seed;
-            }
-        }
-    }
-
-    /// Lets the plan's local grid, drawn from the latest scan at its finer resolution, speak
-    /// for the window's memory cells before the wave reaches them: a cell with a free grid
-    /// cell is passable, one whose grid cells are all (inflated) obstacles is not, and the
-    /// memory decides the rest. So the route agrees with what the robot sees right now — a
-    /// far echo's wall, which the memory does not hold, is one the route goes round.
-    pub fn see_local<const W: usize, const H: usize>(
-        &mut self,
-        mem: &Occupancy,
-        grid: &crate::grid::LocalGrid<W, H>,
-    ) {
-        use crate::grid::CellKind;
-        let cell = self.cell_m;
-        let sub = libm::floorf(0.5 * cell / grid.cell_m());
-        let sub = if sub.is_finite() { (sub as i32).clamp(0, 2) } else { 0 };
-        for (wr, (open, blocked)) in
-            self.local_open.iter_mut().zip(self.local_blocked.iter_mut()).enumerate()
-        {
-            for wc in 0..ROUTE_WINDOW {
-                let centre = Vec2::new(
-                    (self.window_origin.0 + wc as i32) as f32 + 0.5,
-                    (self.window_origin.1 + wr as i32) as f32 + 0.5,
-                ) * cell;
-                if mem.cell_at(centre).is_none() {
-                    continue;
-                }
-                let (mut free, mut walls, mut seen) = (false, 0, 0);
-                for i in -sub..=sub {
-                    for j in -sub..=sub {
-                        let p = centre + Vec2::new(i as f32, j as f32) * grid.cell_m();
-                        let Some(c) = grid.cell_at(p) else { continue };
-                        seen += 1;
-                        match grid.kind(c) {
-                            CellKind::Free | CellKind::Fixed => free = true,
-                            CellKind::Obstacle => walls += 1,
-                            CellKind::Unknown => {}
-                        }
-                    }
-                }
-                if free {
-                    *open |= 1 << wc;
-                } else if seen > 0 && walls == seen {
-                    *blocked |= 1 << wc;
-                }
             }
         }
     }
@@ -323,7 +288,7 @@ impl RouteField {
             }
             let corner_ok = dc == 0
                 || dr == 0
-                || self.passage != Passage::Optimistic
+                || self.passage == Passage::KnownFree
                 || (self.at(mem, col + dc, row).is_some_and(|a| self.passable(mem, a))
                     && self.at(mem, col, row + dr).is_some_and(|b| self.passable(mem, b)));
             corner_ok.then_some(n)
@@ -350,7 +315,7 @@ impl RouteField {
         let mut spent = 0u32;
         while spent < budget {
             if self.key == self.next_seed {
-                self.seed_edges(mem);
+                spent = spent.saturating_add(self.seed_edges(mem));
             }
             if self.open == 0 {
                 if self.next_seed == u32::MAX {
@@ -371,23 +336,35 @@ impl RouteField {
         self.status
     }
 
-    /// Settles every open cell whose key is the current one; returns the work done.
+    /// Settles every open cell whose key is the current one; returns the work done (one unit
+    /// per row searched and per cell settled).
     fn settle_key(&mut self, mem: &Occupancy) -> u32 {
         let class = (self.key % MODULUS) as usize;
+        // Eight states a word: a word holding the wanted one has a zero nibble after the XOR.
+        let wanted = u32::from(OPEN + class as u8) * 0x1111_1111;
         let mut work = 1;
         for row in 0..MEMORY_SIDE {
-            let waiting = self.open_in_row.get(row).and_then(|r| r.get(class)).copied();
+            let waiting = self.open_in_row.get(row).copied();
             if waiting.unwrap_or(0) == 0 {
                 continue;
             }
             work += 1;
-            for col in 0..MEMORY_SIDE {
-                let Some(c) = mem.cell(col, row) else { continue };
-                if self.state_of(c) != OPEN + class as u8 {
+            for word in 0..ROW_BYTES / 4 {
+                let bytes = self.state.get(row).and_then(|r| r.get(4 * word..4 * word + 4));
+                let Some(bytes) = bytes.and_then(|b| <[u8; 4]>::try_from(b).ok()) else {
+                    continue;
+                };
+                let x = u32::from_le_bytes(bytes) ^ wanted;
+                if x.wrapping_sub(0x1111_1111) & !x & 0x8888_8888 == 0 {
                     continue;
                 }
-                self.settle(mem, c);
-                work += 1;
+                for col in 8 * word..8 * word + 8 {
+                    let Some(c) = mem.cell(col, row) else { continue };
+                    if self.state_of(c) == OPEN + class as u8 {
+                        self.settle(mem, c);
+                        work += 1;
+                    }
+                }
             }
         }
         work
@@ -398,9 +375,7 @@ impl RouteField {
         let key = self.key;
         self.set_state(c, SETTLED + (key % MODULUS) as u8);
         self.open = self.open.saturating_sub(1);
-        if let Some(n) =
-            self.open_in_row.get_mut(c.row()).and_then(|r| r.get_mut((key % MODULUS) as usize))
-        {
+        if let Some(n) = self.open_in_row.get_mut(c.row()) {
             *n = n.saturating_sub(1);
         }
         let last = MEMORY_SIDE - 1;
@@ -408,7 +383,10 @@ impl RouteField {
         if on_edge && self.goal_inside && self.exit.is_none() {
             // Beyond the edge lies unknown world: the route may come back in anywhere.
             self.exit = Some((mem.centre(c), key));
-            self.next_seed = self.min_seed_above(mem, Some(key));
+            self.seeds = EdgeSeeds::new(mem, mem.centre(c), key, self.unit_m());
+            // Cells as near as the exit itself are the wave's already.
+            while self.seeds.take_at_most(mem, key).is_some() {}
+            self.next_seed = self.seeds.next_key(mem);
         }
         if let Some(slot) = self.window_slot(mem, c) {
             *slot = key.min(u32::from(NO_ROUTE - 1)) as u16;
@@ -428,17 +406,20 @@ impl RouteField {
             }
         }
         let (col, row) = (c.col() as i32, c.row() as i32);
-        for (dc, dr, cost) in NEIGHBOURS {
-            let Some(n) = self.at(mem, col + dc, row + dr) else { continue };
-            if !self.passable(mem, n) {
-                continue;
-            }
-            if dc != 0 && dr != 0 && self.passage == Passage::Optimistic {
+        // Each neighbour's passability once: the edge ones also decide the diagonals.
+        let mut open = [None; 8];
+        for (slot, &(dc, dr, _)) in open.iter_mut().zip(NEIGHBOURS.iter()) {
+            *slot = self.at(mem, col + dc, row + dr).filter(|&n| self.passable(mem, n));
+        }
+        let cuts_corners = self.passage == Passage::KnownFree;
+        for (i, (n, &(_, _, cost))) in open.iter().zip(NEIGHBOURS.iter()).enumerate() {
+            let Some(n) = *n else { continue };
+            if let Some(&(a, b)) = i.checked_sub(4).and_then(|d| CORNER_SIDES.get(d)) {
                 // No cutting corners: both edge neighbours on the way must be open too. (A
                 // route through cells seen free may: the robot drove there.)
-                let side_a = self.at(mem, col + dc, row).is_some_and(|a| self.passable(mem, a));
-                let side_b = self.at(mem, col, row + dr).is_some_and(|b| self.passable(mem, b));
-                if !(side_a && side_b) {
+                let sides_open = open.get(a).is_some_and(Option::is_some)
+                    && open.get(b).is_some_and(Option::is_some);
+                if !(cuts_corners || sides_open) {
                     continue;
                 }
             }
@@ -456,9 +437,7 @@ impl RouteField {
                 let class = u32::from(s - OPEN);
                 let now = self.key + (class + MODULUS - self.key % MODULUS) % MODULUS;
                 if t < now {
-                    if let Some(n) =
-                        self.open_in_row.get_mut(c.row()).and_then(|r| r.get_mut(class as usize))
-                    {
+                    if let Some(n) = self.open_in_row.get_mut(c.row()) {
                         *n = n.saturating_sub(1);
                     }
                     self.open = self.open.saturating_sub(1);
@@ -472,48 +451,24 @@ impl RouteField {
         let class = (key % MODULUS) as u8;
         self.set_state(c, OPEN + class);
         self.open = self.open.saturating_add(1);
-        if let Some(n) =
-            self.open_in_row.get_mut(c.row()).and_then(|r| r.get_mut(usize::from(class)))
-        {
+        if let Some(n) = self.open_in_row.get_mut(c.row()) {
             *n = n.saturating_add(1);
         }
     }
 
     /// Opens the passable, unreached edge cells whose seed key is the current one, and finds
-    /// the next seed key.
-    fn seed_edges(&mut self, mem: &Occupancy) {
+    /// the next seed key; returns the work done (a cell looked at each).
+    fn seed_edges(&mut self, mem: &Occupancy) -> u32 {
         let key = self.key;
-        for c in edge_cells(mem) {
-            if self.state_of(c) < SETTLED
-                && self.passable(mem, c)
-                && self.seed_key(mem, c) == Some(key)
-            {
+        let mut work = 1u32;
+        while let Some((c, _)) = self.seeds.take_at_most(mem, key) {
+            work = work.saturating_add(1);
+            if self.state_of(c) < SETTLED && self.passable(mem, c) {
                 self.offer(c, key);
             }
         }
-        self.next_seed = self.min_seed_above(mem, Some(key));
-    }
-
-    /// The smallest seed key of a passable edge cell above `after` (any with `None`).
-    fn min_seed_above(&self, mem: &Occupancy, after: Option<u32>) -> u32 {
-        edge_cells(mem)
-            .filter(|&c| self.passable(mem, c))
-            .filter_map(|c| self.seed_key(mem, c))
-            .filter(|&k| after.is_none_or(|a| k > a))
-            .min()
-            .unwrap_or(u32::MAX)
-    }
-
-    /// The key an edge cell starts the wave at: its straight-line distance to the goal beyond
-    /// the memory, or (goal inside) to where the wave first left the memory plus that key.
-    fn seed_key(&self, mem: &Occupancy, c: MemCell) -> Option<u32> {
-        let (from, base) = match (self.goal_inside, self.exit) {
-            (false, _) => (self.goal, 0),
-            (true, Some((p, k))) => (p, k),
-            (true, None) => return None,
-        };
-        let units = libm::roundf(distance(mem.centre(c), from) / self.unit_m());
-        (units.is_finite() && units < 1e9).then(|| base.saturating_add(units as u32))
+        self.next_seed = self.seeds.next_key(mem);
+        work
     }
 
     /// Whether a route may cross `c`.
@@ -524,25 +479,12 @@ impl RouteField {
                 return false;
             }
         }
-        if self.goal_inside && mem.cell_at(self.goal) == Some(c) {
+        if self.goal_cell == Some(c) {
             return true;
         }
-        if self.passage == Passage::Optimistic {
-            let o = mem.origin_index();
-            let wc = usize::try_from(o.0 + c.col() as i32 - self.window_origin.0).ok();
-            let wr = usize::try_from(o.1 + c.row() as i32 - self.window_origin.1).ok();
-            if let (Some(wc), Some(wr)) = (wc.filter(|&x| x < ROUTE_WINDOW), wr) {
-                let bit = 1u32 << wc;
-                if self.local_open.get(wr).is_some_and(|w| w & bit != 0) {
-                    return true;
-                }
-                if self.local_blocked.get(wr).is_some_and(|w| w & bit != 0) {
-                    return false;
-                }
-            }
-        }
         match self.passage {
-            Passage::Optimistic => mem.belief(c) != Belief::Occupied,
+            Passage::Believed => mem.belief(c) != Belief::Occupied,
+            Passage::Optimistic => mem.evidence(c) < CONFIRMED_EVIDENCE,
             Passage::KnownFree => mem.belief(c) == Belief::Free,
         }
     }
@@ -586,6 +528,14 @@ impl RouteField {
         self.status == RouteStatus::Done
             && mem.origin_index() == self.memory_origin
             && mem.changes() == self.memory_changes
+    }
+
+    /// Whether the window's centre is within one cell of `p` (its route lengths are around
+    /// there).
+    pub fn centred_near(&self, p: Vec2) -> bool {
+        let half = (ROUTE_WINDOW / 2) as f32 + 0.5;
+        let centre = self.window_origin_m() + Vec2::new(half, half) * self.cell_m;
+        (p.x - centre.x).abs() <= 1.5 * self.cell_m && (p.y - centre.y).abs() <= 1.5 * self.cell_m
     }
 
     /// Whether the wave began on `mem` as it is now (no change since), done or not.
@@ -634,6 +584,12 @@ impl RouteField {
     /// [`length_units`](Self::length_units)).
     pub fn length_m(&self, p: Vec2) -> Option<f32> {
         self.length_units(p).map(|u| u as f32 * self.unit_m())
+    }
+
+    /// Lower-left corner of the window of kept route lengths, world metres (its side is
+    /// [`ROUTE_WINDOW`] cells of [`cell_m`](Self::cell_m)).
+    pub fn window_origin_m(&self) -> Vec2 {
+        Vec2::new(self.window_origin.0 as f32, self.window_origin.1 as f32) * self.cell_m
     }
 
     /// Size of a memory cell, metres.
@@ -776,16 +732,6 @@ pub fn pull_string<const N: usize>(
     }
     out.push(goal).ok()?;
     Some(length + distance(anchor, goal))
-}
-
-/// The memory's edge cells, each once.
-fn edge_cells(mem: &Occupancy) -> impl Iterator<Item = MemCell> + '_ {
-    let last = MEMORY_SIDE - 1;
-    let south = (0..MEMORY_SIDE).filter_map(move |c| mem.cell(c, 0));
-    let north = (0..MEMORY_SIDE).filter_map(move |c| mem.cell(c, last));
-    let west = (1..last).filter_map(move |r| mem.cell(0, r));
-    let east = (1..last).filter_map(move |r| mem.cell(last, r));
-    south.chain(north).chain(west).chain(east)
 }
 
 #[cfg(test)]
