@@ -10,12 +10,12 @@
 //!
 //! # What the stop promises
 //!
-//! Write δ for the body's radius and c* = (`too_close_factor` − 1)·δ for the clearance the
-//! stop keeps (0.1 m = 0.5δ with the defaults): an obstacle nearer than 1.5δ to the centre is
-//! nearer than c* to the body. Clearance is always the body's: distance from the centre less
-//! δ. Against every obstacle the ring has echoed ([`NearEchoes`]: the echo arcs near the
-//! body, kept until a later cone sees through them or the robot is [`KEEP_M`](near::KEEP_M) away), the loop
-//! sends no wheel command after which it could not stop with
+//! Write δ for the body's radius and c* = (`too_close_factor` − 1)·δ for the clearance the stop
+//! keeps (0.1 m = 0.5δ with the defaults): an obstacle nearer than 1.5δ to the centre is nearer
+//! than c* to the body. Clearance is always the body's: distance from the centre less δ. Against
+//! every obstacle the ring has echoed ([`NearEchoes`]: the echo arcs near the body, kept until a
+//! later cone sees through them or the robot is [`KEEP_M`](near::KEEP_M) away), the loop sends no
+//! wheel command after which it could not stop with
 //!
 //! 1. **in the way** — anything the command's arc runs into or passes nearer than its floor
 //!    below — at least c* from it (the paper's stop at 1.5δ, taken *before* the motion:
@@ -32,13 +32,18 @@
 //!    allowed; the follower turns in place when the way ahead is shut and the path bends
 //!    away from it, reversing is checked exactly as driving forward (the ring is all round).
 //!
-//! The robot's clearance along any path is therefore at least the least of c*, the passage
-//! floor and its clearance at the start — to within what the ring can sense: the position of
-//! an echo on its arc (the arc is taken whole, sampled every [`ARC_SAMPLES`](near::ARC_SAMPLES)), and the thin
-//! unseen wedges between neighbouring cones right at the body (7.8 cm wide for 16 transducers
-//! on a 0.2 m ring, closing 1.8 m out), where an obstacle is known only from earlier
-//! readings. The check assumes the motors follow a command and brake at least as hard as
-//! `max_accel_mps2` (the simulator's plant does).
+//! The robot's clearance along any path is therefore at least the least of c*, the passage floor
+//! and its clearance at the start — to within what the ring can sense: the position of an echo on
+//! its arc (the arc is taken whole, sampled every [`ARC_SAMPLES`](near::ARC_SAMPLES)), and the
+//! thin unseen wedges between neighbouring cones right at the body (7.8 cm wide for 16 transducers
+//! on a 0.2 m ring, closing 1.8 m out), where an obstacle is known only from earlier readings. The
+//! check assumes the motors follow a command and brake at least as hard as `max_accel_mps2` (the
+//! simulator's plant does).
+//!
+//! Known shortfall: rule 3's floor is taken afresh each cycle from where the robot stands, so
+//! against an obstacle the ring places a little too far (a corner), the clearance can ratchet
+//! down a few millimetres a cycle: leaving a 0.6 m corridor round its exit corner, 0.056 m
+//! against the 0.07 m passage floor (`tests/tests/safety.rs`, the ignored test).
 //!
 //! # How it is read
 //!
@@ -55,13 +60,13 @@
 //!
 //! # Backing out
 //!
-//! A plan is made only outside the padding: a robot whose clearance is below
-//! `clearance_margin_m` (inside the δ + margin the planner inflates by) with its near echoes
-//! on one side first backs out ([`ControlLoop::escape`], `escape.rs`) — it turns so that its front or its
-//! back faces away from them (whichever is nearer) and moves off at [`ESCAPE_MPS`](escape::ESCAPE_MPS), every
+//! A plan is made only outside the padding: a robot whose clearance is below `clearance_margin_m`
+//! (inside the δ + margin the planner inflates by) with its near echoes on one side first backs
+//! out ([`ControlLoop::escape`], `escape.rs`) — it turns so that its front or its back faces away
+//! from them (whichever is nearer) and moves off at [`ESCAPE_MPS`](escape::ESCAPE_MPS), every
 //! command checked as above, until its clearance is margin + half a cell, for at most
-//! [`ESCAPE_MAX_CYCLES`](escape::ESCAPE_MAX_CYCLES) or until it stops gaining. Between echoes on both sides (a passage)
-//! there is nowhere better to go, and it plans from where it stands.
+//! [`ESCAPE_MAX_CYCLES`](escape::ESCAPE_MAX_CYCLES) or until it stops gaining. Between echoes on
+//! both sides (a passage) there is nowhere better to go, and it plans from where it stands.
 //!
 //! # Files
 //!
@@ -73,9 +78,10 @@
 //!
 //! # No-panic contract
 //!
-//! Nothing here panics or allocates. The near echoes are at most [`NEAR_CAPACITY`](near::NEAR_CAPACITY) points; a
-//! check integrates at most [`MAX_STOP_STEPS`](floors::MAX_STOP_STEPS) steps, samples at most [`MAX_ARC_STEPS`](floors::MAX_ARC_STEPS) arc
-//! points and bisects [`SPEED_BISECTIONS`] times.
+//! Nothing here panics or allocates. The near echoes are at most
+//! [`NEAR_CAPACITY`](near::NEAR_CAPACITY) points; a check integrates at most
+//! [`MAX_STOP_STEPS`](floors::MAX_STOP_STEPS) steps, samples at most
+//! [`MAX_ARC_STEPS`](floors::MAX_ARC_STEPS) arc points and bisects [`SPEED_BISECTIONS`] times.
 #![allow(clippy::doc_markdown)]
 
 mod escape;
