@@ -17,12 +17,14 @@
 //!    (an SRF08 needs up to 65 ms, so one group per 100 ms cycle) into the scan — each
 //!    reading with the pose it was fired from — and into the planner's memory of what was
 //!    seen, fire the next group, and record the path (Eq. 4).
-//! 3. **Guard** (`guard.rs`, Step 3's note): the too-close stop.
-//! 4. **Plan, solve, trace within the budget** (`budget.rs`, `plan.rs`): at the start of a plan
+//! 3. **Plan, solve, trace within the budget** (`budget.rs`, `plan.rs`): at the start of a plan
 //!    the scan is rasterised and q_p chosen ([`crate::planner`], Steps 1–4); then SOR sweeps
 //!    of Eq. 3 ([`Phase::Solve`]); once converged (or after `max_sweeps_per_plan`) the
 //!    streamline q_s → q_p ([`Phase::Trace`]). A plan spans cycles; a cycle never spends
 //!    more than `max_sweeps_per_cycle` sweeps.
+//! 4. **Guard** (`guard/`, Step 3's note): the command of the mode (a follow, a turn, a
+//!    back-out of the padding before a plan) checked against the echoes near the body,
+//!    and the too-close stop when the way is shut.
 //! 5. **Drive** (`follow.rs`, [`Phase::Follow`]): pure pursuit on the streamline, or a turn in
 //!    place, within the speed, turn-rate and wheel-acceleration limits.
 //!
@@ -106,6 +108,9 @@ enum Mode {
     Follow,
     /// Turning in place to this heading.
     Rotate { heading_rad: f32, cycles: u32 },
+    /// Backing out of the padding before a plan (`guard/escape.rs`): cycles into it, the best
+    /// clearance so far, cycles of driving without gaining.
+    Escape { cycles: u32, best_m: f32, stale: u32 },
     /// The attempt is over.
     Done,
 }
@@ -182,6 +187,8 @@ pub struct ControlLoop<const W: usize = 64, const H: usize = 64> {
     guidance: Guidance,
     /// The plan whose grid is drawn, waiting for its decision (`plan.rs`).
     prepared: Option<plan::Prepared>,
+    /// The echoes near the body, the too-close stop and backing out (`guard/`).
+    safety: guard::Guard,
 }
 
 impl<const W: usize, const H: usize> ControlLoop<W, H> {
@@ -250,6 +257,7 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
             health: RingHealth::new(0),
             guidance: Guidance::new(),
             prepared: None,
+            safety: guard::Guard::new(),
         }
     }
 
@@ -315,6 +323,7 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         self.guidance.restart();
         self.health.restart();
         self.prepared = None;
+        self.safety.restart();
     }
 
     /// After an attempt (normally [`Status::Reached`]), with the robot back at its start:
@@ -404,13 +413,12 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
             return stopped.map(|()| report);
         }
         self.record(pose);
-        // 3. Guard: the too-close stop.
-        self.guard(now_us, pose, hw, &mut report)?;
-        // 4. Plan, solve and trace within the budget; follow or turn.
+        // 3. Plan, solve and trace within the budget; follow, turn or back out.
         let (left, right) = self.work(now_us, pose, prof, &mut report);
         // On what a thinned ring still sees: slower, or at rest with none.
         let slow = self.health.speed_factor();
-        let target = (left * slow, right * slow);
+        // 4. Guard: every command kept clear of the echoes near the body; the too-close stop.
+        let target = self.guard(pose, (left * slow, right * slow), hw, &mut report)?;
         // 5. Drive.
         self.drive(target, dt_s, &mut hw.drive, &mut report)?;
         self.tally(&mut report);
@@ -523,6 +531,7 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
                 self.scan.update(k, reading, fired_pose, fired_us);
                 self.masks.note_reading(&self.grid, &self.scan, k);
                 self.guide_note(k);
+                self.safety.near.note(&self.scan, k);
             }
         }
         let g = self.next_group % groups;
@@ -698,11 +707,12 @@ mod tests {
             core::mem::size_of::<RouteField>(),
         );
         // Grid, solver, occupancy memory and route field are most of it; the rest (planner,
-        // masks, paths, the best attempt's route, scan, ring health) stays under 10.5 KiB.
+        // masks, paths, the best attempt's route, scan, ring health and the guard's near
+        // echoes: 96 points and their marks, about 2 KiB) stays under 12.5 KiB.
         let core = core::mem::size_of::<LocalGrid<64, 64>>()
             + core::mem::size_of::<Solver<64, 64>>()
             + core::mem::size_of::<Occupancy>()
             + core::mem::size_of::<RouteField>();
-        assert!(size - core < 10 * 1024 + 512, "{size} - {core}");
+        assert!(size - core < 12 * 1024 + 512, "{size} - {core}");
     }
 }

@@ -64,6 +64,7 @@ fn plan_input<'a>(
     aim: Aim,
     extra_m: f32,
     guide: Option<&'a Guidance>,
+    near: &'a [Vec2],
 ) -> PlanInput<'a> {
     let route = guide
         .map(|g| &g.route)
@@ -72,6 +73,7 @@ fn plan_input<'a>(
         extra_inflation_m: extra_m,
         memory: guide.map(|g| &g.occupancy),
         route,
+        near,
         ..PlanInput::new(scan, cfg, q_s, aim.position, aim.tolerance_m)
     }
 }
@@ -114,7 +116,8 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         let extra = self.extra_inflation_m();
         let aim = self.aim();
         let guide = self.guided().then_some(&self.guidance);
-        let input = plan_input(&self.scan, &self.cfg, q_s, aim, extra, guide);
+        let input =
+            plan_input(&self.scan, &self.cfg, q_s, aim, extra, guide, self.safety.near.confirmed());
         let raster = Planner::prepare(&mut self.grid, &mut self.masks, &input);
         // A route of the loop's own is string-pulled already: the goal after next is never
         // in a straight line from here, only reachable round something.
@@ -135,7 +138,8 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         }
         let leg = self.corridor_leg(q_s);
         let guide = self.guided().then_some(&self.guidance);
-        let input = plan_input(&self.scan, &self.cfg, q_s, aim, extra, guide);
+        let input =
+            plan_input(&self.scan, &self.cfg, q_s, aim, extra, guide, self.safety.near.confirmed());
         let mut decision = None;
         if let Some(leg) = leg {
             decision = self.planner.decide_corridor(&mut self.grid, &mut self.masks, &input, leg);
@@ -194,6 +198,12 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
                     Mode::Rotate { heading_rad: wrap_angle(pose.heading_rad + a), cycles: 0 };
                 Event::Rotating
             }
+            // A regional goal whose nearest reachable point is where the robot stands (it lies
+            // in the clearance the too-close stop keeps): passed.
+            Decision::Plan(c) if !aim.is_goal && distance(c.target, q_s) <= self.arrive_m() => {
+                self.pass_waypoint();
+                Event::WaypointPassed
+            }
             Decision::Plan(c) => self.start_plan(c, q_s, aim.position, raster).unwrap_or(event),
             Decision::Close(gap) => {
                 if self.close_gap(gap) {
@@ -232,8 +242,18 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
             return Decision::Tighten;
         }
         let guide = self.guided().then_some(&self.guidance);
-        let input =
-            PlanInput { tight: true, ..plan_input(&self.scan, &self.cfg, q_s, aim, extra, guide) };
+        let input = PlanInput {
+            tight: true,
+            ..plan_input(
+                &self.scan,
+                &self.cfg,
+                q_s,
+                aim,
+                extra,
+                guide,
+                self.safety.near.confirmed(),
+            )
+        };
         Planner::prepare(&mut self.grid, &mut self.masks, &input);
         self.planner.decide(&self.grid, &self.masks, &input)
     }

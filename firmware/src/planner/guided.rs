@@ -141,8 +141,11 @@ fn approach<const W: usize, const H: usize>(
         let m = grid.centre(c);
         Vec2::new(aim.x.max(m.x - h).min(m.x + h), aim.y.max(m.y - h).min(m.y + h))
     };
+    // Not the robot's own cell either: q_s and q_p need cells of their own.
+    let own = grid.cell_at(q_s);
     let (d, cell) = masks
         .reach_cells(grid)
+        .filter(|c| Some(*c) != own)
         .map(|c| (distance(clamp_into(c), aim), c))
         .min_by(|a, b| a.0.total_cmp(&b.0))?;
     let target = clamp_into(cell);
