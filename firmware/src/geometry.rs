@@ -78,6 +78,22 @@ pub fn polyline_length(points: &[Vec2]) -> f32 {
         .sum()
 }
 
+/// `m` metres in whole millimetres (rounded, saturating; NaN reads 0), for log lines: a
+/// warning on the chip then formats an integer, not a float (whose formatting alone costs
+/// ~17 KiB of flash and ~2 KiB of stack).
+#[inline]
+pub fn millimetres(m: f32) -> i32 {
+    libm::roundf(m * 1000.0) as i32
+}
+
+/// `m` metres in whole centimetres, rounded and saturating at ±327 m (NaN reads 0): a
+/// position kept in 4 bytes where a centimetre is precision enough.
+#[inline]
+pub fn centimetres(m: f32) -> i16 {
+    let cm = libm::roundf(m * 100.0);
+    if cm.is_finite() { cm.clamp(f32::from(i16::MIN), f32::from(i16::MAX)) as i16 } else { 0 }
+}
+
 /// `x` limited to [lo, hi] by `max`/`min` (never panics, unlike `clamp`; NaN gives `lo`).
 #[inline]
 pub fn within(x: f32, lo: f32, hi: f32) -> f32 {

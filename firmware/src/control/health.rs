@@ -27,7 +27,7 @@
 
 use crate::config::MAX_SONARS;
 use crate::drivers::sonar::Reading;
-use crate::geometry::{Pose, Vec2, unit};
+use crate::geometry::{Pose, Vec2, centimetres, unit};
 
 /// Invalid readings in a row that take a transducer out.
 pub const OUT_AFTER_FAILURES: u8 = 3;
@@ -79,7 +79,8 @@ struct Track {
     repeats: u8,
     /// The range watched for repeats, millimetres ([`NOT_WATCHED`]: none).
     watched_mm: u16,
-    /// Where the transducer stood when the watched range was last read anew or repeated, cm.
+    /// Where the transducer stood when the watched range was last read anew or repeated, cm
+    /// (saturating: beyond ±327 m the stuck test only weakens).
     from_cm: [i16; 2],
 }
 
@@ -243,13 +244,6 @@ impl Track {
             self.repeats = 0;
         }
     }
-}
-
-/// `m` metres in whole centimetres, saturating (a coordinate beyond ±327 m only weakens the
-/// stuck test there).
-fn centimetres(m: f32) -> i16 {
-    let cm = libm::roundf(m * 100.0);
-    if cm.is_finite() { cm.clamp(f32::from(i16::MIN), f32::from(i16::MAX)) as i16 } else { 0 }
 }
 
 #[cfg(test)]

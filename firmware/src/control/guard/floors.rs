@@ -119,15 +119,22 @@ pub(super) struct Pass {
 }
 
 impl Floors {
+    /// No floors yet: the scratch [`fill`](Self::fill) writes into (one per check, so a
+    /// cycle's stack holds a single list).
+    pub(super) const fn new() -> Self {
+        Self { passes: heapless::Vec::new() }
+    }
+
     /// The floors of `near`'s echoes for the command `w1` (from `w0`) at `pose`, read off
-    /// the arc of `w1` (of `w0` if `w1` hardly moves).
-    pub(super) fn of(
+    /// the arc of `w1` (of `w0` if `w1` hardly moves), in place of what was there.
+    pub(super) fn fill(
+        &mut self,
         cfg: &Config,
         near: &NearEchoes,
         pose: Pose,
         w0: (f32, f32),
         w1: (f32, f32),
-    ) -> Self {
+    ) {
         let body = cfg.robot_radius_m;
         let promise = promise_m(cfg);
         // What the rules keep at c*, they keep with the sonar's error at corners to spare.
@@ -147,7 +154,8 @@ impl Floors {
             crate::geometry::steps_along(reach + PASSAGE_WINDOW_M, ARC_STEP_M, MAX_ARC_STEPS)
         };
         let (dir, per_m) = (if v < 0.0 { -1.0 } else { 1.0 }, om / v.abs().max(1e-3));
-        let mut passes: heapless::Vec<Pass, NEAR_CAPACITY> = heapless::Vec::new();
+        let passes = &mut self.passes;
+        passes.clear();
         for &e in near.points() {
             let now_m = distance(e, p) - body;
             // Out of reach of any stop path at c*: no floor to keep.
@@ -179,8 +187,8 @@ impl Floors {
                 }
             }
         }
-        let mut floors = [guarded; NEAR_CAPACITY];
-        for (e, floor) in passes.iter().zip(floors.iter_mut()) {
+        for i in 0..passes.len() {
+            let Some(&e) = passes.get(i) else { break };
             // Rule 2: a passage floor between echoes on both sides, else c*.
             let mut kept = guarded;
             if e.pass_m < promise {
@@ -204,12 +212,11 @@ impl Floors {
             if e.pass_m < 0.0 {
                 kept = guarded;
             }
-            *floor = kept.min(e.now_m);
+            // Rule 2 reads the others' passes, not their floors: set in place.
+            if let Some(e) = passes.get_mut(i) {
+                e.floor_m = kept.min(e.now_m);
+            }
         }
-        for (e, floor) in passes.iter_mut().zip(floors.iter()) {
-            e.floor_m = *floor;
-        }
-        Self { passes }
     }
 
     /// The first echo whose floor the stop path of `w1` from `w0` breaks, if any (for the

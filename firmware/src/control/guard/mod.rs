@@ -95,7 +95,7 @@ use super::report::{Event, StepReport};
 use super::{ControlLoop, Mode};
 use crate::config::Config;
 use crate::error::Error;
-use crate::geometry::{Pose, Vec2};
+use crate::geometry::{Pose, Vec2, millimetres};
 use floors::{Floors, twist};
 
 /// The least clearance ever allowed beside the path, metres (the passage floor's floor).
@@ -188,12 +188,12 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
     /// The fastest of `target` scaled down (same curvature) whose stop path keeps every
     /// floor, from the robot at `pose` with its wheels as last commanded: the scaled target
     /// and the forward speed it gives next period (`target` itself if it is safe).
-    fn fastest(&self, pose: Pose, target: (f32, f32)) -> ((f32, f32), f32) {
+    fn fastest(&self, floors: &mut Floors, pose: Pose, target: (f32, f32)) -> ((f32, f32), f32) {
         let cfg = &self.cfg;
         let dt = cfg.period_s();
         let w0 = self.wheels;
         let full = self.limit(target, dt);
-        let floors = Floors::of(cfg, &self.safety.near, pose, w0, full);
+        floors.fill(cfg, &self.safety.near, pose, w0, full);
         if floors.admit(cfg, pose, w0, full) {
             return (target, twist(cfg, full).0.abs());
         }
@@ -219,14 +219,17 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
     fn check(&self, pose: Pose, target: (f32, f32)) -> Verdict {
         let cfg = &self.cfg;
         let (want, om) = twist(cfg, target);
-        let (mut best, mut speed) = self.fastest(pose, target);
+        // One list of floors for every command tried: a cycle's stack holds it once.
+        let mut floors = Floors::new();
+        let (mut best, mut speed) = self.fastest(&mut floors, pose, target);
         if want.abs() > BLOCKED_MPS && speed < SWERVE_BELOW * want.abs() {
             let kappa = om / want;
             'swerve: for j in 1..=SWERVES {
                 let mut found = false;
                 for sign in [1.0, -1.0] {
                     let k = kappa + sign * j as f32 * SWERVE_STEP_PER_M;
-                    let (t, sp) = self.fastest(pose, self.wheel_speeds(want, want * k));
+                    let (t, sp) =
+                        self.fastest(&mut floors, pose, self.wheel_speeds(want, want * k));
                     if sp > speed + BLOCKED_MPS {
                         (best, speed) = (t, sp);
                         found = true;
@@ -239,7 +242,7 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         }
         if want.abs() > BLOCKED_MPS && speed < BLOCKED_MPS {
             let w1 = self.limit(target, cfg.period_s());
-            let floors = Floors::of(cfg, &self.safety.near, pose, self.wheels, w1);
+            floors.fill(cfg, &self.safety.near, pose, self.wheels, w1);
             if let Some(e) = floors.binding(cfg, pose, self.wheels, w1) {
                 log::debug!(
                     "way shut by the echo at ({:.3}, {:.3}): {:.3} m clear now, {:.3} m on the \
@@ -310,10 +313,10 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         report: &mut StepReport,
     ) -> Result<(), Error> {
         log::warn!(
-            "too close at ({:.2}, {:.2}) ({:.3} m clear): stop, q_p = here, sense again",
-            pose.position.x,
-            pose.position.y,
-            self.safety.near.clearance_m(pose.position, self.cfg.robot_radius_m)
+            "too close at ({}, {}) mm ({} mm clear): stop, q_p = here, sense again",
+            millimetres(pose.position.x),
+            millimetres(pose.position.y),
+            millimetres(self.safety.near.clearance_m(pose.position, self.cfg.robot_radius_m))
         );
         self.safety.blocked = 0;
         // From the stop the robot may back out again (it stands at c*, on the padding's edge).

@@ -14,7 +14,7 @@
 #![allow(clippy::doc_markdown)]
 
 use crate::drivers::sonar::Reading;
-use crate::geometry::{Pose, Vec2, distance, norm, unit, within};
+use crate::geometry::{Pose, Vec2, centimetres, distance, norm, unit, within};
 use crate::sensing::Scan;
 
 /// Most echo points kept near the body.
@@ -70,8 +70,10 @@ pub struct NearEchoes {
 /// Where a kept point came from, and whether another view has heard it since.
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct Mark {
-    /// Where the robot stood when the reading that made it was fired, world metres.
-    from: Vec2,
+    /// Where the robot stood when the reading that made it was fired, world centimetres
+    /// (6 bytes a mark instead of 12: the list holds more echoes; beyond ±327 m the "another
+    /// place" test only weakens).
+    from_cm: [i16; 2],
     /// The transducer that heard it (u8 keeps the list small; rings have far fewer).
     k: u8,
     /// Whether an arc from another transducer or another place has passed through it.
@@ -104,11 +106,15 @@ impl NearEchoes {
 
     /// Puts the confirmed points first (both lists in step).
     fn partition(&mut self) {
+        // Both lists bound the walk, so the swaps' indices are seen to be in range.
+        let n = self.marks.len().min(self.points.len());
         let mut front = 0;
-        for i in 0..self.marks.len() {
+        for i in 0..n {
             if self.marks.get(i).is_some_and(|m| m.confirmed) {
-                self.marks.swap(front, i);
-                self.points.swap(front, i);
+                if front < i {
+                    self.marks.swap(front, i);
+                    self.points.swap(front, i);
+                }
                 front += 1;
             }
         }
@@ -145,7 +151,8 @@ impl NearEchoes {
             let dc = norm(c);
             let in_drawn = c.dot(&u) >= cos_half * dc;
             let mut m = m;
-            let other_view = usize::from(m.k) != k || distance(m.from, at) >= DEDUPE_M;
+            let from = Vec2::new(f32::from(m.from_cm[0]), f32::from(m.from_cm[1])) * 0.01;
+            let other_view = usize::from(m.k) != k || distance(from, at) >= DEDUPE_M;
             if echo.is_some_and(|r| in_cone && (d - r).abs() <= CONFIRM_TOL_M) && other_view {
                 m.confirmed = true;
             }
@@ -164,7 +171,8 @@ impl NearEchoes {
         self.marks.truncate(kept);
         self.partition();
         let Some(r) = echo else { return };
-        let mark = Mark { from: at, k: u8::try_from(k).unwrap_or(u8::MAX), confirmed: false };
+        let from_cm = [centimetres(at.x), centimetres(at.y)];
+        let mark = Mark { from_cm, k: u8::try_from(k).unwrap_or(u8::MAX), confirmed: false };
         for i in 0..ARC_SAMPLES {
             let a = axis - half + 2.0 * half * (i as f32 / (ARC_SAMPLES - 1) as f32);
             let e = o + unit(a) * r;
