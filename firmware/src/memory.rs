@@ -16,7 +16,7 @@
 use crate::geometry::Vec2;
 
 /// Most path points stored over all attempts.
-pub const MAX_PATH_POINTS: usize = 256;
+pub const MAX_PATH_POINTS: usize = 160;
 
 /// Most attempts remembered.
 pub const MAX_ATTEMPTS: usize = 8;

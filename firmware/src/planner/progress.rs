@@ -40,7 +40,7 @@ use crate::config::Config;
 use crate::geometry::{Vec2, distance, steps_along, within};
 
 /// Entries of the visited set of coarse cells.
-pub const MAX_VISITED: usize = 96;
+pub const MAX_VISITED: usize = 64;
 
 /// Dead ends remembered (places where Step 4 found a wall across the way).
 pub const MAX_DEAD_ENDS: usize = 24;
@@ -234,9 +234,9 @@ impl Planner {
         }
         if self.since_progress >= cfg.give_up_plans {
             log::warn!(
-                "planner: {} plans without getting nearer than {:.2} m: unreachable",
+                "planner: {} plans without getting nearer than {} mm: unreachable",
                 self.since_progress,
-                self.best_m
+                crate::geometry::millimetres(self.best_m)
             );
             return Err(Decision::Unreachable);
         }

@@ -87,7 +87,7 @@ pub const END_SLACK_CELLS: usize = 2;
 const KNOWN_FREE_SETTLE_WORK: u32 = 2;
 
 /// Most cells that can be [closed](RouteField::close).
-pub const MAX_CLOSED: usize = 32;
+pub const MAX_CLOSED: usize = 16;
 
 /// A window cell without a route.
 const NO_ROUTE: u16 = u16::MAX;
