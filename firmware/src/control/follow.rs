@@ -36,6 +36,11 @@ use crate::geometry::{
 /// Streamline points searched ahead of the last closest one each cycle.
 const FOLLOW_WINDOW: usize = 40;
 
+/// How far inside `goal_tolerance_m` the believed position must be for Step 5 while a
+/// segment still leads on to the goal, metres: the pose is odometry's, a few millimetres off
+/// after a room, and a stop right on the tolerance's edge is then outside it in truth.
+const ARRIVAL_MARGIN_M: f32 = 0.03;
+
 /// How near the end of a segment to the goal the robot drives before planning again, metres.
 const FINAL_ARRIVE_M: f32 = 0.02;
 
@@ -107,8 +112,12 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
     /// or the pursuit command. Returns the wheel speed targets and any event.
     pub(super) fn follow(&mut self, pose: Pose) -> ((f32, f32), Event) {
         let p = pose.position;
-        // Step 5 as soon as the goal is within tolerance.
-        if distance(p, self.goal) <= self.cfg.goal_tolerance_m && self.aim().is_goal {
+        // Step 5 once the goal is within tolerance, with a margin for the odometry while the
+        // segment still leads on toward the goal (at its end, within tolerance is enough).
+        let to_goal = distance(p, self.goal);
+        let leads_on = self.view.as_ref().is_some_and(|v| distance(v.target, self.goal) < to_goal);
+        let margin = if leads_on { ARRIVAL_MARGIN_M } else { 0.0 };
+        if to_goal <= self.cfg.goal_tolerance_m - margin && self.aim().is_goal {
             log::info!("goal reached at ({:.2}, {:.2}) (Step 5)", p.x, p.y);
             self.finish(Status::Reached);
             return ((0.0, 0.0), Event::Reached);
@@ -148,7 +157,8 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
             self.follow.stale += 1;
         }
         if self.follow.stale >= STALE_CYCLES || self.follow.cycles >= self.cfg.max_follow_cycles {
-            log::warn!("segment {} given up ({:.2} m short)", view.index, remaining);
+            let short_mm = crate::geometry::millimetres(remaining);
+            log::warn!("segment {} given up ({short_mm} mm short)", view.index);
             let target = view.target;
             self.planner.penalise(target, &self.cfg);
             self.mode = Mode::Plan;
