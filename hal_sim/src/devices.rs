@@ -550,9 +550,9 @@ impl<'w, 'm> SimCore<'w, 'm> {
                 self.collisions = self.collisions.saturating_add(1);
                 self.in_contact = true;
                 log::warn!(
-                    "collision at ({:.3}, {:.3}), t = {} us",
-                    next.pose.position.x,
-                    next.pose.position.y,
+                    "collision at ({}, {}) mm, t = {} us",
+                    firmware::geometry::millimetres(next.pose.position.x),
+                    firmware::geometry::millimetres(next.pose.position.y),
                     self.time_us
                 );
             }

@@ -160,7 +160,9 @@ impl fmt::Display for FaultsError {
             Self::Stuck | Self::Dead => {
                 write!(f, "faults.{field} names a transducer the ring does not have")
             }
-            Self::WheelSlip => write!(f, "faults.{field} must be in [0, {MAX_WHEEL_SLIP}]"),
+            // Written out, not formatted: float formatting costs the board ~17 KiB of flash
+            // (a test holds the text to the constant).
+            Self::WheelSlip => write!(f, "faults.{field} must be in [0, 0.9]"),
             Self::OdometryDrift => write!(f, "faults.{field} must be within ±90 degrees per metre"),
         }
     }
@@ -610,5 +612,16 @@ impl<E: Encoder> Encoder for DriftingEncoder<E> {
         let bias = libm::floor(self.bias_ticks);
         let bias = if bias.is_finite() { (bias % 65_536.0) as i64 } else { 0 };
         Ok(now.wrapping_add(bias as u16))
+    }
+}
+
+#[cfg(all(test, feature = "std"))]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_wheel_slip_message_says_the_bound_it_checks() {
+        let text = std::format!("{}", FaultsError::WheelSlip);
+        assert!(text.ends_with(&std::format!("[0, {MAX_WHEEL_SLIP}]")), "{text}");
     }
 }

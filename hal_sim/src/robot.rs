@@ -10,7 +10,7 @@
 
 use core::fmt;
 
-use firmware::geometry::{Pose, wrap_angle};
+use firmware::geometry::{Pose, within, wrap_angle};
 
 use crate::validate::{check, positive};
 
@@ -108,7 +108,7 @@ fn finite_or_zero(x: f32) -> f32 {
 
 /// Moves `current` toward `target` by at most `max_change` (≥ 0).
 fn approach(current: f32, target: f32, max_change: f32) -> f32 {
-    let delta = (target - current).clamp(-max_change, max_change);
+    let delta = within(target - current, -max_change, max_change);
     current + delta
 }
 
@@ -186,8 +186,8 @@ impl DiffDrive {
     ) -> RobotState {
         let dt = finite_or_zero(dt_s).max(0.0);
         let vmax = finite_or_zero(self.max_wheel_speed_mps).abs();
-        let lt = finite_or_zero(left_target_mps).clamp(-vmax, vmax);
-        let rt = finite_or_zero(right_target_mps).clamp(-vmax, vmax);
+        let lt = within(finite_or_zero(left_target_mps), -vmax, vmax);
+        let rt = within(finite_or_zero(right_target_mps), -vmax, vmax);
         let la = finite_or_zero(left_accel_mps2).abs() * dt;
         let ra = finite_or_zero(right_accel_mps2).abs() * dt;
         let l0 = finite_or_zero(s.left_mps);

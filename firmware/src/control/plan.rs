@@ -473,10 +473,10 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         let wanted = 0.5 * self.cfg.min_segment_m.min(distance(view.start, view.target));
         if view.points.len() < 2 || length < wanted {
             log::warn!(
-                "plan {}: streamline {:?} after {:.2} m; planning again",
+                "plan {}: streamline {:?} after {} mm; planning again",
                 view.index,
                 line.outcome,
-                length
+                crate::geometry::millimetres(length)
             );
             self.fail_plan();
             return false;

@@ -16,7 +16,7 @@
 
 use super::reach::Masks;
 use super::{Choice, Decision, MAX_RAY_STEPS, PlanCase, PlanInput, Planner};
-use crate::geometry::{Vec2, distance, point_segment_distance, steps_along};
+use crate::geometry::{Vec2, distance, point_segment_distance, steps_along, within};
 use crate::grid::{CellKind, LocalGrid};
 use crate::occupancy::{Belief, NEAR_ECHO_M, Occupancy};
 
@@ -158,7 +158,7 @@ fn even_piece(q_s: Vec2, from: Vec2, to: Vec2, seen: Vec2) -> Vec2 {
         return seen;
     }
     let u = (to - from) / len;
-    let at = (q_s - from).dot(&u).clamp(0.0, len);
+    let at = within((q_s - from).dot(&u), 0.0, len);
     let reach = (seen - from).dot(&u) - at;
     let pieces = libm::ceilf((len - at) / reach);
     if !(pieces.is_finite() && pieces >= 1.0) {
