@@ -51,6 +51,19 @@ pub fn cross(route: Route) -> Result<(), String> {
         .map_err(|e| format!("the hal_sim core does not build for {BOARD_TARGET}: {e}"))
 }
 
+/// The firmware image: `no_panic` with its default features (every control path, the real
+/// drivers, warnings formatted to a byte sink as a board's UART logger would), no simulator.
+pub const FIRMWARE_BIN: &str = "no_panic";
+
+/// Builds the firmware image ([`FIRMWARE_BIN`], release) and returns the ELF's path: what
+/// `cargo xtask size` budgets flash on.
+pub fn build_firmware_image(route: Route) -> Result<PathBuf, String> {
+    let dir = board_dir();
+    build(route, &dir, BOARD_TARGET, &["--bin", FIRMWARE_BIN])?;
+    let elf = target_dir(route, &dir).join(BOARD_TARGET).join("release").join(FIRMWARE_BIN);
+    if elf.is_file() { Ok(elf) } else { Err(format!("the build left no ELF at {}", elf.display())) }
+}
+
 /// Builds `firmware/qemu`'s closed-loop binary (release) and returns the ELF's path.
 pub fn build_board(route: Route) -> Result<PathBuf, String> {
     let dir = board_dir();

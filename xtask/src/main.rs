@@ -43,7 +43,10 @@ fn main() -> ExitCode {
         Some("qemu") => {
             board().and_then(|run| all([qemu::check_outcome(&run), qemu::check_timing(&run)]))
         }
-        Some("size") => board().and_then(|run| size::check_memory(&run)),
+        Some("size") => board().and_then(|run| {
+            let image = setup::ensure_toolchain().and_then(cross::build_firmware_image)?;
+            size::check_memory(&run, &image)
+        }),
         Some("no-panic") => setup::ensure_toolchain().and_then(cross::no_panic),
         Some("fuzz") => fuzz::fuzz(),
         Some("help") | Some("--help") | Some("-h") | None => {
@@ -198,7 +201,9 @@ fn ci_steps(s: &mut Steps) -> Result<(), String> {
         Ok(run) => {
             results.push(s.run("goal reached", || qemu::check_outcome(run)));
             results.push(s.run("timing budget", || qemu::check_timing(run)));
-            results.push(s.run("memory budget", || size::check_memory(run)));
+            results.push(s.run("memory budget", || {
+                size::check_memory(run, &cross::build_firmware_image(route)?)
+            }));
             results.push(s.run("host/chip path", qemu::compare_with_host));
         }
         Err(e) => results.push(Err(e.clone())),

@@ -90,8 +90,11 @@ pub fn sections(elf: &Path) -> Result<Vec<Section>, String> {
 }
 
 /// `cargo xtask size`: prints the sections and the totals against the budgets; fails past a
-/// hard limit.
-pub fn check_memory(run: &BoardRun) -> Result<(), String> {
+/// hard limit. RAM is the board run's (static, without the simulator's `.sim`, plus the
+/// measured stack); flash is the firmware image's (`image`: the firmware and its drivers
+/// without the simulator, [`crate::cross::FIRMWARE_BIN`]), as the board image's flash holds
+/// the simulator's code too (reported, not budgeted, like its RAM).
+pub fn check_memory(run: &BoardRun, image: &Path) -> Result<(), String> {
     let sections = sections(&run.elf)?;
     println!("==> size of {}", run.elf.display());
     for s in &sections {
@@ -116,21 +119,29 @@ pub fn check_memory(run: &BoardRun) -> Result<(), String> {
         RAM_HARD_BYTES / 1024,
         verdict(ram, RAM_TARGET_BYTES, RAM_HARD_BYTES)
     );
+    let firmware = classify(&crate::size::sections(image)?).flash;
     println!(
-        "    flash {} bytes ({:.1} KiB) vs target {} KiB, budget {} KiB: {}",
-        sizes.flash,
-        sizes.flash as f64 / 1024.0,
+        "    flash {firmware} bytes ({:.1} KiB) of the firmware image {} vs target {} KiB, \
+         budget {} KiB: {}",
+        firmware as f64 / 1024.0,
+        image.display(),
         FLASH_TARGET_BYTES / 1024,
         FLASH_HARD_BYTES / 1024,
-        verdict(sizes.flash, FLASH_TARGET_BYTES, FLASH_HARD_BYTES)
+        verdict(firmware, FLASH_TARGET_BYTES, FLASH_HARD_BYTES)
+    );
+    println!(
+        "    board image flash {} bytes ({:.1} KiB; the firmware with the simulator and \
+         semihosting, not budgeted)",
+        sizes.flash,
+        sizes.flash as f64 / 1024.0
     );
     println!("    simulator (.sim, not the firmware's, not budgeted) {} bytes", sizes.simulator);
     let mut over = Vec::new();
     if ram > RAM_HARD_BYTES {
         over.push(format!("RAM + stack {ram} bytes > {RAM_HARD_BYTES}"));
     }
-    if sizes.flash > FLASH_HARD_BYTES {
-        over.push(format!("flash {} bytes > {FLASH_HARD_BYTES}", sizes.flash));
+    if firmware > FLASH_HARD_BYTES {
+        over.push(format!("firmware flash {firmware} bytes > {FLASH_HARD_BYTES}"));
     }
     if over.is_empty() {
         Ok(())

@@ -14,6 +14,11 @@
 //! constants nor drop it, since the results go to volatile writes. Logging is compiled out
 //! (`log/max_level_off`) so that `core::fmt`'s own internals are not what is tested.
 //!
+//! Built with its default features instead (`quiet-log`), it is the **firmware image**
+//! `cargo xtask size` budgets flash on: all of the firmware and its drivers, warnings and
+//! errors formatted to a byte sink the way a board's UART logger would, and none of the
+//! simulator that the `closed_loop` image carries.
+//!
 //! Debug builds keep every overflow and bounds check, so this is meaningful in release only.
 #![no_std]
 #![no_main]
@@ -130,6 +135,42 @@ impl PoseSource for Odometry {
     }
 }
 
+/// Log records, formatted to a byte sink (a board's UART): the firmware image's logging.
+#[cfg(not(feature = "no-log"))]
+mod sink {
+    use core::fmt::{self, Write};
+
+    /// The logger.
+    pub struct Sink;
+
+    /// A byte at a time to a volatile output, as a UART's data register takes them.
+    struct Uart;
+
+    impl Write for Uart {
+        fn write_str(&mut self, s: &str) -> fmt::Result {
+            for b in s.bytes() {
+                super::output(1, u32::from(b));
+            }
+            Ok(())
+        }
+    }
+
+    impl log::Log for Sink {
+        fn enabled(&self, _: &log::Metadata<'_>) -> bool {
+            true
+        }
+
+        fn log(&self, record: &log::Record<'_>) {
+            let _ = writeln!(Uart, "{} {}", record.level(), record.args());
+        }
+
+        fn flush(&self) {}
+    }
+
+    /// The one logger.
+    pub static SINK: Sink = Sink;
+}
+
 /// Stops here: nothing to run when a driver cannot start.
 fn halt() -> ! {
     loop {
@@ -139,6 +180,10 @@ fn halt() -> ! {
 
 #[entry]
 fn main() -> ! {
+    #[cfg(not(feature = "no-log"))]
+    if log::set_logger(&sink::SINK).is_ok() {
+        log::set_max_level(log::LevelFilter::Warn);
+    }
     let cfg = Config::default();
     let goal = Vec2::new(input_f32(10), input_f32(11));
     let Ok(mut control) = ControlLoop::<64, 64>::new(cfg, goal) else { halt() };
