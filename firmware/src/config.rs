@@ -17,6 +17,10 @@ use crate::validate::{non_negative, positive, require};
 /// ranger can take on one I2C bus (0x70..=0x7F, 7-bit).
 pub const MAX_SONARS: usize = 16;
 
+/// Default size of an occupancy-memory cell, metres (three local-grid cells of 0.1 m): here,
+/// with the other defaults, so the configuration needs nothing of the memory.
+pub const DEFAULT_MEMORY_CELL_M: f32 = 0.3;
+
 /// Every parameter of the planner and the control loop, with the defaults of
 /// [`Config::default`] (the paper's Section III robot: δ = 0.2 m, 16 sonars of ε = 3 m).
 ///
@@ -190,7 +194,7 @@ impl Config {
         dead_end_radius_m: 0.6,
         max_follow_cycles: 300,
         mode: PlannerMode::Guided,
-        memory_cell_m: crate::occupancy::DEFAULT_MEMORY_CELL_M,
+        memory_cell_m: DEFAULT_MEMORY_CELL_M,
     };
 }
 

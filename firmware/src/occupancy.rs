@@ -55,8 +55,7 @@ const _: () = assert!(
     "fix: MEMORY_SIDE must be even (two cells a byte) and at most 256 (u8 cell indices)"
 );
 
-/// Default size of a memory cell, metres (three local-grid cells of 0.1 m).
-pub const DEFAULT_MEMORY_CELL_M: f32 = 0.3;
+pub use crate::config::DEFAULT_MEMORY_CELL_M;
 
 /// Least evidence a cell can hold (certainly free).
 pub const EVIDENCE_MIN: i8 = -8;
