@@ -11,7 +11,7 @@
 //! | `stuck` | the bus ([`FaultyI2c`]) | the transducer's echo registers repeat the first echo read from it, forever (it still goes busy while ranging) |
 //! | `dead` | the bus ([`FaultyI2c`]) | the transducer never answers: every transfer to its address is a NACK on the address |
 //! | `bus_timeout` | the bus ([`FaultyI2c`]) | with this probability a transfer fails with [`BusFault::Timeout`] (its kind is `Other`: embedded-hal has no timeout kind) and does not reach the device |
-//! | `wheel_slip` | the ground ([`crate::devices::SimCore`]) | every control period each wheel loses a fraction of its travel drawn uniformly in [0, `wheel_slip`]: the body moves less, the encoder still counts the whole turn |
+//! | `wheel_slip` | the ground (`devices::SimCore`) | every control period each wheel loses a fraction of its travel drawn uniformly in [0, `wheel_slip`]: the body moves less, the encoder still counts the whole turn |
 //! | `odometry_drift` | the encoders ([`DriftingEncoder`]) | the right encoder counts `+D·b/2` and the left `−D·b/2` extra ticks per tick of travel (unequal wheels): the odometry's heading drifts by `D` per metre of wheel travel |
 //! | `motor_fault` | the H-bridge ([`FaultyPwm`], [`FaultyPin`]) | from that time on, one channel (chosen from the seed) refuses every write and drops its output (duty 0, pin low), so its wheel stops |
 //!
@@ -28,13 +28,11 @@ use embedded_hal::i2c::{self, I2c, NoAcknowledgeSource, Operation, SevenBitAddre
 use embedded_hal::pwm::{self, SetDutyCycle};
 use firmware::config::MAX_SONARS;
 use firmware::drivers::encoder::{self, Encoder, ticks_since};
-use firmware::geometry::Pose;
 
-use crate::devices::{SRF08_BASE_ADDRESS, Side};
 use crate::rng::Rng;
-use crate::sonar::{Measurement, SonarModel};
+use crate::robot::Side;
+use crate::sonar::{Measurement, Ping, SRF08_BASE_ADDRESS, SonarModel};
 use crate::validate::check;
-use crate::world::{When, World};
 
 const _: () = assert!(MAX_SONARS <= 16, "fix: transducer sets are u16 masks");
 
@@ -231,20 +229,17 @@ impl Faults {
         }
     }
 
-    /// The echo of transducer `index` of `sonar` at `robot` and `when`, after its crosstalk
-    /// and ghost as `draw` decided: `own` is what it measured itself. No draws here.
-    #[allow(clippy::too_many_arguments)]
+    /// The echo of `ping` of `sonar`, after its crosstalk and ghost as `draw` decided: `own`
+    /// is what the transducer measured itself. No draws here.
     pub fn resolve_echo(
         &self,
         sonar: &SonarModel,
-        world: &World<'_>,
-        when: When,
-        robot: Pose,
-        index: usize,
+        ping: &Ping<'_, '_>,
         reach_m: f32,
         draw: EchoDraw,
         own: Measurement,
     ) -> Measurement {
+        let Ping { world, when, robot, index } = *ping;
         let mut echo = own;
         if matches!(echo, Measurement::Dropped) {
             return echo;

@@ -14,6 +14,15 @@ use firmware::geometry::{Pose, within, wrap_angle};
 
 use crate::validate::{check, positive};
 
+/// Which wheel a motor channel drives.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Side {
+    /// The left wheel.
+    Left,
+    /// The right wheel.
+    Right,
+}
+
 /// Geometry and limits of a differential-drive robot with a round body.
 ///
 /// Defaults: wheel base 0.3 m, body radius δ = 0.2 m, wheel speed limit 0.5 m/s, wheel

@@ -20,6 +20,9 @@ use crate::rng::Rng;
 use crate::validate::{check, non_negative, positive};
 use crate::world::{When, World};
 
+/// 7-bit I2C address of transducer 0; transducer i answers at this + i.
+pub const SRF08_BASE_ADDRESS: u8 = 0x70;
+
 /// Most rays one cone is sampled with.
 pub const MAX_RAYS_PER_BEAM: usize = 64;
 
@@ -257,18 +260,15 @@ impl SonarModel {
         max_range_m: f32,
         draw: Draw,
     ) -> Measurement {
-        self.resolve_with(world, When::START, robot, index, max_range_m, draw, None)
+        let ping = Ping { world, when: When::START, robot, index };
+        self.resolve_with(&ping, max_range_m, draw, None)
     }
 
-    /// [`SonarModel::resolve`] in the world at `when`, with specular misses below
-    /// `specular_cos` ([`SonarModel::echo_m`]).
-    #[allow(clippy::too_many_arguments)]
+    /// [`SonarModel::resolve`] of `ping`, with specular misses below `specular_cos`
+    /// ([`SonarModel::echo_m`]).
     pub fn resolve_with(
         &self,
-        world: &World<'_>,
-        when: When,
-        robot: Pose,
-        index: usize,
+        ping: &Ping<'_, '_>,
         max_range_m: f32,
         draw: Draw,
         specular_cos: Option<f32>,
@@ -277,6 +277,7 @@ impl SonarModel {
         if draw.lost {
             return Measurement::Dropped;
         }
+        let Ping { world, when, robot, index } = *ping;
         match self.echo_m(world, when, robot, index, reach, specular_cos) {
             Some(d) => Measurement::Echo((d + draw.noise_m).clamp(0.0, reach)),
             None => Measurement::NoEcho,
@@ -287,6 +288,20 @@ impl SonarModel {
     pub fn reach_m(&self, max_range_m: f32) -> f32 {
         max_range_m.min(self.range_m).max(0.0)
     }
+}
+
+/// One ranging as the world answers it: transducer `index` fired from `robot` in `world` at
+/// `when`.
+#[derive(Clone, Copy, Debug)]
+pub struct Ping<'a, 'w> {
+    /// The world as it is.
+    pub world: &'a World<'w>,
+    /// The moment of the attempt.
+    pub when: When,
+    /// The robot's pose when it fired.
+    pub robot: Pose,
+    /// The transducer.
+    pub index: usize,
 }
 
 /// The random part of one ranging ([`SonarModel::draw`]), kept until it is resolved.
