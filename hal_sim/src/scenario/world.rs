@@ -283,28 +283,32 @@ impl RawWorld {
             polygon_presence.push(timing.check(c, &format!("world.polygon[{i}]"))?);
         }
 
-        c.at_most("world.mover", "movers", self.mover.len(), MAX_MOVERS)?;
-        let mut movers = Vec::with_capacity(self.mover.len());
-        for (i, m) in self.mover.iter().enumerate() {
-            let f = |name: &str| format!("world.mover[{i}].{name}");
-            let radius_m = c.positive_at_most(&f("radius"), m.radius, MAX_MOVER_RADIUS_M)?;
-            let speed_mps = c.within(&f("speed"), m.speed, 0.0, MAX_MOVER_SPEED_M_S)?;
-            let n = m.points.len();
-            if !(1..=MAX_MOVER_POINTS).contains(&n) {
-                return Err(c.err(
-                    f("points"),
-                    format_args!("needs 1..={MAX_MOVER_POINTS} points, got {n}"),
-                ));
-            }
-            let mut points = Vec::with_capacity(n);
-            for (k, q) in m.points.iter().enumerate() {
-                points.push(c.point(&format!("{}[{k}]", f("points")), *q)?);
-            }
-            movers.push(MoverSpec { radius_m, speed_mps, points });
-        }
-
+        let movers = check_movers(c, &self.mover)?;
         Ok(WorldSpec { size_m, map, rects, polygons, rect_presence, polygon_presence, movers })
     }
+}
+
+/// `[[world.mover]]`: each disk's radius, speed and track, within their bounds.
+fn check_movers(c: &Checker<'_>, raw: &[RawMover]) -> Result<Vec<MoverSpec>, ScenarioError> {
+    c.at_most("world.mover", "movers", raw.len(), MAX_MOVERS)?;
+    let mut movers = Vec::with_capacity(raw.len());
+    for (i, m) in raw.iter().enumerate() {
+        let f = |name: &str| format!("world.mover[{i}].{name}");
+        let radius_m = c.positive_at_most(&f("radius"), m.radius, MAX_MOVER_RADIUS_M)?;
+        let speed_mps = c.within(&f("speed"), m.speed, 0.0, MAX_MOVER_SPEED_M_S)?;
+        let n = m.points.len();
+        if !(1..=MAX_MOVER_POINTS).contains(&n) {
+            return Err(
+                c.err(f("points"), format_args!("needs 1..={MAX_MOVER_POINTS} points, got {n}"))
+            );
+        }
+        let mut points = Vec::with_capacity(n);
+        for (k, q) in m.points.iter().enumerate() {
+            points.push(c.point(&format!("{}[{k}]", f("points")), *q)?);
+        }
+        movers.push(MoverSpec { radius_m, speed_mps, points });
+    }
+    Ok(movers)
 }
 
 /// Loads `world.map`, relative to `base_dir` unless absolute.
