@@ -172,6 +172,14 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         if decision == Decision::Tighten {
             decision = self.decide_tight(q_s, aim, extra);
         }
+        self.act_on(decision, Prepared { q_s, raster, event }, aim, pose)
+    }
+
+    /// What `decision` (for the plan `prepared` at `pose`, toward `aim`) starts: Step 5, a
+    /// regional goal passed, giving up, a turn to look again, the next segment, a gap closed,
+    /// or walls seen only from afar trusted; returns what happened.
+    fn act_on(&mut self, decision: Decision, prepared: Prepared, aim: Aim, pose: Pose) -> Event {
+        let Prepared { q_s, raster, event } = prepared;
         match decision {
             Decision::Arrived if aim.is_goal => {
                 log::info!("goal reached at ({:.2}, {:.2}) (Step 5)", q_s.x, q_s.y);

@@ -189,30 +189,9 @@ impl Floors {
         }
         for i in 0..passes.len() {
             let Some(&e) = passes.get(i) else { break };
-            // Rule 2: a passage floor between echoes on both sides, else c*.
-            let mut kept = guarded;
-            if e.pass_m < promise {
-                let other = passes
-                    .iter()
-                    .filter(|o| {
-                        o.side * e.side < 0.0
-                            && o.pass_m >= 0.0
-                            && (o.along_m - e.along_m).abs() <= PASSAGE_WINDOW_M
-                    })
-                    .map(|o| o.pass_m)
-                    .fold(f32::INFINITY, f32::min);
-                if other < promise {
-                    let half_gap = 0.5 * (e.pass_m + other);
-                    kept = within(half_gap - PASSAGE_PLAY_M, 0.0, promise);
-                }
-            }
-            // Rule 1: what the arc runs into is in the way, kept at c* even in a passage (what
-            // it passes nearer than c* outside one is kept at c* by rule 2); rule 3: never
-            // nearer than it is now.
-            if e.pass_m < 0.0 {
-                kept = guarded;
-            }
-            // Rule 2 reads the others' passes, not their floors: set in place.
+            let kept = kept_m(passes, &e, promise, guarded);
+            // Rule 3: never nearer than it is now. Rule 2 reads the others' passes, not
+            // their floors, so each is set in place.
             if let Some(e) = passes.get_mut(i) {
                 e.floor_m = kept.min(e.now_m);
             }
@@ -246,6 +225,32 @@ impl Floors {
         stop_path(cfg, pose, w0, w1, |x| {
             self.passes.iter().all(|e| distance(e.at, x) - body >= e.floor_m - EPS_M)
         })
+    }
+}
+
+/// The clearance echo `e` among `passes` is kept at on the stop path (before rule 3): a
+/// passage floor between echoes on both sides (rule 2), else c* with the sensing margin
+/// (`guarded`), and that also for what the arc runs into (rule 1).
+fn kept_m(passes: &[Pass], e: &Pass, promise: f32, guarded: f32) -> f32 {
+    // Rule 1: what the arc runs into is in the way, kept at c* even in a passage (what it
+    // passes nearer than c* outside one is kept at c* by rule 2).
+    if e.pass_m < 0.0 || e.pass_m >= promise {
+        return guarded;
+    }
+    let other = passes
+        .iter()
+        .filter(|o| {
+            o.side * e.side < 0.0
+                && o.pass_m >= 0.0
+                && (o.along_m - e.along_m).abs() <= PASSAGE_WINDOW_M
+        })
+        .map(|o| o.pass_m)
+        .fold(f32::INFINITY, f32::min);
+    if other < promise {
+        let half_gap = 0.5 * (e.pass_m + other);
+        within(half_gap - PASSAGE_PLAY_M, 0.0, promise)
+    } else {
+        guarded
     }
 }
 
