@@ -212,6 +212,24 @@ fn a_door_closed_before_attempt_two_is_met_and_passed_another_way() {
     }
 }
 
+#[test]
+fn a_person_crossing_the_path_is_met_and_passed_without_collision() {
+    // Someone walks across the room at y = 4.5 and back, over every attempt's way down to the
+    // goal (2, 2), at a walking pace a little slower than the robot's top speed.
+    let text = load_text("paper-single-obstacle").replacen(
+        "\n[robot]",
+        "\n[[world.mover]]\nradius = 0.25\nspeed = 0.4\npoints = [[1.0, 4.5], [11.0, 4.5]]\n\n[robot]",
+        1,
+    );
+    let scenario = Scenario::from_toml_str(&text, "person.toml".as_ref(), ".".as_ref()).unwrap();
+    let r = ehpf_tests::run(&scenario);
+    assert_eq!(r.report.metrics.status, Outcome::Reached, "{}", r.describe());
+    for a in &r.report.attempts {
+        assert_eq!(a.metrics.status, Outcome::Reached, "{}", r.describe());
+        assert_eq!(a.metrics.collisions, 0, "{}", r.describe());
+    }
+}
+
 fn load_text(name: &str) -> String {
     std::fs::read_to_string(ehpf_tests::scenarios_dir().join(format!("{name}.toml"))).unwrap()
 }
