@@ -106,15 +106,11 @@ impl NearEchoes {
 
     /// Puts the confirmed points first (both lists in step).
     fn partition(&mut self) {
-        // Both lists bound the walk, so the swaps' indices are seen to be in range.
-        let n = self.marks.len().min(self.points.len());
         let mut front = 0;
-        for i in 0..n {
+        for i in 0..self.marks.len() {
             if self.marks.get(i).is_some_and(|m| m.confirmed) {
-                if front < i {
-                    self.marks.swap(front, i);
-                    self.points.swap(front, i);
-                }
+                swap_forward(&mut self.marks, front, i);
+                swap_forward(&mut self.points, front, i);
                 front += 1;
             }
         }
@@ -255,6 +251,15 @@ impl NearEchoes {
 }
 
 /// The near echoes of a full scan of `walls` from `pose` (for tests).
+/// Swaps `v[a]` and `v[b]` for `a < b`, both in range; otherwise nothing (no index can panic).
+fn swap_forward<T>(v: &mut [T], a: usize, b: usize) {
+    if let Some((lo, hi)) = v.split_at_mut_checked(b) {
+        if let (Some(x), Some(y)) = (lo.get_mut(a), hi.first_mut()) {
+            core::mem::swap(x, y);
+        }
+    }
+}
+
 #[cfg(test)]
 pub(super) fn near_of(
     cfg: &crate::config::Config,
