@@ -11,7 +11,7 @@ use crate::planner::{PlanCase, Side};
 use crate::sensing::RasterReport;
 
 /// Points one traced segment can hold.
-pub const STREAMLINE_POINTS: usize = 128;
+pub const STREAMLINE_POINTS: usize = 112;
 
 /// The part of a control cycle being run, for profiling and reports.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

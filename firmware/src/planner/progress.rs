@@ -40,7 +40,7 @@ use crate::config::Config;
 use crate::geometry::{Vec2, distance, steps_along, within};
 
 /// Entries of the visited set of coarse cells.
-pub const MAX_VISITED: usize = 64;
+pub const MAX_VISITED: usize = 48;
 
 /// Dead ends remembered (places where Step 4 found a wall across the way).
 pub const MAX_DEAD_ENDS: usize = 24;
