@@ -3,9 +3,8 @@
 //! bit, off by default; the run ends as a `fault` when the robot cannot start or a motor
 //! fails; `reached` judged on the true position), and where the firmware already copes.
 //!
-//! The firmware's answer to the faults it does not cope with yet (every sensor fault at once
-//! in the cluttered room) is written down as an `#[ignore]`d target, to be turned on by the
-//! change that meets it.
+//! The firmware answers the sensor faults itself (the ring's health, the guard's near echoes):
+//! each alone and all at once are checked on both worlds.
 
 use ehpf_tests::{Run, load, run_setup};
 use hal_sim::faults::Faults;
@@ -136,9 +135,7 @@ fn the_paper_world_is_crossed_with_every_sensor_fault_at_once() {
 }
 
 #[test]
-#[ignore = "issue 10 target not met: in the cluttered room, with every sensor fault at once, \
-            the robot grazes the cabinet's face that specular misses hide (1 collision)"]
-fn target_the_cluttered_room_is_crossed_with_every_sensor_fault_at_once() {
+fn the_cluttered_room_is_crossed_with_every_sensor_fault_at_once() {
     let r = with_faults(&load("cluttered-room"), all_sensor_faults());
     assert_eq!(r.report.metrics.status, Outcome::Reached, "{}", r.describe());
     assert_eq!(r.report.metrics.collisions, 0, "{}", r.describe());
