@@ -48,6 +48,8 @@ pub mod dstar;
 #[cfg(feature = "std")]
 pub mod fuzzing;
 #[cfg(feature = "std")]
+pub mod infile;
+#[cfg(feature = "std")]
 pub mod learned;
 #[cfg(feature = "std")]
 pub mod outfile;

@@ -421,17 +421,14 @@ fn load_learned(path: &Path, fingerprint: u64) -> Result<hal_sim::learned::Learn
     let bad = |why: &dyn std::fmt::Display| {
         Failure::bad_input(format_args!("{}: --load-learned: {why}", path.display()))
     };
-    let meta = std::fs::metadata(path).map_err(|e| bad(&e))?;
-    if !meta.is_file() {
-        return Err(bad(&"not a regular file"));
-    }
-    if meta.len() > MAX_LEARNED_BYTES {
-        return Err(bad(&format_args!(
-            "{} bytes; a learned-state file is at most {MAX_LEARNED_BYTES}",
-            meta.len()
-        )));
-    }
-    let bytes = std::fs::read(path).map_err(|e| bad(&e))?;
+    use hal_sim::infile::Refusal;
+    let bytes = hal_sim::infile::read_bounded(path, MAX_LEARNED_BYTES).map_err(|r| match r {
+        Refusal::Io(e) => bad(&e),
+        Refusal::NotRegular { .. } => bad(&"not a regular file"),
+        Refusal::TooLarge => {
+            bad(&format_args!("a learned-state file is at most {MAX_LEARNED_BYTES} bytes"))
+        }
+    })?;
     hal_sim::learned::LearnedState::decode(&bytes, fingerprint).map_err(|e| bad(&e))
 }
 

@@ -88,13 +88,13 @@ pub use run::RunSpec;
 pub use sonar::SonarSpec;
 pub use world::{MAX_MOVER_RADIUS_M, MAX_MOVER_SPEED_M_S, MapSpec, MoverSpec, WorldSpec};
 
-use std::io::Read as _;
 use std::path::Path;
 
 use firmware::geometry::{Pose, Vec2};
 use serde::Deserialize;
 
 use crate::faults::Faults;
+use crate::infile::{self, Refusal};
 use crate::paper;
 use crate::world::{When, World};
 use check::Checker;
@@ -193,33 +193,22 @@ impl Scenario {
         let cannot_read =
             |e: std::io::Error| ScenarioError::new(&file, "", format_args!("cannot read: {e}"));
         // Before opening: a named pipe or a device would block or never end.
-        let meta = std::fs::metadata(path).map_err(cannot_read)?;
-        if !meta.is_file() {
-            let what = if meta.is_dir() { "a folder" } else { "a pipe, socket or device" };
-            return Err(ScenarioError::new(
-                &file,
-                "",
-                format_args!("not a regular file ({what}): give a scenario .toml file"),
-            ));
-        }
-        if meta.len() > MAX_SCENARIO_BYTES {
-            return Err(ScenarioError::new(
-                &file,
-                "",
-                format_args!("too large: over {MAX_SCENARIO_BYTES} bytes"),
-            ));
-        }
-        let mut bytes = Vec::new();
-        std::fs::File::open(path)
-            .and_then(|f| f.take(MAX_SCENARIO_BYTES + 1).read_to_end(&mut bytes))
-            .map_err(cannot_read)?;
-        if bytes.len() as u64 > MAX_SCENARIO_BYTES {
-            return Err(ScenarioError::new(
+        let bytes = infile::read_bounded(path, MAX_SCENARIO_BYTES).map_err(|r| match r {
+            Refusal::Io(e) => cannot_read(e),
+            Refusal::NotRegular { folder } => {
+                let what = if folder { "a folder" } else { "a pipe, socket or device" };
+                ScenarioError::new(
+                    &file,
+                    "",
+                    format_args!("not a regular file ({what}): give a scenario .toml file"),
+                )
+            }
+            Refusal::TooLarge => ScenarioError::new(
                 &file,
                 "",
                 format_args!("too large: over {MAX_SCENARIO_BYTES} bytes"),
-            ));
-        }
+            ),
+        })?;
         let text = String::from_utf8(bytes)
             .map_err(|_| ScenarioError::new(&file, "", "not UTF-8 text"))?;
         let base_dir = match path.parent() {
