@@ -401,9 +401,7 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         self.sense(now_us, pose, &mut hw.ranger);
         if self.status == Status::Running && self.health.is_gone(now_us) {
             log::error!("no sonar read sanely for {} ms: stopping (fault)", BLIND_FAULT_US / 1000);
-            self.status = Status::Fault;
-            self.mode = Mode::Done;
-            self.memory.end_attempt(false);
+            self.finish(Status::Fault);
         }
         if self.status != Status::Running {
             prof.enter(Phase::Idle);
