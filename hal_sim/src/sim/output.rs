@@ -270,12 +270,13 @@ pub fn run_observed_until<O: Observer<64, 64>, F: Profiler>(
     profiler: &mut F,
     stop: impl FnMut() -> bool,
 ) -> Result<RunSummary, SimError> {
-    run_learning(world, setup, observer, profiler, stop, None, 0).map(|(summary, _)| summary)
+    run_learning(world, setup, observer, profiler, stop, None, None).map(|(summary, _)| summary)
 }
 
 /// The whole run of [`run_observed_until`], the first attempt started from `load` (what an
-/// earlier run learned) when given; returns also what this run learned (`None` when no
-/// attempt reached the goal), tagged with `fingerprint`.
+/// earlier run learned) when given; with `keep` (the fingerprint to tag it with) returns also
+/// what this run learned (`None` when no attempt reached the goal). Without it nothing is
+/// copied out.
 fn run_learning<O: Observer<64, 64>, F: Profiler>(
     world: &World<'_>,
     setup: &SimSetup,
@@ -283,7 +284,7 @@ fn run_learning<O: Observer<64, 64>, F: Profiler>(
     profiler: &mut F,
     stop: impl FnMut() -> bool,
     load: Option<&LearnedState>,
-    fingerprint: u64,
+    keep: Option<u64>,
 ) -> Result<(RunSummary, Option<LearnedState>), SimError> {
     let core = RefCell::new(setup.core(world));
     // The loop and its grids are ~58 KB: keep them off a small test-thread stack.
@@ -311,7 +312,9 @@ fn run_learning<O: Observer<64, 64>, F: Profiler>(
         sim.adopt_learned(&l.path, l.memory_cell_m, l.origin, &l.memory)?;
     }
     let summary = sim.run_until(observer, profiler, stop);
-    let learned = sim.control().learned().map(|l| LearnedState::from_learned(&l, fingerprint));
+    let learned = keep.and_then(|fingerprint| {
+        sim.control().learned().map(|l| LearnedState::from_learned(&l, fingerprint))
+    });
     Ok((summary, learned))
 }
 
@@ -371,7 +374,7 @@ pub fn run_recorded_until(
     recorder: Recorder,
     stop: impl FnMut() -> bool,
 ) -> Result<RunOutput, SimError> {
-    run_recorded_learning(world, setup, recorder, stop, None, 0).map(|(output, _)| output)
+    recorded(world, setup, recorder, stop, None, None).map(|(output, _)| output)
 }
 
 /// [`run_recorded_until`], the first attempt started from `load` (what an earlier run
@@ -389,9 +392,20 @@ pub fn run_recorded_learning(
     load: Option<&LearnedState>,
     fingerprint: u64,
 ) -> Result<(RunOutput, Option<LearnedState>), SimError> {
+    recorded(world, setup, recorder, stop, load, Some(fingerprint))
+}
+
+/// The recorded run of [`run_recorded_learning`], what was learned kept only with `keep`.
+fn recorded(
+    world: &World<'_>,
+    setup: &SimSetup,
+    recorder: Recorder,
+    stop: impl FnMut() -> bool,
+    load: Option<&LearnedState>,
+    keep: Option<u64>,
+) -> Result<(RunOutput, Option<LearnedState>), SimError> {
     let mut observers = (recorder, PathDigest::new());
-    let (summary, learned) =
-        run_learning(world, setup, &mut observers, &mut (), stop, load, fingerprint)?;
+    let (summary, learned) = run_learning(world, setup, &mut observers, &mut (), stop, load, keep)?;
     let (recorder, digest) = observers;
     let output = RunOutput {
         summary,
