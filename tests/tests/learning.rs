@@ -1,8 +1,8 @@
 //! Learning over attempts (issue 9, item 4) end to end: an improved attempt drives the route it
 //! learned through the occupancy memory, or the best attempt's route again, so no attempt ends
 //! longer than the best earlier one by more than 2 % unless the world changed (the report says
-//! so); on the paper's scenario the final attempt is within 5 % of the optimal path (and should
-//! turn no more than 45°: see the ignored test).
+//! so); on the paper's scenario the final attempt is within 5 % of the optimal path and turns
+//! no more than 45°.
 
 use ehpf_tests::{Run, load, run_named};
 use firmware::Vec2;
@@ -72,8 +72,6 @@ fn paper_final_attempt_is_within_5_percent_of_optimal() {
 }
 
 #[test]
-#[ignore = "known regression since merging guided: the corridor solve of the leg round the \
-            obstacle's west end bows away from its corner and turns 56° (issue 9 item 4)"]
 fn paper_final_attempt_has_no_sharp_turn() {
     let r = run_named("paper-single-obstacle");
     let last = &r.report.metrics;

@@ -162,7 +162,7 @@ fn passage_floor_m(width_m: f64) -> f64 {
 const MIN_CLEARANCE_M: f64 = 0.02;
 
 /// Zero collisions; inside the corridor (x = 4..6, a body radius from its ends: round the
-/// exit's corner see the ignored test below) a clearance in every attempt at least the least
+/// exit's corner see the test below) a clearance in every attempt at least the least
 /// of the passage floor and the start's own clearance (rule 3: a robot already nearer comes
 /// no nearer); everywhere at least the guard's least gap.
 fn assert_corridor_kept(sc: &Scenario, r: &Run, width_m: f64, start_clear_m: f64) {
@@ -222,7 +222,6 @@ fn in_corridors_barely_wider_than_the_robot_the_passage_floor_is_kept() {
 }
 
 #[test]
-#[ignore = "known: leaving a 0.6 m corridor, attempt 2 turns round the exit corner at 0.056 m"]
 fn leaving_a_narrow_corridor_keeps_the_too_close_clearance_round_its_corner() {
     // Past the corridor's end there is no passage: the corner is owed c*, or at least the
     // passage floor the robot left with. The guard's rule 3 (no nearer than now) lets the
