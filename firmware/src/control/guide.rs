@@ -17,6 +17,8 @@
 //!   drives it leg by leg as extension corridors (§2.3 case 4); otherwise it improves the best
 //!   stored path as the paper does ([`crate::improve`]). A learned leg found blocked (the
 //!   world changed) is dropped: the robot plans by the route field to the goal from there.
+//!   Where its planner then finds no way on to the goal, it does not give up but drives the
+//!   best attempt's stored path again (`fallback.rs`).
 //!
 //! # No-panic contract
 //!
@@ -50,6 +52,9 @@ pub(super) struct Guidance {
     /// Whether this attempt's regional goals are a route of the loop's own (learned through
     /// the memory, or the best attempt's): each leg then starts where the robot stands.
     pub(super) learned: bool,
+    /// Whether this attempt has fallen back to the best attempt's stored path
+    /// (`fallback.rs`): it does so once.
+    pub(super) fell_back: bool,
     /// Whether this attempt has kept to its route so far: its regional goals reached in
     /// turn, none dropped (a leg planned by the route field instead of its corridor still
     /// keeps to them).
@@ -146,6 +151,7 @@ impl Guidance {
             for_plan: false,
             learn_pending: false,
             learned: false,
+            fell_back: false,
             kept_route: false,
             world_changed: false,
             widened: false,
@@ -173,6 +179,7 @@ impl Guidance {
         self.for_plan = false;
         self.learn_pending = false;
         self.learned = false;
+        self.fell_back = false;
         self.kept_route = false;
         self.world_changed = false;
         self.widened = false;
@@ -180,6 +187,20 @@ impl Guidance {
         self.blocked_legs = 0;
         self.last_stop = None;
         self.relaxed = false;
+    }
+
+    /// The attempt now drives a route of its own along the best attempt's stored path
+    /// (`fallback.rs`): nothing of the route it left is kept, and it falls back no more.
+    pub(super) fn begin_fallback(&mut self) {
+        self.route.clear();
+        self.learn_pending = false;
+        self.fell_back = true;
+        self.learned = true;
+        self.kept_route = false;
+        self.widened = false;
+        self.relaxed = false;
+        self.seen_free_legs = 0;
+        self.blocked_legs = 0;
     }
 
     /// Length of the best attempt so far that reached, metres.

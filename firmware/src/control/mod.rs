@@ -53,6 +53,7 @@
 
 mod budget;
 mod devices;
+mod fallback;
 mod follow;
 mod guard;
 mod guide;

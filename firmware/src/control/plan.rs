@@ -195,6 +195,8 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
                 self.drop_learned_route(q_s);
                 event
             }
+            // An improved attempt knows a way: the best attempt's path.
+            Decision::Unreachable if self.fall_back_to_stored(q_s) => event,
             Decision::Unreachable => {
                 log::info!("goal ({:.2}, {:.2}) unreachable", self.goal.x, self.goal.y);
                 self.finish(Status::Unreachable);
@@ -237,10 +239,12 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
 
     /// Whether a refused corridor leg from `q_s` is tried again on the grid drawn with δ
     /// alone ([`corridor_tight`]): the first leg of a learned route, which may leave a start
-    /// by a wall (its clearance tapers there, closer than the grid's margin) — unless the
-    /// too-close stop fired near here.
+    /// by a wall (its clearance tapers there, closer than the grid's margin), and every leg
+    /// of the best attempt's stored path fallen back to (the robot stood on each of its
+    /// ends) — unless the too-close stop fired near here.
     fn may_leave_tight(&self, q_s: Vec2) -> bool {
-        self.guided() && self.guidance.learned && self.route_index == 0 && !self.stopped_near(q_s)
+        let leaving = self.route_index == 0 || self.guidance.fell_back;
+        self.guided() && self.guidance.learned && leaving && !self.stopped_near(q_s)
     }
 
     /// The last metres to a goal in the clearance margin: the grid drawn again with δ alone
@@ -279,6 +283,7 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
                 self.drop_learned_route(pose.position);
                 Event::None
             }
+            _ if self.fall_back_to_stored(pose.position) => Event::None,
             _ => {
                 log::info!("goal ({:.2}, {:.2}) unreachable", self.goal.x, self.goal.y);
                 self.finish(Status::Unreachable);
