@@ -149,10 +149,12 @@ impl Picture<'_> {
     /// The outer wall: the world's edge.
     pub(super) fn render_wall(&self, s: &mut String, f: &Frame) {
         let (x0, y0) = f.px(Vec2::new(f.min.x, f.max.y));
+        // The edge of a part of the world is a thin line, not its wall.
+        let (colour, width) = if f.cropped { ("#888888", 1) } else { ("#222222", 4) };
         let _ = writeln!(
             s,
             "<rect x=\"{x0:.1}\" y=\"{y0:.1}\" width=\"{:.1}\" height=\"{:.1}\" fill=\"none\" \
-             stroke=\"#222222\" stroke-width=\"4\"/>",
+             stroke=\"{colour}\" stroke-width=\"{width}\"/>",
             f.world_w, f.world_h
         );
     }

@@ -21,15 +21,40 @@ pub(super) struct Frame {
     pub(super) world_h: f32,
     pub(super) canvas_w: f32,
     pub(super) canvas_h: f32,
+    /// Whether only part of the world is drawn (its edge is then no wall).
+    pub(super) cropped: bool,
 }
+
+/// Space drawn around what a picture is about when it shows only part of a world, metres.
+pub(super) const FOCUS_PAD_M: f32 = 2.0;
+
+/// A world is drawn whole unless what the picture is about spans less than this share of it
+/// (both ways).
+pub(super) const CROP_BELOW: f32 = 0.7;
 
 impl Frame {
     /// The frame of `world` drawn `size_px` on its longest side, with a legend column of
-    /// `legend_w` pixels on the right (0 = none).
-    pub(super) fn new(world: &World<'_>, size_px: f32, legend_w: f32) -> Self {
+    /// `legend_w` pixels on the right (0 = none). With `focus` (the box of what the picture
+    /// is about: paths, start and goal) much smaller than the world — a short run on a large
+    /// map — only that box and [`FOCUS_PAD_M`] round it are drawn.
+    pub(super) fn new(
+        world: &World<'_>,
+        size_px: f32,
+        legend_w: f32,
+        focus: Option<(Vec2, Vec2)>,
+    ) -> Self {
         let (mut min, mut max) = (world.min(), world.max());
         if !(min.x.is_finite() && min.y.is_finite() && max.x.is_finite() && max.y.is_finite()) {
             (min, max) = (Vec2::new(0.0, 0.0), Vec2::new(1.0, 1.0));
+        }
+        let pad = Vec2::new(FOCUS_PAD_M, FOCUS_PAD_M);
+        let crop = focus.map(|(lo, hi)| (lo - pad, hi + pad)).filter(|(lo, hi)| {
+            let (span, whole) = (*hi - *lo, max - min);
+            span.x < CROP_BELOW * whole.x && span.y < CROP_BELOW * whole.y
+        });
+        let cropped = crop.is_some();
+        if let Some((lo, hi)) = crop {
+            (min, max) = (lo.sup(&min), hi.inf(&max));
         }
         let span = (max - min).map(|v| v.max(1e-3));
         let scale = size_px / span.x.max(span.y);
@@ -46,6 +71,7 @@ impl Frame {
             world_h,
             canvas_w: left + world_w + MARGIN_PX / 2.0 + legend_w,
             canvas_h: top + world_h + BOTTOM_PX,
+            cropped,
         }
     }
 
@@ -116,10 +142,27 @@ mod tests {
     #[test]
     fn world_y_up_is_flipped_for_svg() {
         let world = World::new(Vec2::new(10.0, 5.0)).unwrap();
-        let frame = Frame::new(&world, 1000.0, 0.0);
+        let frame = Frame::new(&world, 1000.0, 0.0, None);
         let (x0, y0) = frame.px(Vec2::new(0.0, 0.0));
         let (x1, y1) = frame.px(Vec2::new(10.0, 5.0));
         assert!(x1 > x0 && y1 < y0, "y up in the world is up on the page");
         assert!(((x1 - x0) - 1000.0).abs() < 1e-3 && ((y0 - y1) - 500.0).abs() < 1e-3);
+    }
+
+    #[test]
+    fn a_short_run_on_a_large_world_is_drawn_round_itself() {
+        let world = World::new(Vec2::new(40.0, 30.0)).unwrap();
+        let (lo, hi) = (Vec2::new(5.0, 6.0), Vec2::new(9.0, 8.0));
+        let frame = Frame::new(&world, 1000.0, 0.0, Some((lo, hi)));
+        assert!(frame.cropped);
+        assert_eq!((frame.min, frame.max), (Vec2::new(3.0, 4.0), Vec2::new(11.0, 10.0)));
+        // Near the world's edge the box stops at the edge.
+        let edge = Frame::new(&world, 1000.0, 0.0, Some((Vec2::new(0.5, 1.0), hi)));
+        assert_eq!(edge.min, Vec2::new(0.0, 0.0));
+        // A run over most of the world shows it whole, its wall drawn.
+        let most =
+            Frame::new(&world, 1000.0, 0.0, Some((Vec2::new(2.0, 2.0), Vec2::new(36.0, 8.0))));
+        assert!(!most.cropped);
+        assert_eq!((most.min, most.max), (Vec2::new(0.0, 0.0), Vec2::new(40.0, 30.0)));
     }
 }

@@ -296,6 +296,29 @@ impl<'a> Picture<'a> {
         }
     }
 
+    /// The box of what the picture is about: its paths, streamlines, robots and markers, and
+    /// the start and goal (`None` with none of them).
+    fn focus(&self) -> Option<(Vec2, Vec2)> {
+        let mut points: Vec<Vec2> = Vec::new();
+        for item in &self.items {
+            match item {
+                Item::Path { points: p, .. } | Item::Streamline { points: p } => {
+                    points.extend_from_slice(p);
+                }
+                Item::Robot { pose, .. } | Item::Rays { pose, .. } => points.push(pose.position),
+                Item::Marker { position, .. } => points.push(*position),
+            }
+        }
+        if let Some((start, goal)) = self.start_goal {
+            points.extend([start.position, goal]);
+        }
+        let finite = points.into_iter().filter(|p| p.x.is_finite() && p.y.is_finite());
+        finite.fold(None, |b, p| match b {
+            None => Some((p, p)),
+            Some((lo, hi)) => Some((p.inf(&lo), p.sup(&hi))),
+        })
+    }
+
     /// Writes the SVG to `path`.
     ///
     /// # Errors
@@ -307,7 +330,7 @@ impl<'a> Picture<'a> {
 
     /// The SVG document.
     pub fn render(&self) -> String {
-        let frame = Frame::new(self.world, self.size_px, self.legend_column_px());
+        let frame = Frame::new(self.world, self.size_px, self.legend_column_px(), self.focus());
         let mut s = String::with_capacity(16 * 1024);
         let _ = write!(
             s,
