@@ -195,9 +195,11 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
                 self.drop_learned_route(q_s);
                 event
             }
-            // An improved attempt knows a way: the best attempt's path.
-            Decision::Unreachable if self.fall_back_to_stored(q_s) => event,
             Decision::Unreachable => {
+                // An improved attempt knows a way: the best attempt's path.
+                if self.fall_back_to_stored(q_s) {
+                    return event;
+                }
                 log::info!("goal ({:.2}, {:.2}) unreachable", self.goal.x, self.goal.y);
                 self.finish(Status::Unreachable);
                 Event::Unreachable
@@ -283,8 +285,10 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
                 self.drop_learned_route(pose.position);
                 Event::None
             }
-            _ if self.fall_back_to_stored(pose.position) => Event::None,
             _ => {
+                if self.fall_back_to_stored(pose.position) {
+                    return Event::None;
+                }
                 log::info!("goal ({:.2}, {:.2}) unreachable", self.goal.x, self.goal.y);
                 self.finish(Status::Unreachable);
                 Event::Unreachable
