@@ -40,10 +40,11 @@
 //! check assumes the motors follow a command and brake at least as hard as `max_accel_mps2` (the
 //! simulator's plant does).
 //!
-//! Known shortfall: rule 3's floor is taken afresh each cycle from where the robot stands, so
-//! against an obstacle the ring places a little too far (a corner), the clearance can ratchet
-//! down a few millimetres a cycle: leaving a 0.6 m corridor round its exit corner, 0.056 m
-//! against the 0.07 m passage floor (`tests/tests/safety.rs`, the ignored test).
+//! Known weakness: rule 3's floor is taken afresh each cycle from where the robot stands, so
+//! against an obstacle the ring places a little too far (a corner), the clearance could
+//! ratchet down a few millimetres a cycle. Leaving a 0.6 m corridor round its exit corner once
+//! came to 0.056 m against the 0.07 m passage floor; `tests/tests/safety.rs` checks it now
+//! keeps the floor.
 //!
 //! # How it is read
 //!
