@@ -190,17 +190,15 @@ impl Guidance {
     }
 
     /// The attempt now drives a route of its own along the best attempt's stored path
-    /// (`fallback.rs`): nothing of the route it left is kept, and it falls back no more.
+    /// (`fallback.rs`): the route state starts again as at the attempt's start, but what it
+    /// found (the world changed, where the last stop fired) stays, and it falls back no more.
     pub(super) fn begin_fallback(&mut self) {
-        self.route.clear();
-        self.learn_pending = false;
+        let (world_changed, last_stop) = (self.world_changed, self.last_stop);
+        self.restart();
+        self.world_changed = world_changed;
+        self.last_stop = last_stop;
         self.fell_back = true;
         self.learned = true;
-        self.kept_route = false;
-        self.widened = false;
-        self.relaxed = false;
-        self.seen_free_legs = 0;
-        self.blocked_legs = 0;
     }
 
     /// Length of the best attempt so far that reached, metres.
