@@ -45,6 +45,7 @@ pub mod memory;
 pub mod occupancy;
 pub mod planner;
 pub mod route;
+pub mod sector;
 pub mod sensing;
 pub mod solver;
 #[cfg(test)]

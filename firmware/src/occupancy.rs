@@ -40,9 +40,11 @@
 
 use crate::config::MAX_SONARS;
 use crate::drivers::sonar::Reading;
-use crate::geometry::{Pose, Vec2, distance, unit, within, wrap_angle};
+use crate::geometry::{Pose, Vec2, distance, within, wrap_angle};
 use crate::grid::{CellKind, LocalGrid};
+use crate::sector::{HalfAngle, Sector, arc_points};
 use crate::sensing::Scan;
+use core::ops::Range;
 
 /// Cells per side of the memory (an even number: two cells share a byte).
 pub const MEMORY_SIDE: usize = 112;
@@ -92,6 +94,8 @@ pub const NEAR_ECHO_M: f32 = 1.5;
 
 /// Most cells one echo arc is shared among.
 pub const MAX_ARC_CELLS: usize = 48;
+
+const _: () = assert!(MAX_ARC_CELLS <= 64, "fix: an arc's seen-through cells are one u64's bits");
 
 /// Distance from an edge, in cells, at which the memory scrolls toward the robot.
 pub const SCROLL_MARGIN_CELLS: i32 = 12;
@@ -365,8 +369,10 @@ impl Occupancy {
     /// World position of the centre of `c`.
     #[inline]
     pub fn centre(&self, c: MemCell) -> Vec2 {
-        let x = (i64::from(self.origin.0) + c.col as i64) as f32 + 0.5;
-        let y = (i64::from(self.origin.1) + c.row as i64) as f32 + 0.5;
+        // i32, not i64: the chip converts an i32 to f32 in one instruction, an i64 in a call,
+        // and the sum cannot overflow (a lattice index stays within ±10⁸, `lattice`).
+        let x = self.origin.0.saturating_add(i32::from(c.col)) as f32 + 0.5;
+        let y = self.origin.1.saturating_add(i32::from(c.row)) as f32 + 0.5;
         Vec2::new(x, y) * self.cell_m
     }
 
@@ -453,25 +459,20 @@ impl Occupancy {
     /// Free evidence over the cells whose centre lies within `radius` of `apex` and `half` of
     /// `axis`; with `strong` false (no echo) occupied cells keep their evidence.
     fn note_sector(&mut self, apex: Vec2, radius: f32, axis: f32, half: f32, strong: bool) {
-        let mut lo = apex;
-        let mut hi = apex;
-        for a in [axis - half, axis, axis + half] {
-            let p = apex + unit(a) * radius;
-            lo = Vec2::new(lo.x.min(p.x), lo.y.min(p.y));
-            hi = Vec2::new(hi.x.max(p.x), hi.y.max(p.y));
-        }
-        let cos_half = libm::cosf(half);
-        let u = unit(axis);
-        for c in self.box_cells(lo, hi) {
-            let d = self.centre(c) - apex;
-            let d2 = d.dot(&d);
-            if d2 > radius * radius || d.dot(&u) < cos_half * libm::sqrtf(d2) {
-                continue;
+        let Some(sector) = Sector::new(apex, radius, axis, half) else { return };
+        let (y_lo, y_hi) = sector.y_extent();
+        let (o, cell) = (self.origin_m(), self.cell_m);
+        let (cols, rows) =
+            self.box_spans(Vec2::new(apex.x - radius, y_lo), Vec2::new(apex.x + radius, y_hi));
+        for row in rows {
+            let centre = |col: usize| self.centre(MemCell { col: col as u8, row: row as u8 });
+            let run = sector.row_run(cols.clone(), |x| (x - o.x) / cell, centre);
+            for col in run {
+                let c = MemCell { col: col as u8, row: row as u8 };
+                if strong || self.belief(c) != Belief::Occupied {
+                    self.add(c, -FREE_STEP);
+                }
             }
-            if !strong && self.belief(c) == Belief::Occupied {
-                continue;
-            }
-            self.add(c, -FREE_STEP);
         }
     }
 
@@ -487,9 +488,8 @@ impl Occupancy {
         let steps = libm::ceilf(arc_m / (0.5 * self.cell_m));
         let steps = if steps.is_finite() { (steps as usize).clamp(1, MAX_ARC_SAMPLES) } else { 1 };
         let mut cells: heapless::Vec<MemCell, MAX_ARC_CELLS> = heapless::Vec::new();
-        for i in 0..=steps {
-            let a = axis - half + 2.0 * half * (i as f32 / steps as f32);
-            let Some(c) = self.cell_at(o + unit(a) * r) else { continue };
+        for p in arc_points(o, r, axis - half, 2.0 * half, steps) {
+            let Some(c) = self.cell_at(p) else { continue };
             // Consecutive samples fall in the same cell; an arc never comes back to one.
             if cells.last() != Some(&c) && cells.push(c).is_err() {
                 break;
@@ -506,8 +506,10 @@ impl Occupancy {
         };
         let time = scan.sample(k).map_or(0, |s| s.time_us);
         let o = self.origin;
-        for c in cells {
-            if seen_through(scan, k, self.centre(c), 0.5 * self.cell_m) {
+        let through =
+            seen_through(scan, k, cells.iter().map(|&c| self.centre(c)), 0.5 * self.cell_m);
+        for (i, c) in cells.into_iter().enumerate() {
+            if through & (1 << i) != 0 {
                 continue;
             }
             let lx = o.0.wrapping_add(c.col() as i32) as u32;
@@ -525,6 +527,14 @@ impl Occupancy {
 
     /// The cells whose centre may lie in the box `lo`..`hi` (world metres), row by row.
     fn box_cells(&self, lo: Vec2, hi: Vec2) -> impl Iterator<Item = MemCell> + use<> {
+        let (cols, rows) = self.box_spans(lo, hi);
+        rows.flat_map(move |row| {
+            cols.clone().map(move |col| MemCell { col: col as u8, row: row as u8 })
+        })
+    }
+
+    /// The column and row ranges of the cells of the box from `lo` to `hi` (clipped).
+    fn box_spans(&self, lo: Vec2, hi: Vec2) -> (Range<usize>, Range<usize>) {
         let o = self.origin_m();
         let cell = self.cell_m;
         let span = |a: f32, b: f32| {
@@ -532,10 +542,7 @@ impl Occupancy {
             let b = within(libm::floorf(b / cell) + 1.0, 0.0, MEMORY_SIDE as f32) as usize;
             a..b.max(a)
         };
-        let (cols, rows) = (span(lo.x - o.x, hi.x - o.x), span(lo.y - o.y, hi.y - o.y));
-        rows.flat_map(move |row| {
-            cols.clone().map(move |col| MemCell { col: col as u8, row: row as u8 })
-        })
+        (span(lo.x - o.x, hi.x - o.x), span(lo.y - o.y, hi.y - o.y))
     }
 
     /// Scrolls with the robot at `p` heading for `goal`: when the robot comes within
@@ -716,22 +723,33 @@ fn mix(a: u32, b: u32, c: u32, d: u32) -> u32 {
     h
 }
 
-/// Whether a transducer of `scan` other than `k` has `p` in its free sector (short of its
-/// range by `shy_m`).
-fn seen_through<const N: usize>(scan: &Scan<N>, k: usize, p: Vec2, shy_m: f32) -> bool {
-    let half = scan.half_beam_rad();
-    let cos_half = libm::cosf(half);
-    (0..scan.len()).filter(|&j| j != k).any(|j| {
+/// Which of `points` (the first 64: bit i for the i-th) a transducer of `scan` other than `k`
+/// has in its free sector (short of its range by `shy_m`). One sector per transducer, so a
+/// transducer's sine and cosine are worked out once for the whole arc, not once a cell.
+fn seen_through<const N: usize>(
+    scan: &Scan<N>,
+    k: usize,
+    points: impl Iterator<Item = Vec2> + Clone,
+    shy_m: f32,
+) -> u64 {
+    let Some(half) = HalfAngle::new(scan.half_beam_rad()) else { return 0 };
+    let mut through = 0u64;
+    for j in (0..scan.len()).filter(|&j| j != k) {
         let (Some(s), Some(axis), Some(free)) =
             (scan.sample(j), scan.axis_rad(j), scan.free_range_m(j))
         else {
-            return false;
+            continue;
         };
         let radius = free + scan.mount_radius_m() - shy_m;
-        let d = p - s.pose.position;
-        let d2 = d.dot(&d);
-        radius > 0.0 && d2 <= radius * radius && d.dot(&unit(axis)) >= cos_half * libm::sqrtf(d2)
-    })
+        let cone = Sector::with_half(s.pose.position, radius, axis, half);
+        let Some(cone) = cone.filter(|_| radius > 0.0) else { continue };
+        for (i, p) in points.clone().enumerate().take(64) {
+            if cone.contains(p) {
+                through |= 1 << i;
+            }
+        }
+    }
+    through
 }
 
 #[cfg(test)]

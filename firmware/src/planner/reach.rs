@@ -32,8 +32,9 @@
 
 use super::{MAX_RAY_STEPS, PlanInput, Planner};
 use crate::config::Config;
-use crate::geometry::{Vec2, steps_along, unit, within};
+use crate::geometry::{Vec2, steps_along, within};
 use crate::grid::{Cell, CellKind, LocalGrid};
+use crate::sector::{Sector, arc_points};
 use crate::sensing::{RasterReport, Scan, draw, finish};
 
 /// Most passes (one up, one down the rows each) of the reachability flood fill; a region
@@ -77,6 +78,12 @@ impl<const H: usize> Default for Masks<H> {
     fn default() -> Self {
         Self::new()
     }
+}
+
+/// The bits of the columns in `run` (below 64) of a row word.
+fn run_bits(run: core::ops::Range<usize>) -> u64 {
+    let ones = |n: usize| if n >= 64 { u64::MAX } else { (1u64 << n) - 1 };
+    ones(run.end) & !ones(run.start)
 }
 
 /// Bit of `col` in row word `m[row]`.
@@ -234,28 +241,17 @@ impl<const H: usize> Masks<H> {
         };
         let apex = s.pose.position;
         let radius = free_r + scan.mount_radius_m();
-        // Bounding box of the sector: apex, both edge ends and the axis end.
-        let mut lo = apex;
-        let mut hi = apex;
-        for a in [axis - half, axis, axis + half] {
-            let p = apex + unit(a) * radius.max(0.0);
-            lo = Vec2::new(lo.x.min(p.x), lo.y.min(p.y));
-            hi = Vec2::new(hi.x.max(p.x), hi.y.max(p.y));
-        }
-        let (cols, rows) = grid.box_cells(lo, hi);
-        let cos_half = libm::cosf(half);
-        let u = unit(axis);
-        if radius > 0.0 {
+        if let Some(sector) = Sector::new(apex, radius, axis, half).filter(|_| radius > 0.0) {
+            let (y_lo, y_hi) = sector.y_extent();
+            let (lo, hi) = (Vec2::new(apex.x - radius, y_lo), Vec2::new(apex.x + radius, y_hi));
+            let (cols, rows) = grid.box_cells(lo, hi);
+            let column_at = |x: f32| grid.to_cells(Vec2::new(x, apex.y)).0;
             for row in rows {
-                let mut bits = 0u64;
-                for col in cols.clone() {
-                    let Some(c) = grid.cell(col, row) else { continue };
-                    let d = grid.centre(c) - apex;
-                    let d2 = d.dot(&d);
-                    if d2 <= radius * radius && d.dot(&u) >= cos_half * libm::sqrtf(d2) {
-                        bits |= 1u64 << (col % 64);
-                    }
-                }
+                let centre = |col: usize| {
+                    grid.cell(col, row).map_or(Vec2::new(f32::NAN, f32::NAN), |c| grid.centre(c))
+                };
+                let run = sector.row_run(cols.clone(), column_at, centre);
+                let bits = run_bits(run);
                 if let (Some(f), Some(b)) = (self.seen.get_mut(row), self.blocked.get_mut(row)) {
                     *f |= bits;
                     *b &= !bits;
@@ -265,9 +261,8 @@ impl<const H: usize> Masks<H> {
         // The echo arc, sampled every half cell, where not seen free.
         if let Some(r) = echo {
             let steps = steps_along(2.0 * half * r, 0.5 * cell, MAX_RAY_STEPS).max(1);
-            for i in 0..=steps {
-                let a = axis - half + 2.0 * half * (i as f32 / steps as f32);
-                let Some(c) = grid.cell_at(o + unit(a) * r) else { continue };
+            for p in arc_points(o, r, axis - half, 2.0 * half, steps) {
+                let Some(c) = grid.cell_at(p) else { continue };
                 if bit(&self.seen, c) {
                     continue;
                 }
