@@ -1,7 +1,8 @@
-//! Cross builds: the firmware for the three targets, the board binary and the no-panic link.
+//! Cross builds: the firmware for the three targets, the board binaries (QEMU, STM32F4) and
+//! the no-panic link.
 
 use crate::setup::{DEBIAN_CARGO, DEBIAN_RUSTC, Route, TARGETS};
-use crate::{board_dir, cargo_program, root, run_in};
+use crate::{board_dir, cargo_program, root, run_in, stm32f4_dir};
 use std::path::{Path, PathBuf};
 
 /// The board's target (QEMU mps2-an386, Cortex-M4F).
@@ -40,7 +41,8 @@ fn build(route: Route, dir: &Path, target: &str, extra: &[&str]) -> Result<(), S
     }
 }
 
-/// `cargo xtask cross`: firmware for every target, and the hal_sim core for the board target.
+/// `cargo xtask cross`: firmware for every target, the hal_sim core for the board target, and
+/// the STM32F4 board's image.
 pub fn cross(route: Route) -> Result<(), String> {
     let root = root();
     for target in TARGETS {
@@ -48,7 +50,21 @@ pub fn cross(route: Route) -> Result<(), String> {
             .map_err(|e| format!("firmware does not build for {target}: {e}"))?;
     }
     build(route, &root, BOARD_TARGET, &["-p", "hal_sim", "--no-default-features", "--lib"])
-        .map_err(|e| format!("the hal_sim core does not build for {BOARD_TARGET}: {e}"))
+        .map_err(|e| format!("the hal_sim core does not build for {BOARD_TARGET}: {e}"))?;
+    build_stm32f4(route).map(|_| ())
+}
+
+/// The STM32F4 board's binary (`firmware/stm32f4`): the control loop on the real peripherals.
+pub const STM32F4_BIN: &str = "ehpf-stm32f4";
+
+/// Builds `firmware/stm32f4`'s image (release, default features: warnings and errors logged)
+/// and returns the ELF's path: what `cargo xtask size` measures for the real board.
+pub fn build_stm32f4(route: Route) -> Result<PathBuf, String> {
+    let dir = stm32f4_dir();
+    build(route, &dir, BOARD_TARGET, &["--bin", STM32F4_BIN])
+        .map_err(|e| format!("the STM32F4 board does not build: {e}"))?;
+    let elf = target_dir(route, &dir).join(BOARD_TARGET).join("release").join(STM32F4_BIN);
+    if elf.is_file() { Ok(elf) } else { Err(format!("the build left no ELF at {}", elf.display())) }
 }
 
 /// The firmware image: `no_panic` with its default features (every control path, the real
@@ -76,7 +92,7 @@ pub fn build_board(route: Route) -> Result<PathBuf, String> {
     }
 }
 
-/// Clippy on the board crate (`-D warnings`). The Debian route has no clippy: skipped there.
+/// Clippy on the board crates (`-D warnings`). The Debian route has no clippy: skipped there.
 pub fn clippy_board(route: Route) -> Result<(), String> {
     if route == Route::Debian {
         println!("==> board clippy: skipped (the Debian route has no clippy)");
@@ -89,7 +105,8 @@ pub fn clippy_board(route: Route) -> Result<(), String> {
         args.extend(["--", "-D", "warnings"]);
         run_in(&board_dir(), &cargo_program(), &args, &[])?;
     }
-    Ok(())
+    let args = ["clippy", "--release", "--bins", "--", "-D", "warnings"];
+    run_in(&stm32f4_dir(), &cargo_program(), &args, &[])
 }
 
 /// `cargo xtask no-panic`: links `src/bin/no_panic.rs` with `panic-never` in release. The

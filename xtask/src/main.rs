@@ -5,13 +5,14 @@
 //!   the QEMU run with its timing and memory budgets, and the no-panic check. Prints how long
 //!   each step took.
 //! - `cargo xtask cross`: `firmware` for thumbv7em-none-eabihf, thumbv6m-none-eabi and
-//!   riscv32imac-unknown-none-elf (release, no std, no alloc), and the `hal_sim` core for
-//!   thumbv7em. Adds missing rustup targets, or falls back to Debian's Rust (see `setup`).
+//!   riscv32imac-unknown-none-elf (release, no std, no alloc), the `hal_sim` core for
+//!   thumbv7em, and the STM32F4 board's image (`firmware/stm32f4`). Adds missing rustup
+//!   targets, or falls back to Debian's Rust (see `setup`).
 //! - `cargo xtask qemu`: builds and runs `firmware/qemu`'s `closed_loop` in
 //!   `qemu-system-arm` (mps2-an386), prints instructions per cycle and phase, writes the path
 //!   to `target/qemu-path.txt`, and fails on a non-zero exit or a timing-budget overrun.
 //! - `cargo xtask size`: static RAM, stack high-water mark and flash of the board binary
-//!   against the memory budgets.
+//!   against the memory budgets, and the STM32F4 board's image against the same budgets.
 //! - `cargo xtask no-panic`: links the firmware's code paths with `panic-never` (release);
 //!   the link fails if any panic path survives.
 //! - `cargo xtask fuzz`: the fuzz targets (scenario parser, map parsers, SRF08 decoding) for
@@ -44,8 +45,10 @@ fn main() -> ExitCode {
             board().and_then(|run| all([qemu::check_outcome(&run), qemu::check_timing(&run)]))
         }
         Some("size") => board().and_then(|run| {
-            let image = setup::ensure_toolchain().and_then(cross::build_firmware_image)?;
-            size::check_memory(&run, &image)
+            let route = setup::ensure_toolchain()?;
+            let image = cross::build_firmware_image(route)?;
+            let stm32f4 = cross::build_stm32f4(route)?;
+            size::check_memory(&run, &image, &stm32f4)
         }),
         Some("no-panic") => setup::ensure_toolchain().and_then(cross::no_panic),
         Some("fuzz") => fuzz::fuzz(),
@@ -75,6 +78,11 @@ fn root() -> PathBuf {
 /// The board crate's folder (its own workspace).
 fn board_dir() -> PathBuf {
     root().join("firmware").join("qemu")
+}
+
+/// The STM32F4 board crate's folder (its own workspace).
+fn stm32f4_dir() -> PathBuf {
+    root().join("firmware").join("stm32f4")
 }
 
 /// The cargo that runs this xtask (rustup's, normally).
@@ -162,11 +170,13 @@ fn ci() -> Result<(), String> {
 }
 
 fn ci_steps(s: &mut Steps) -> Result<(), String> {
-    let board_dir = board_dir();
     s.run("fmt", || {
         cargo(&["fmt", "--all", "--", "--check"])?;
-        // The board crate is its own workspace, so the root's `--all` does not reach it.
-        run_in(&board_dir, &cargo_program(), &["fmt", "--", "--check"], &[])
+        // The board crates are their own workspaces, so the root's `--all` does not reach them.
+        for dir in [board_dir(), stm32f4_dir()] {
+            run_in(&dir, &cargo_program(), &["fmt", "--", "--check"], &[])?;
+        }
+        Ok(())
     })?;
     s.run("clippy", || cargo(&["clippy", "--workspace", "--all-targets", "--", "-D", "warnings"]))?;
     // The firmware and the simulator core must build without std.
@@ -202,7 +212,8 @@ fn ci_steps(s: &mut Steps) -> Result<(), String> {
             results.push(s.run("goal reached", || qemu::check_outcome(run)));
             results.push(s.run("timing budget", || qemu::check_timing(run)));
             results.push(s.run("memory budget", || {
-                size::check_memory(run, &cross::build_firmware_image(route)?)
+                let image = cross::build_firmware_image(route)?;
+                size::check_memory(run, &image, &cross::build_stm32f4(route)?)
             }));
             results.push(s.run("host/chip path", qemu::compare_with_host));
         }

@@ -1,11 +1,17 @@
-//! Memory of the board binary: static RAM, stack high-water mark and flash, from its ELF.
+//! Memory of the board binaries: static RAM, stack high-water mark and flash, from their ELFs.
 //!
 //! Sections are classed by where they live, not by name: an allocated section inside the RAM
-//! region (mps2-an386: 0x2000_0000, 4 MiB) is static RAM (.data, .bss, .uninit); one in the
-//! flash region (0x0, 4 MiB) is flash (.vector_table, .text, .rodata). A RAM section with
-//! contents (.data) also costs flash, for its initial image. The `.sim` section holds the
-//! simulator that closes the loop on the board (`firmware/qemu/memory.x`): it is reported but
-//! is not the firmware's, so it is outside the RAM budget.
+//! region (mps2-an386: 0x2000_0000, 4 MiB; STM32F446RE: 0x2000_0000, 128 KiB) is static RAM
+//! (.data, .bss, .uninit); one in the flash region (mps2-an386: 0x0, 4 MiB; STM32F446RE:
+//! 0x0800_0000, 512 KiB) is flash (.vector_table, .text, .rodata). A RAM section with contents
+//! (.data) also costs flash, for its initial image. The `.sim` section holds the simulator
+//! that closes the loop on the QEMU board (`firmware/qemu/memory.x`): it is reported but is
+//! not the firmware's, so it is outside the RAM budget.
+//!
+//! The STM32F4 board (`firmware/stm32f4`) is held to the same budgets. Its stack cannot be
+//! measured without running the robot, so its RAM is its own statics plus the QEMU board's
+//! stack high-water mark for the same control loop (the board prints its own high-water
+//! mark over RTT at the end of every attempt).
 
 use crate::budget::{
     FLASH_HARD_BYTES, FLASH_TARGET_BYTES, RAM_HARD_BYTES, RAM_TARGET_BYTES, verdict,
@@ -15,10 +21,21 @@ use object::{Object, ObjectSection, SectionFlags, SectionKind};
 use std::ops::Range;
 use std::path::Path;
 
-/// The flash region of `firmware/qemu/memory.x`.
-const FLASH: Range<u64> = 0x0000_0000..0x0040_0000;
-/// The RAM region of `firmware/qemu/memory.x`.
-const RAM: Range<u64> = 0x2000_0000..0x2040_0000;
+/// Where a board's flash and RAM are (its `memory.x`).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Regions {
+    /// The flash region.
+    pub flash: Range<u64>,
+    /// The RAM region.
+    pub ram: Range<u64>,
+}
+
+/// `firmware/qemu/memory.x`: mps2-an386, 4 MiB of code memory at 0, 4 MiB of RAM.
+pub const QEMU: Regions =
+    Regions { flash: 0x0000_0000..0x0040_0000, ram: 0x2000_0000..0x2040_0000 };
+/// `firmware/stm32f4/memory.x`: STM32F446RE, 512 KiB of flash, 128 KiB of SRAM.
+pub const STM32F4: Regions =
+    Regions { flash: 0x0800_0000..0x0808_0000, ram: 0x2000_0000..0x2002_0000 };
 /// ELF `SHF_ALLOC`: the section occupies memory at run time.
 const SHF_ALLOC: u64 = 0x2;
 
@@ -49,18 +66,18 @@ pub struct Sizes {
 /// The section the board puts the simulator's world and devices in.
 const SIM_SECTION: &str = ".sim";
 
-/// Adds up `sections` into RAM and flash.
-pub fn classify(sections: &[Section]) -> Sizes {
+/// Adds up `sections` of a board with `regions` into RAM and flash.
+pub fn classify(sections: &[Section], regions: &Regions) -> Sizes {
     let mut sizes = Sizes::default();
     for s in sections {
         if s.name == SIM_SECTION {
             sizes.simulator += s.size;
-        } else if RAM.contains(&s.address) {
+        } else if regions.ram.contains(&s.address) {
             sizes.static_ram += s.size;
             if s.has_contents {
                 sizes.flash += s.size;
             }
-        } else if FLASH.contains(&s.address) {
+        } else if regions.flash.contains(&s.address) {
             sizes.flash += s.size;
         }
     }
@@ -89,19 +106,37 @@ pub fn sections(elf: &Path) -> Result<Vec<Section>, String> {
     Ok(out)
 }
 
-/// `cargo xtask size`: prints the sections and the totals against the budgets; fails past a
-/// hard limit. RAM is the board run's (static, without the simulator's `.sim`, plus the
-/// measured stack); flash is the firmware image's (`image`: the firmware and its drivers
-/// without the simulator, [`crate::cross::FIRMWARE_BIN`]), as the board image's flash holds
-/// the simulator's code too (reported, not budgeted, like its RAM).
-pub fn check_memory(run: &BoardRun, image: &Path) -> Result<(), String> {
-    let sections = sections(&run.elf)?;
-    println!("==> size of {}", run.elf.display());
+/// `cargo xtask size`: prints the sections and the totals against the budgets, for the QEMU
+/// board and the STM32F4 board; fails past a hard limit. QEMU's RAM is the board run's
+/// (static, without the simulator's `.sim`, plus the measured stack); its flash is the
+/// firmware image's (`image`: the firmware and its drivers without the simulator,
+/// [`crate::cross::FIRMWARE_BIN`]), as the board image's flash holds the simulator's code too
+/// (reported, not budgeted, like its RAM). The STM32F4 board's (`stm32f4`) are its whole
+/// image's, with the QEMU run's stack.
+pub fn check_memory(run: &BoardRun, image: &Path, stm32f4: &Path) -> Result<(), String> {
+    let stack = run.stack_used_bytes.ok_or("the board printed no `stack` record")?;
+    let mut over = check_qemu(run, stack, image)?;
+    over.extend(check_stm32f4(stm32f4, stack)?);
+    if over.is_empty() {
+        Ok(())
+    } else {
+        Err(format!("over the memory budget: {}", over.join("; ")))
+    }
+}
+
+/// Prints the sections of `elf` under a heading; its sizes in `regions`.
+fn print_sections(elf: &Path, what: &str, regions: &Regions) -> Result<Sizes, String> {
+    let sections = sections(elf)?;
+    println!("==> size of {what} {}", elf.display());
     for s in &sections {
         println!("    {:<16} {:#010x} {:>8} bytes", s.name, s.address, s.size);
     }
-    let sizes = classify(&sections);
-    let stack = run.stack_used_bytes.ok_or("the board printed no `stack` record")?;
+    Ok(classify(&sections, regions))
+}
+
+/// The QEMU board's report (RAM of the run with `stack`, flash of `image`); what is over.
+fn check_qemu(run: &BoardRun, stack: u64, image: &Path) -> Result<Vec<String>, String> {
+    let sizes = print_sections(&run.elf, "the QEMU board", &QEMU)?;
     let ram = sizes.static_ram + stack;
     if let Some(cycles) = run.stack_run_bytes.filter(|c| *c < stack) {
         println!(
@@ -119,7 +154,7 @@ pub fn check_memory(run: &BoardRun, image: &Path) -> Result<(), String> {
         RAM_HARD_BYTES / 1024,
         verdict(ram, RAM_TARGET_BYTES, RAM_HARD_BYTES)
     );
-    let firmware = classify(&crate::size::sections(image)?).flash;
+    let firmware = classify(&sections(image)?, &QEMU).flash;
     println!(
         "    flash {firmware} bytes ({:.1} KiB) of the firmware image {} vs target {} KiB, \
          budget {} KiB: {}",
@@ -136,18 +171,48 @@ pub fn check_memory(run: &BoardRun, image: &Path) -> Result<(), String> {
         sizes.flash as f64 / 1024.0
     );
     println!("    simulator (.sim, not the firmware's, not budgeted) {} bytes", sizes.simulator);
+    Ok(over_budget("QEMU board", ram, firmware))
+}
+
+/// The STM32F4 board's report: its image's statics and flash, and the QEMU run's `stack`;
+/// what is over.
+fn check_stm32f4(elf: &Path, stack: u64) -> Result<Vec<String>, String> {
+    let sizes = print_sections(elf, "the STM32F4 board (STM32F446RE)", &STM32F4)?;
+    let ram = sizes.static_ram + stack;
+    println!(
+        "    RAM   {} static (.data + .bss) + {stack} stack = {ram} bytes ({:.1} KiB) vs \
+         target {} KiB, budget {} KiB: {}",
+        sizes.static_ram,
+        ram as f64 / 1024.0,
+        RAM_TARGET_BYTES / 1024,
+        RAM_HARD_BYTES / 1024,
+        verdict(ram, RAM_TARGET_BYTES, RAM_HARD_BYTES)
+    );
+    println!(
+        "          (the stack is the QEMU board's high-water mark for the same control loop: \
+         it cannot be measured without running the robot, which prints its own over RTT)"
+    );
+    println!(
+        "    flash {} bytes ({:.1} KiB) of the whole image vs target {} KiB, budget {} KiB: {}",
+        sizes.flash,
+        sizes.flash as f64 / 1024.0,
+        FLASH_TARGET_BYTES / 1024,
+        FLASH_HARD_BYTES / 1024,
+        verdict(sizes.flash, FLASH_TARGET_BYTES, FLASH_HARD_BYTES)
+    );
+    Ok(over_budget("STM32F4 board", ram, sizes.flash))
+}
+
+/// What of `ram` (with the stack) and `flash` is over its hard limit, for `board`.
+fn over_budget(board: &str, ram: u64, flash: u64) -> Vec<String> {
     let mut over = Vec::new();
     if ram > RAM_HARD_BYTES {
-        over.push(format!("RAM + stack {ram} bytes > {RAM_HARD_BYTES}"));
+        over.push(format!("{board}: RAM + stack {ram} bytes > {RAM_HARD_BYTES}"));
     }
-    if firmware > FLASH_HARD_BYTES {
-        over.push(format!("firmware flash {firmware} bytes > {FLASH_HARD_BYTES}"));
+    if flash > FLASH_HARD_BYTES {
+        over.push(format!("{board}: flash {flash} bytes > {FLASH_HARD_BYTES}"));
     }
-    if over.is_empty() {
-        Ok(())
-    } else {
-        Err(format!("over the memory budget: {}", over.join("; ")))
-    }
+    over
 }
 
 #[cfg(test)]
@@ -160,18 +225,47 @@ mod tests {
 
     #[test]
     fn ram_and_flash_are_classed_by_address() {
-        let sizes = classify(&[
-            section(".vector_table", 0x0, 0x400, true),
-            section(".text", 0x400, 10_000, true),
-            section(".rodata", 0x2b10, 2_000, true),
-            section(".data", 0x2000_0000, 64, true),
-            section(".bss", 0x2000_0040, 1_000, false),
-            section(".uninit", 0x2000_0428, 200, false),
-            section(".sim", 0x2000_04f0, 9_000, false),
-        ]);
+        let sizes = classify(
+            &[
+                section(".vector_table", 0x0, 0x400, true),
+                section(".text", 0x400, 10_000, true),
+                section(".rodata", 0x2b10, 2_000, true),
+                section(".data", 0x2000_0000, 64, true),
+                section(".bss", 0x2000_0040, 1_000, false),
+                section(".uninit", 0x2000_0428, 200, false),
+                section(".sim", 0x2000_04f0, 9_000, false),
+            ],
+            &QEMU,
+        );
         assert_eq!(sizes.static_ram, 64 + 1_000 + 200);
         assert_eq!(sizes.simulator, 9_000);
         assert_eq!(sizes.flash, 0x400 + 10_000 + 2_000 + 64);
+    }
+
+    #[test]
+    fn the_stm32f4_flash_is_at_0x0800_0000_and_debug_sections_count_nowhere() {
+        let sections = [
+            section(".vector_table", 0x0800_0000, 0x1c4, true),
+            section(".text", 0x0800_01c4, 100_000, true),
+            section(".rodata", 0x0801_88e4, 8_000, true),
+            section(".data", 0x2000_0000, 48, true),
+            section(".bss", 0x2000_0030, 58_000, false),
+            section(".debug_info", 0x0, 900_000, true),
+        ];
+        let sizes = classify(&sections, &STM32F4);
+        assert_eq!(sizes.static_ram, 48 + 58_000);
+        assert_eq!(sizes.flash, 0x1c4 + 100_000 + 8_000 + 48);
+        // The QEMU board's flash starts at 0: the same sections classed there are wrong.
+        assert_ne!(classify(&sections, &QEMU), sizes);
+    }
+
+    #[test]
+    fn over_budget_names_the_board_and_the_limit() {
+        assert!(over_budget("b", RAM_HARD_BYTES, FLASH_HARD_BYTES).is_empty());
+        let over = over_budget("STM32F4 board", RAM_HARD_BYTES + 1, FLASH_HARD_BYTES + 1);
+        assert_eq!(over.len(), 2);
+        assert!(over[0].starts_with("STM32F4 board: RAM + stack"));
+        assert!(over[1].starts_with("STM32F4 board: flash"));
     }
 
     #[test]
