@@ -70,8 +70,8 @@ impl core::fmt::Display for StartError {
             Self::Firmware(e) => write!(f, "robot.rs: the firmware refuses it: {e}"),
             Self::Rate => write!(
                 f,
-                "robot.rs: CONFIG.rate_hz must divide the {TICK_HZ} Hz tick and be at most \
-                 the SRF08's 1 / 65 ms"
+                "robot.rs: CONFIG.rate_hz must divide the {TICK_HZ} Hz tick, with a period of \
+                 at least 65 ms (an SRF08's longest ranging)"
             ),
         }
     }
