@@ -5,8 +5,8 @@
 //! a robot has no file to read, so here it is a set of constants. Measure your robot, change
 //! them here and rebuild. Nothing is trusted blindly: [`crate::run::Mission::start`] checks
 //! them at boot (`Config::validate`, `OdometryConfig::validate`, the period against the SRF08's
-//! ranging time) and a bad value stops the robot before its motors are enabled, with the
-//! field's name in the log.
+//! ranging time, the ring's size against the driver's) and a bad value stops the robot before
+//! its motors are enabled, with the field's name in the log.
 //!
 //! **Frame.** Everything is in the odometry frame: its origin is where the robot stands when
 //! B1 is pressed, x straight ahead, y to its left (metres), heading 0 along x (radians,

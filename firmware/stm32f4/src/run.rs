@@ -25,6 +25,7 @@
 //! are wrapping tick counts; every loop is the main loop.
 
 use cortex_m::peripheral::DWT;
+use firmware::config::MAX_SONARS;
 use firmware::control::{ControlLoop, Hardware, Status};
 use log::{error, info, warn};
 use rtt_target::rprintln;
@@ -62,6 +63,8 @@ pub enum StartError {
     Firmware(firmware::error::Error),
     /// `robot::CONFIG.rate_hz` does not divide the 100 Hz tick.
     Rate,
+    /// `robot::CONFIG.sonar_count` is not the ring this board drives.
+    RingSize,
 }
 
 impl core::fmt::Display for StartError {
@@ -72,6 +75,10 @@ impl core::fmt::Display for StartError {
                 f,
                 "robot.rs: CONFIG.rate_hz must divide the {TICK_HZ} Hz tick, with a period of \
                  at least 65 ms (an SRF08's longest ranging)"
+            ),
+            Self::RingSize => write!(
+                f,
+                "robot.rs: CONFIG.sonar_count must be {MAX_SONARS}, the ring `board::Ring` drives"
             ),
         }
     }
@@ -98,8 +105,9 @@ pub struct Mission {
     attempts: u32,
     /// Ticks B1 has read pressed in a row (saturating).
     pressed_for: u8,
-    /// The attempt's cycles and its slowest, in core clock cycles.
+    /// Control cycles in this attempt.
     cycles: u32,
+    /// The attempt's slowest cycle, core clock cycles.
     worst_cycle: u32,
     /// The last tick handled.
     last_tick: u32,
@@ -118,6 +126,9 @@ impl Mission {
         let ranging_us = u64::from(firmware::drivers::sonar::MAX_RANGING_TIME_US);
         if cfg.rate_hz == 0 || TICK_HZ % cfg.rate_hz != 0 || cfg.period_us() < ranging_us {
             return Err(StartError::Rate);
+        }
+        if cfg.sonar_count != MAX_SONARS {
+            return Err(StartError::RingSize);
         }
         let Board { ring, drive, mut standby, odometry, syst, watchdog, led, button, .. } = board;
         tick::start(syst, SYSCLK_HZ, odometry);
