@@ -20,6 +20,7 @@
 use core::ops::Range;
 
 use crate::geometry::{Vec2, within, wrap_angle};
+use crate::sector::Sector;
 
 /// Default cell size, metres: a 64×64 grid then covers a 3 m sonar range in every direction.
 pub const DEFAULT_CELL_M: f32 = 0.1;
@@ -350,9 +351,19 @@ impl<const W: usize, const H: usize> LocalGrid<W, H> {
         let to_dir = Vec2::new(libm::cosf(from_rad + span), libm::sinf(from_rad + span));
         let full = span >= core::f32::consts::TAU;
         let r2 = radius_m * radius_m;
+        // A cone narrower than a half turn (every sonar's): each row's cells are looked at
+        // only around its chord, not across the whole box.
+        let cone = (span < core::f32::consts::PI)
+            .then(|| Sector::new(apex, radius_m, from_rad + 0.5 * span, 0.5 * span))
+            .flatten();
         let mut count = 0;
         for row in rows {
-            for col in cols.clone() {
+            let y = self.origin.y + (row as f32 + 0.5) * self.cell_m;
+            let cols = match &cone {
+                Some(s) => s.row_candidates(cols.clone(), |x| (x - self.origin.x) / self.cell_m, y),
+                None => cols.clone(),
+            };
+            for col in cols {
                 let Some(c) = self.cell(col, row) else { continue };
                 let d = self.centre(c) - apex;
                 if d.x * d.x + d.y * d.y > r2 {
@@ -953,6 +964,33 @@ mod tests {
             let before = g.count(CellKind::Free);
             let grown = g.inflate_obstacles(inflate);
             prop_assert_eq!(g.count(CellKind::Free), before - grown);
+        }
+
+        /// A sector marks exactly the cells the plain test over the whole grid picks, cones
+        /// (looked at row by row around their chords) and wider sectors alike.
+        #[test]
+        fn a_sector_marks_the_cells_the_plain_test_picks(
+            ax in -1.0f32..4.0, ay in -1.0f32..3.0, radius in 0.0f32..3.0,
+            from in -7.0f32..7.0, span in 0.0f32..7.0,
+        ) {
+            let apex = Vec2::new(ax, ay);
+            let mut g = free::<24, 20>();
+            let n = g.mark_sector(apex, radius, from, from + span, CellKind::Obstacle, None);
+            let span = arc_span(from, from + span).unwrap();
+            let from_dir = Vec2::new(libm::cosf(from), libm::sinf(from));
+            let to_dir = Vec2::new(libm::cosf(from + span), libm::sinf(from + span));
+            let mut plain = 0;
+            for row in 0..20 {
+                for col in 0..24 {
+                    let c = g.cell(col, row).unwrap();
+                    let d = g.centre(c) - apex;
+                    let inside = d.x * d.x + d.y * d.y <= radius * radius
+                        && (span >= core::f32::consts::TAU || in_sector(d, from_dir, to_dir, span));
+                    plain += usize::from(inside);
+                    prop_assert_eq!(g.kind(c) == CellKind::Obstacle, inside, "cell {:?}", c);
+                }
+            }
+            prop_assert_eq!(n, plain);
         }
     }
 }

@@ -147,11 +147,28 @@ impl Sector {
         column_at: impl Fn(f32) -> f32,
         centre: impl Fn(usize) -> Vec2,
     ) -> Range<usize> {
-        let empty = cols.start..cols.start;
-        if cols.is_empty() {
-            return empty;
+        let y = centre(cols.start).y;
+        let Range { start: mut lo, end: mut hi } = self.row_candidates(cols, column_at, y);
+        while lo < hi && !self.contains(centre(lo)) {
+            lo += 1;
         }
-        let Some((xl, xh)) = self.span_at(centre(cols.start).y) else { return empty };
+        while hi > lo && !self.contains(centre(hi - 1)) {
+            hi -= 1;
+        }
+        lo..hi
+    }
+
+    /// The columns of `cols` that may hold a centre of the sector in the row of cells centred
+    /// at height `y`: the chord's columns and [`ROUNDING_CELLS`] more on each side, for a
+    /// caller that tests each cell its own way (a region within a hair of this sector's).
+    pub fn row_candidates(
+        &self,
+        cols: Range<usize>,
+        column_at: impl Fn(f32) -> f32,
+        y: f32,
+    ) -> Range<usize> {
+        let empty = cols.start..cols.start;
+        let Some((xl, xh)) = self.span_at(y).filter(|_| !cols.is_empty()) else { return empty };
         let clamp = |c: f32| {
             let c = libm::floorf(c);
             if c.is_nan() || c < cols.start as f32 {
@@ -162,15 +179,7 @@ impl Sector {
                 c as usize
             }
         };
-        let mut lo = clamp(column_at(xl) - ROUNDING_CELLS);
-        let mut hi = clamp(column_at(xh) + ROUNDING_CELLS + 1.0);
-        while lo < hi && !self.contains(centre(lo)) {
-            lo += 1;
-        }
-        while hi > lo && !self.contains(centre(hi - 1)) {
-            hi -= 1;
-        }
-        lo..hi
+        clamp(column_at(xl) - ROUNDING_CELLS)..clamp(column_at(xh) + ROUNDING_CELLS + 1.0)
     }
 }
 

@@ -54,6 +54,7 @@ use crate::config::{Config, MAX_SONARS};
 use crate::drivers::sonar::Reading;
 use crate::geometry::{Pose, Vec2, distance, unit, wrap_angle};
 use crate::grid::{CellKind, LocalGrid};
+use crate::sector::Sector;
 
 /// One transducer's latest reading and where it was taken.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -358,9 +359,18 @@ fn mark_band<const W: usize, const H: usize>(
     let cos_half = libm::cosf(half_rad);
     let u = unit(axis_rad);
     let (r_in2, r_out2) = (r_in.max(0.0) * r_in.max(0.0), r_out * r_out);
+    // Each row's cells are looked at only around the cone's chord, not across the whole box.
+    let cone = Sector::new(apex, r_out, axis_rad, half_rad);
+    let origin = grid.origin();
+    let cell_m = grid.cell_m();
     let mut count = 0;
     for row in rows {
-        for col in cols.clone() {
+        let y = origin.y + (row as f32 + 0.5) * cell_m;
+        let cols = match &cone {
+            Some(s) => s.row_candidates(cols.clone(), |x| (x - origin.x) / cell_m, y),
+            None => cols.clone(),
+        };
+        for col in cols {
             let Some(c) = grid.cell(col, row) else { continue };
             if grid.kind(c) != CellKind::Unknown {
                 continue;
@@ -514,5 +524,39 @@ mod tests {
         let mut partial: Scan = Scan::new(&cfg);
         partial.update(0, Reading::NoEcho, pose, 0);
         assert!((partial.clearance_m(pose.position) - 0.2).abs() < 1e-6);
+    }
+
+    proptest::proptest! {
+        /// The shadow band marks exactly the unknown cells the plain test over the whole grid
+        /// picks: looking only around each row's chord loses none.
+        #[test]
+        fn a_band_marks_the_cells_the_plain_test_picks(
+            ax in 0.0f32..3.0, ay in 0.0f32..2.0, r_in in -0.5f32..2.5, depth in 0.0f32..1.0,
+            axis in -7.0f32..7.0, half in 0.0f32..1.6,
+        ) {
+            let mut g: LocalGrid<32, 24> = LocalGrid::new(0.1).unwrap();
+            let apex = Vec2::new(ax, ay);
+            // Some cells free: the band only turns unknown ones.
+            g.mark_sector(apex, 1.0, axis, axis + 0.5, CellKind::Free, None);
+            let before = g.clone();
+            let n = mark_band(&mut g, apex, r_in, r_in + depth, axis, half, CellKind::Obstacle);
+            let (cos_half, u) = (libm::cosf(half), unit(axis));
+            let (r_in2, r_out2) = (r_in.max(0.0) * r_in.max(0.0), (r_in + depth) * (r_in + depth));
+            let mut plain = 0;
+            for row in 0..24 {
+                for col in 0..32 {
+                    let c = g.cell(col, row).unwrap();
+                    let d = g.centre(c) - apex;
+                    let d2 = d.dot(&d);
+                    let inside = before.kind(c) == CellKind::Unknown
+                        && r_in + depth > 0.0
+                        && !(d2 < r_in2 || d2 > r_out2 || d.dot(&u) < cos_half * libm::sqrtf(d2));
+                    plain += usize::from(inside);
+                    let want = if inside { CellKind::Obstacle } else { before.kind(c) };
+                    proptest::prop_assert_eq!(g.kind(c), want, "cell {:?}", c);
+                }
+            }
+            proptest::prop_assert_eq!(n, plain);
+        }
     }
 }
