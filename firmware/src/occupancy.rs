@@ -92,6 +92,12 @@ pub const ARC_EVIDENCE: u32 = 4;
 /// ([`CONFIRMED_EVIDENCE`]): the route may still try a far wall when nothing else leads on.
 pub const NEAR_ECHO_M: f32 = 1.5;
 
+/// A grid column or row whose centres lie outside the memory ([`Occupancy::seed`]).
+const NOT_IN_MEMORY: u8 = u8::MAX;
+
+const _: () =
+    assert!(MEMORY_SIDE < NOT_IN_MEMORY as usize, "fix: memory indices must fit below u8::MAX");
+
 /// Most cells one echo arc is shared among.
 pub const MAX_ARC_CELLS: usize = 48;
 
@@ -638,17 +644,35 @@ impl Occupancy {
     /// Seeds the still-unknown cells of a freshly drawn `grid` from the memory: free where it
     /// believes free, an obstacle where it believes occupied. Returns the cells seeded.
     pub fn seed<const W: usize, const H: usize>(&self, grid: &mut LocalGrid<W, H>) -> usize {
+        // The memory column of each grid column's centres (and below, the row of each grid
+        // row's), worked out once, not once a cell: the same `cell_at` of the same centre.
+        let mut mem_cols = [NOT_IN_MEMORY; W];
+        for (col, slot) in mem_cols.iter_mut().enumerate() {
+            let x = grid.cell(col, 0).map(|c| grid.centre(c).x);
+            let index = x.and_then(|x| lattice(x, self.cell_m));
+            let rel =
+                index.and_then(|i| usize::try_from(i64::from(i) - i64::from(self.origin.0)).ok());
+            if let Some(rel) = rel.filter(|&r| r < MEMORY_SIDE) {
+                *slot = rel as u8;
+            }
+        }
         let mut seeded = 0;
         for row in 0..H {
-            for col in 0..W {
+            let y = grid.cell(0, row).map(|c| grid.centre(c).y);
+            let index = y.and_then(|y| lattice(y, self.cell_m));
+            let rel =
+                index.and_then(|i| usize::try_from(i64::from(i) - i64::from(self.origin.1)).ok());
+            let Some(mem_row) = rel.filter(|&r| r < MEMORY_SIDE) else { continue };
+            for (col, &mem_col) in mem_cols.iter().enumerate() {
                 let Some(c) = grid.cell(col, row) else { continue };
-                if grid.kind(c) != CellKind::Unknown {
+                if mem_col == NOT_IN_MEMORY || grid.kind(c) != CellKind::Unknown {
                     continue;
                 }
-                let kind = match self.belief_at(grid.centre(c)) {
-                    Some(Belief::Free) => CellKind::Free,
-                    Some(Belief::Occupied) => CellKind::Obstacle,
-                    _ => continue,
+                let at = MemCell { col: mem_col, row: mem_row as u8 };
+                let kind = match self.belief(at) {
+                    Belief::Free => CellKind::Free,
+                    Belief::Occupied => CellKind::Obstacle,
+                    Belief::Unknown => continue,
                 };
                 grid.set_kind(c, kind);
                 seeded += 1;
