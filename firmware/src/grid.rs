@@ -387,6 +387,11 @@ impl<const W: usize, const H: usize> LocalGrid<W, H> {
     /// obstacle. Only free cells change — unknown cells stay unknown (the planner needs the
     /// edge of the sensed region) and fixed cells stay fixed. The radius is clamped to
     /// [`MAX_INFLATE_CELLS`] cells. Returns how many cells it converted.
+    ///
+    /// Out of line: its ring of pending rows (1 KB for a 64-wide grid) would otherwise sit
+    /// in its caller's frame, under the reachability fill that a plan's set-up runs next —
+    /// the deepest stack of a cycle.
+    #[inline(never)]
     pub fn inflate_obstacles(&mut self, radius_m: f32) -> usize {
         if !(radius_m.is_finite() && radius_m > 0.0) {
             return 0;

@@ -357,6 +357,9 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
 
     /// Places q_s and q_p of choice `c` on the grid and opens the plan's view toward `aim`;
     /// `None` (q_p penalised, plan again) if they cannot be placed.
+    ///
+    /// Out of line, as [`trace`](Self::trace): the plan's view is built here (1 KB).
+    #[inline(never)]
     fn start_plan(
         &mut self,
         c: Choice,
@@ -456,6 +459,10 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
     }
 
     /// Traces the solved field; true if a segment is ready to follow.
+    ///
+    /// Out of line: the streamline it reads (0.9 KB) would otherwise sit in the frame of
+    /// `work`, under a plan's set-up — the deepest stack of a cycle.
+    #[inline(never)]
     pub(super) fn trace(&mut self) -> bool {
         let Some(view) = self.view.as_mut() else {
             self.mode = Mode::Plan;

@@ -306,15 +306,17 @@ impl<const H: usize> Masks<H> {
         flood::<H>(&self.interior, &mut self.reach, seed);
         // Optimistic reach: cells seen free and not next to a sensed obstacle, i.e. without
         // the inflation — where a passage too tight to trust might still lead.
-        let mut opt_free = self.blocked;
-        grow8::<H>(&mut opt_free, full);
-        for (o, s) in opt_free.iter_mut().zip(self.seen.iter()) {
+        // One scratch mask for the whole build (on the deepest stack of a cycle): first the
+        // optimistic free cells, then the band grown once more.
+        let mut scratch = self.blocked;
+        grow8::<H>(&mut scratch, full);
+        for (o, s) in scratch.iter_mut().zip(self.seen.iter()) {
             *o = *s & !*o;
         }
-        if let Some(w) = opt_free.get_mut(seed.row()) {
+        if let Some(w) = scratch.get_mut(seed.row()) {
             *w |= 1u64 << (seed.col() % 64);
         }
-        flood::<H>(&opt_free, &mut self.probe, seed);
+        flood::<H>(&scratch, &mut self.probe, seed);
         // Unknown space, grown by `pull_cells` through free cells (band: one more).
         for (row, w) in self.band.iter_mut().enumerate() {
             *w = kind_word(grid, row, CellKind::Unknown);
@@ -323,8 +325,9 @@ impl<const H: usize> Masks<H> {
             dilate::<W, H>(&mut self.band, &self.interior, full);
         }
         // `interior` still holds the free cells; keep them to grow the band once more.
-        let mut grown = self.band;
-        dilate::<W, H>(&mut grown, &self.interior, full);
+        scratch = self.band;
+        let grown = &mut scratch;
+        dilate::<W, H>(grown, &self.interior, full);
         for ((i, b), (r, g)) in self
             .interior
             .iter_mut()
@@ -336,8 +339,7 @@ impl<const H: usize> Masks<H> {
         }
         // Probe cells: optimistically reachable, not really, on the free edge.
         for (row, p) in self.probe.iter_mut().enumerate() {
-            *p &=
-                !word(&self.reach, row) & word(&grown, row) & kind_word(grid, row, CellKind::Free);
+            *p &= !word(&self.reach, row) & word(grown, row) & kind_word(grid, row, CellKind::Free);
         }
     }
 
