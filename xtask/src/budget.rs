@@ -17,6 +17,11 @@ pub const CYCLE_INSTRUCTIONS_HARD: u64 =
 /// Target for the worst control cycle (≈ 18 ms at 168 MHz with the margin): reported.
 pub const CYCLE_INSTRUCTIONS_TARGET: u64 = 2_000_000;
 
+/// Target for a plan's set-up (the `setup` phase) in its worst cycle: reported.
+pub const SETUP_INSTRUCTIONS_TARGET: u64 = 500_000;
+/// Target for sensing (the `sense` phase, which runs in every cycle), on average: reported.
+pub const SENSE_MEAN_INSTRUCTIONS_TARGET: u64 = 100_000;
+
 /// Hard limit on static RAM (.data + .bss) plus the stack high-water mark, bytes.
 pub const RAM_HARD_BYTES: u64 = 64 * 1024;
 /// Target for static RAM plus stack, bytes: reported.
@@ -38,6 +43,8 @@ pub const QEMU_TIMEOUT_S: u32 = 300;
 // Every target is inside its hard limit.
 const _: () = assert!(
     CYCLE_INSTRUCTIONS_TARGET < CYCLE_INSTRUCTIONS_HARD
+        && SETUP_INSTRUCTIONS_TARGET < CYCLE_INSTRUCTIONS_TARGET
+        && SENSE_MEAN_INSTRUCTIONS_TARGET < CYCLE_INSTRUCTIONS_TARGET
         && RAM_TARGET_BYTES < RAM_HARD_BYTES
         && FLASH_TARGET_BYTES < FLASH_HARD_BYTES
 );

@@ -9,7 +9,8 @@
 
 use crate::budget::{
     CYCLE_INSTRUCTIONS_HARD, CYCLE_INSTRUCTIONS_TARGET, INSTRUCTIONS_PER_TICK,
-    INSTRUCTIONS_PER_TICK_TOLERANCE, QEMU_TIMEOUT_S, verdict,
+    INSTRUCTIONS_PER_TICK_TOLERANCE, QEMU_TIMEOUT_S, SENSE_MEAN_INSTRUCTIONS_TARGET,
+    SETUP_INSTRUCTIONS_TARGET, verdict,
 };
 use crate::root;
 use std::path::{Path, PathBuf};
@@ -205,7 +206,22 @@ pub fn check_timing(run: &BoardRun) -> Result<(), String> {
     for (i, phase) in PHASES.iter().enumerate() {
         let worst = run.cycles.iter().map(|c| c.phases[i]).max().unwrap_or(0);
         let mean = run.cycles.iter().map(|c| c.phases[i] as f64).sum::<f64>() / n;
-        println!("    {phase:<7} worst {worst:>11}  mean {mean:>13.0} instructions");
+        // Issue 11's targets for two phases (reported; only the whole cycle has a hard limit).
+        let target = match *phase {
+            "setup" => format!(
+                "; worst vs target {SETUP_INSTRUCTIONS_TARGET}: {}",
+                verdict(worst, SETUP_INSTRUCTIONS_TARGET, u64::MAX)
+            ),
+            "sense" => {
+                let m = mean.round() as u64;
+                format!(
+                    "; mean vs target {SENSE_MEAN_INSTRUCTIONS_TARGET}: {}",
+                    verdict(m, SENSE_MEAN_INSTRUCTIONS_TARGET, u64::MAX)
+                )
+            }
+            _ => String::new(),
+        };
+        println!("    {phase:<7} worst {worst:>11}  mean {mean:>13.0} instructions{target}");
     }
     let (worst_index, worst) =
         run.cycles.iter().map(Cycle::total).enumerate().max_by_key(|(_, t)| *t).unwrap_or((0, 0));
