@@ -40,8 +40,13 @@ pub fn wrap_angle(angle_rad: f32) -> f32 {
 }
 
 /// Unit vector at `angle_rad`.
+///
+/// One `sincosf`, not a `cosf` and a `sinf`: the same bits (it shares their argument reduction
+/// and kernels, which on the chip run in software double precision), for little more than
+/// the price of one.
 pub fn unit(angle_rad: f32) -> Vec2 {
-    Vec2::new(libm::cosf(angle_rad), libm::sinf(angle_rad))
+    let (sin, cos) = libm::sincosf(angle_rad);
+    Vec2::new(cos, sin)
 }
 
 /// Direction of `v` in radians, (−π, π].
@@ -122,6 +127,25 @@ mod tests {
             assert!((libm::cosf(w) - libm::cosf(a)).abs() < 1e-4);
         }
         assert_eq!(wrap_angle(f32::NAN), 0.0);
+    }
+
+    #[test]
+    fn unit_is_bit_for_bit_cos_and_sin() {
+        // Paths, and the host/chip digest, rest on these bits: `sincosf` must give exactly
+        // what `cosf` and `sinf` give, across and beyond the angles the loop meets.
+        for i in -200_000..=200_000 {
+            let a = i as f32 * 1.9e-4;
+            let u = unit(a);
+            assert_eq!(u.x.to_bits(), libm::cosf(a).to_bits(), "cos {a}");
+            assert_eq!(u.y.to_bits(), libm::sinf(a).to_bits(), "sin {a}");
+        }
+        for a in [1e5f32, -3.5e7, 1e30, f32::MIN_POSITIVE, -0.0] {
+            assert_eq!(
+                (unit(a).x.to_bits(), unit(a).y.to_bits()),
+                (libm::cosf(a).to_bits(), libm::sinf(a).to_bits()),
+                "{a}"
+            );
+        }
     }
 
     #[test]

@@ -19,7 +19,7 @@
 
 use core::ops::Range;
 
-use crate::geometry::{Vec2, within, wrap_angle};
+use crate::geometry::{Vec2, unit, within, wrap_angle};
 use crate::sector::Sector;
 
 /// Default cell size, metres: a 64×64 grid then covers a 3 m sonar range in every direction.
@@ -316,7 +316,7 @@ impl<const W: usize, const H: usize> LocalGrid<W, H> {
             if wanted >= MAX_ARC_CHORDS as f32 { MAX_ARC_CHORDS } else { (wanted as usize).max(1) };
         let point = |i: usize| {
             let a = from_rad + span * (i as f32 / chords as f32);
-            centre + Vec2::new(libm::cosf(a), libm::sinf(a)) * radius_m
+            centre + unit(a) * radius_m
         };
         let mut count = 0;
         let mut previous = point(0);
@@ -347,8 +347,8 @@ impl<const W: usize, const H: usize> LocalGrid<W, H> {
             return 0;
         }
         let (cols, rows) = self.box_around(apex, radius_m);
-        let from_dir = Vec2::new(libm::cosf(from_rad), libm::sinf(from_rad));
-        let to_dir = Vec2::new(libm::cosf(from_rad + span), libm::sinf(from_rad + span));
+        let from_dir = unit(from_rad);
+        let to_dir = unit(from_rad + span);
         let full = span >= core::f32::consts::TAU;
         let r2 = radius_m * radius_m;
         // A cone narrower than a half turn (every sonar's): each row's cells are looked at

@@ -56,9 +56,10 @@ pub struct HalfAngle {
 impl HalfAngle {
     /// `half` radians; `None` unless it is in [0, π/2).
     pub fn new(half: f32) -> Option<Self> {
-        (0.0..core::f32::consts::FRAC_PI_2)
-            .contains(&half)
-            .then(|| Self { cos: libm::cosf(half), sin: libm::sinf(half) })
+        (0.0..core::f32::consts::FRAC_PI_2).contains(&half).then(|| {
+            let (sin, cos) = libm::sincosf(half);
+            Self { cos, sin }
+        })
     }
 }
 

@@ -213,12 +213,13 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
             return (self.turn_in_place(e), e);
         }
         let ld = norm(to_look).max(MIN_LOOKAHEAD_M);
-        let curvature = 2.0 * libm::sinf(e) / ld;
+        let (sin_e, cos_e) = libm::sincosf(e);
+        let curvature = 2.0 * sin_e / ld;
         // Slow down to stop at q_p, near obstacles, and with a heading error.
         let v_end = libm::sqrtf(2.0 * BRAKE_ACCEL_FRACTION * self.cfg.max_accel_mps2 * remaining_m);
         let v_obstacle = self.cfg.max_speed_mps
             * within(clearance / self.cfg.slow_clearance_m, MIN_SPEED_FRACTION, 1.0);
-        let v_heading = self.cfg.max_speed_mps * libm::cosf(e).max(0.0);
+        let v_heading = self.cfg.max_speed_mps * cos_e.max(0.0);
         let mut v = self.cfg.max_speed_mps.min(v_end).min(v_obstacle).min(v_heading).max(CREEP_MPS);
         let mut w = v * curvature;
         if w.abs() > max_w {

@@ -203,8 +203,9 @@ fn advance(p: Pose, left_m: f32, right_m: f32, wheel_base_m: f32) -> Pose {
     let chord = ds * sinc;
     let mean = p.heading_rad + half;
     let mut out = p;
-    out.position.x += chord * libm::cosf(mean);
-    out.position.y += chord * libm::sinf(mean);
+    let (sin, cos) = libm::sincosf(mean);
+    out.position.x += chord * cos;
+    out.position.y += chord * sin;
     out.heading_rad = wrap_angle(p.heading_rad + dtheta);
     out
 }
