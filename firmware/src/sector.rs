@@ -3,17 +3,20 @@
 //! Where it sits: below sensing's consumers. Every reading marks the cells of its free cone —
 //! in the planner's masks ([`crate::planner::Masks::note_reading`]) and in the occupancy
 //! memory ([`crate::occupancy::Occupancy::note_reading`]) — and that is done for every reading
-//! of every cycle. Testing each cell of the cone's bounding box with `d·u ≥ cos(half)·|d|`
-//! costs a square root per cell, and `libm`'s square root is software on the chip (the
-//! Cortex-M4F's `vsqrt` is not reachable from stable, safe Rust): that test was most of the
-//! sensing phase's instructions. A [`Sector`] instead
+//! of every cycle; each plan's set-up draws the cones and the shadows behind their echoes
+//! into Ω_s ([`crate::grid::LocalGrid::mark_sector`], `sensing`'s bands). Testing each cell of
+//! a cone's bounding box with `d·u ≥ cos(half)·|d|` costs a square root per cell, and `libm`'s
+//! square root is software on the chip (the Cortex-M4F's `vsqrt` is not reachable from
+//! stable, safe Rust): with the arcs' sines and cosines, that was most of the sensing phase's
+//! instructions and a large part of a plan's set-up. A [`Sector`] instead
 //!
 //! - tests a point without a square root ([`Sector::contains`]: the same inequality,
 //!   squared, which holds because the cone is narrower than a half turn), and
 //! - gives, for a row of cell centres, the one run of columns inside it ([`Sector::row_run`]):
 //!   the row's chord of the disc cut by the cone's two edges (one square root per row), its
 //!   ends then settled by [`Sector::contains`], so the run is exactly the cells the test
-//!   holds.
+//!   holds; or only the chord's candidate columns ([`Sector::row_candidates`]) for a caller
+//!   that keeps its own test of each cell.
 //!
 //! A sector narrower than a half turn is convex, so each row of centres meets it in one run.
 //! Every valid configuration's beam is narrower than a half turn (`Config::validate` wants
