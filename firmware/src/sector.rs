@@ -163,7 +163,7 @@ impl Sector {
     }
 
     /// The columns of `cols` that may hold a centre of the sector in the row of cells centred
-    /// at height `y`: the chord's columns and [`ROUNDING_CELLS`] more on each side, for a
+    /// at height `y`: the chord's columns and a cell more on each side (for rounding), for a
     /// caller that tests each cell its own way (a region within a hair of this sector's).
     pub fn row_candidates(
         &self,

@@ -40,7 +40,7 @@
 //! key modulo 7 — the keys of open cells always lie within one step's cost above the wave, and
 //! neighbouring settled cells within one step of each other, so seven classes tell them apart
 //! and the route can be walked back from any settled cell to the goal
-//! ([`RouteField::path_from`]). The absolute route length is kept only for a
+//! ([`RouteField::walk_from`]). The absolute route length is kept only for a
 //! [`ROUTE_WINDOW`]² window of cells around where the next plan will be made: enough to
 //! choose q_p, and 6 KB less than a 16-bit field. The wave stops once it has passed the window
 //! by [`STOP_SPAN_UNITS`] (or, asked for a whole path, once it has settled its start).
@@ -273,7 +273,7 @@ impl RouteField {
     }
 
     /// [`begin`](Self::begin), for a whole path from `start`: the wave runs until it settles
-    /// the start's cell (or cannot), then [`path_from`](Self::path_from) walks it back.
+    /// the start's cell (or cannot), then [`walk_from`](Self::walk_from) walks it back.
     pub fn begin_path(&mut self, mem: &Occupancy, goal: Vec2, start: Vec2, passage: Passage) {
         self.begin(mem, goal, start, passage);
         self.to_centre = true;
