@@ -204,7 +204,7 @@ fn lattice(x: f32, cell_m: f32) -> Option<i32> {
 
 /// Evidence stored in a nibble (4-bit two's complement).
 #[inline]
-fn decode(n: u8) -> i8 {
+pub(crate) fn decode(n: u8) -> i8 {
     let n = (n & 0x0f) as i8;
     if n >= 8 { n - 16 } else { n }
 }
@@ -380,6 +380,14 @@ impl Occupancy {
         let x = self.origin.0.saturating_add(i32::from(c.col)) as f32 + 0.5;
         let y = self.origin.1.saturating_add(i32::from(c.row)) as f32 + 0.5;
         Vec2::new(x, y) * self.cell_m
+    }
+
+    /// The nibble holding the evidence of `c` (see [`decode`]): a table index for callers
+    /// that test many cells against one rule.
+    #[inline]
+    pub(crate) fn evidence_nibble(&self, c: MemCell) -> u8 {
+        let byte = self.cells.get(c.row()).and_then(|r| r.get(c.col() / 2)).copied().unwrap_or(0);
+        if c.col & 1 == 0 { byte & 0x0f } else { byte >> 4 }
     }
 
     /// The evidence of `c`.

@@ -40,7 +40,9 @@ pub const DECIDE_COST_SWEEPS: u32 = 8;
 
 /// Route-field work (cells settled or rows searched, [`crate::route::RouteField::step`])
 /// counted as one SOR sweep of the cycle's budget: measured on the emulated Cortex-M4F at
-/// ~930 instructions per unit, against ~0.17 M for one sweep.
+/// ~930 instructions per unit, against ~0.17 M for one sweep. The wave now costs ~670 per
+/// unit (the worst cycle of route work, 7 200 units, 4.8 M); the count is kept, so the
+/// budget errs on the safe side and every path stays as it was.
 pub const ROUTE_WORK_PER_SWEEP: u32 = 180;
 
 /// Work of tracing one streamline, in SOR sweep equivalents.

@@ -51,7 +51,9 @@
 //! every other loop is bounded by [`MEMORY_SIDE`], [`ROUTE_WINDOW`] or [`MAX_CLOSED`].
 
 use crate::geometry::Vec2;
-use crate::occupancy::{Belief, CONFIRMED_EVIDENCE, MEMORY_SIDE, MemCell, Occupancy, ROW_BYTES};
+use crate::occupancy::{
+    Belief, CONFIRMED_EVIDENCE, MEMORY_SIDE, MemCell, Occupancy, ROW_BYTES, belief_of,
+};
 
 mod learned;
 mod seeds;
@@ -162,6 +164,9 @@ pub struct RouteField {
     state: [[u8; ROW_BYTES]; MEMORY_SIDE],
     /// Open cells per row (any key class).
     open_in_row: [u8; MEMORY_SIDE],
+    /// Per row, bit k set if the row may hold an open cell of key class k (cleared once a
+    /// key of that class has settled the row).
+    classes_in_row: [u8; MEMORY_SIDE],
     window: [[u16; ROUTE_WINDOW]; ROUTE_WINDOW],
     /// World-lattice index of window cell (0, 0).
     window_origin: (i32, i32),
@@ -173,6 +178,9 @@ pub struct RouteField {
     goal: Vec2,
     goal_inside: bool,
     passage: Passage,
+    /// Bit n set if a cell whose evidence nibble is n may be crossed under the passage (all
+    /// a [`Passage::KnownFree`] route needs of the cell itself; its ring is tested apart).
+    evidence_passes: u16,
     key: u32,
     open: u32,
     next_seed: u32,
@@ -203,6 +211,7 @@ impl RouteField {
         Self {
             state: [[0; ROW_BYTES]; MEMORY_SIDE],
             open_in_row: [0; MEMORY_SIDE],
+            classes_in_row: [0; MEMORY_SIDE],
             window: [[NO_ROUTE; ROUTE_WINDOW]; ROUTE_WINDOW],
             window_origin: (0, 0),
             memory_origin: (0, 0),
@@ -211,6 +220,7 @@ impl RouteField {
             goal: Vec2::new(0.0, 0.0),
             goal_inside: false,
             passage: Passage::Believed,
+            evidence_passes: 0,
             key: 0,
             open: 0,
             next_seed: u32::MAX,
@@ -236,6 +246,7 @@ impl RouteField {
     pub fn begin(&mut self, mem: &Occupancy, goal: Vec2, centre: Vec2, passage: Passage) {
         self.state = [[UNREACHED; ROW_BYTES]; MEMORY_SIDE];
         self.open_in_row = [0; MEMORY_SIDE];
+        self.classes_in_row = [0; MEMORY_SIDE];
         self.window = [[NO_ROUTE; ROUTE_WINDOW]; ROUTE_WINDOW];
         self.cell_m = mem.cell_m();
         self.memory_origin = mem.origin_index();
@@ -248,6 +259,7 @@ impl RouteField {
         };
         self.goal = goal;
         self.passage = passage;
+        self.evidence_passes = evidence_passes(passage);
         self.open = 0;
         self.stop_at = u32::MAX;
         self.to_centre = false;
@@ -351,34 +363,40 @@ impl RouteField {
 
     /// Settles every open cell whose key is the current one; returns the work done (one unit
     /// per row searched and per cell settled).
+    ///
+    /// Only rows that may hold a cell of the key's class are read ([`classes_in_row`]), and
+    /// of those only the words that do; the work counts every row with an open cell all the
+    /// same, as the budget was measured.
+    ///
+    /// [`classes_in_row`]: Self::classes_in_row
     fn settle_key(&mut self, mem: &Occupancy) -> u32 {
-        let class = (self.key % MODULUS) as usize;
-        // Eight states a word: a word holding the wanted one has a zero nibble after the XOR.
-        let wanted = u32::from(OPEN + class as u8) * 0x1111_1111;
+        let class = (self.key % MODULUS) as u8;
+        let bit = 1u8 << class;
+        let wanted = u32::from(OPEN + class) * 0x1111_1111;
         let mut work = 1;
         for row in 0..MEMORY_SIDE {
-            let waiting = self.open_in_row.get(row).copied();
-            if waiting.unwrap_or(0) == 0 {
+            if self.open_in_row.get(row).copied().unwrap_or(0) == 0 {
                 continue;
             }
             work += 1;
+            let Some(classes) = self.classes_in_row.get_mut(row) else { continue };
+            if *classes & bit == 0 {
+                continue;
+            }
+            // Settling opens no cell of this class (its neighbours' keys are 2 or 3 higher),
+            // so after this row holds none.
+            *classes &= !bit;
             for word in 0..ROW_BYTES / 4 {
-                let bytes = self.state.get(row).and_then(|r| r.get(4 * word..4 * word + 4));
-                let Some(bytes) = bytes.and_then(|b| <[u8; 4]>::try_from(b).ok()) else {
-                    continue;
-                };
-                let x = u32::from_le_bytes(bytes) ^ wanted;
-                if x.wrapping_sub(0x1111_1111) & !x & 0x8888_8888 == 0 {
-                    continue;
-                }
-                for col in 8 * word..8 * word + 8 {
+                let mut hits = zero_nibbles(self.word(row, word) ^ wanted);
+                // Bounded by the word's eight nibbles.
+                while hits != 0 {
+                    let col = 8 * word + (hits.trailing_zeros() / 4) as usize;
+                    hits &= hits - 1;
                     let Some(c) = mem.cell(col, row) else { continue };
-                    if self.state_of(c) == OPEN + class as u8 {
-                        self.settle(mem, c);
-                        work += 1;
-                        if self.passage == Passage::KnownFree {
-                            work += KNOWN_FREE_SETTLE_WORK;
-                        }
+                    self.settle(mem, c, class);
+                    work += 1;
+                    if self.passage == Passage::KnownFree {
+                        work += KNOWN_FREE_SETTLE_WORK;
                     }
                 }
             }
@@ -386,10 +404,17 @@ impl RouteField {
         work
     }
 
-    /// Settles open cell `c` at the current key and relaxes its neighbours.
-    fn settle(&mut self, mem: &Occupancy, c: MemCell) {
+    /// Word `word` of row `row`'s states (eight nibbles, the lowest the westmost cell).
+    fn word(&self, row: usize, word: usize) -> u32 {
+        let bytes = self.state.get(row).and_then(|r| r.get(4 * word..4 * word + 4));
+        bytes.and_then(|b| <[u8; 4]>::try_from(b).ok()).map_or(0, u32::from_le_bytes)
+    }
+
+    /// Settles open cell `c` at the current key (of key class `class`) and relaxes its
+    /// neighbours.
+    fn settle(&mut self, mem: &Occupancy, c: MemCell, class: u8) {
         let key = self.key;
-        self.set_state(c, SETTLED + (key % MODULUS) as u8);
+        self.set_state(c, SETTLED + class);
         self.open = self.open.saturating_sub(1);
         if let Some(n) = self.open_in_row.get_mut(c.row()) {
             *n = n.saturating_sub(1);
@@ -422,14 +447,23 @@ impl RouteField {
             }
         }
         let (col, row) = (c.col() as i32, c.row() as i32);
-        // Each neighbour's passability once: the edge ones also decide the diagonals.
+        // Each neighbour's state and passability once: the edge ones also decide the
+        // diagonals. A settled diagonal takes no offer, so its passability is not wanted;
+        // offers change only the state of the cell they are made to.
         let mut open = [None; 8];
-        for (slot, &(dc, dr, _)) in open.iter_mut().zip(NEIGHBOURS.iter()) {
-            *slot = self.at(mem, col + dc, row + dr).filter(|&n| self.passable(mem, n));
+        for (i, (slot, &(dc, dr, _))) in open.iter_mut().zip(NEIGHBOURS.iter()).enumerate() {
+            let Some(n) = self.at(mem, col + dc, row + dr) else { continue };
+            let s = self.state_of(n);
+            if (i < 4 || s < SETTLED) && self.passable(mem, n) {
+                *slot = Some((n, s));
+            }
         }
         let cuts_corners = self.passage == Passage::KnownFree;
         for (i, (n, &(_, _, cost))) in open.iter().zip(NEIGHBOURS.iter()).enumerate() {
-            let Some(n) = *n else { continue };
+            let Some((n, s)) = *n else { continue };
+            if s >= SETTLED {
+                continue;
+            }
             if let Some(&(a, b)) = i.checked_sub(4).and_then(|d| CORNER_SIDES.get(d)) {
                 // No cutting corners: both edge neighbours on the way must be open too. (A
                 // route through cells seen free may: the robot drove there.)
@@ -439,19 +473,19 @@ impl RouteField {
                     continue;
                 }
             }
-            self.offer(n, key.saturating_add(cost));
+            self.offer(n, s, key.saturating_add(cost), class);
         }
     }
 
-    /// Offers `c` the tentative key `t`: opens it, or lowers its key.
-    fn offer(&mut self, c: MemCell, t: u32) {
-        let s = self.state_of(c);
+    /// Offers `c`, in state `s`, the tentative key `t`: opens it, or lowers its key (`class`
+    /// is the current key's class).
+    fn offer(&mut self, c: MemCell, s: u8, t: u32, class: u8) {
         match s {
             UNREACHED => self.open_cell(c, t),
             s if s >= SETTLED => {}
             _ => {
-                let class = u32::from(s - OPEN);
-                let now = self.key + (class + MODULUS - self.key % MODULUS) % MODULUS;
+                let ahead = (s - OPEN + MODULUS as u8 - class) % MODULUS as u8;
+                let now = self.key + u32::from(ahead);
                 if t < now {
                     if let Some(n) = self.open_in_row.get_mut(c.row()) {
                         *n = n.saturating_sub(1);
@@ -470,6 +504,9 @@ impl RouteField {
         if let Some(n) = self.open_in_row.get_mut(c.row()) {
             *n = n.saturating_add(1);
         }
+        if let Some(classes) = self.classes_in_row.get_mut(c.row()) {
+            *classes |= 1 << class;
+        }
     }
 
     /// Opens the passable, unreached edge cells whose seed key is the current one, and finds
@@ -479,8 +516,9 @@ impl RouteField {
         let mut work = 1u32;
         while let Some((c, _)) = self.seeds.take_at_most(mem, key) {
             work = work.saturating_add(1);
-            if self.state_of(c) < SETTLED && self.passable(mem, c) {
-                self.offer(c, key);
+            let s = self.state_of(c);
+            if s < SETTLED && self.passable(mem, c) {
+                self.offer(c, s, key, (key % MODULUS) as u8);
             }
         }
         self.next_seed = self.seeds.next_key(mem);
@@ -488,6 +526,7 @@ impl RouteField {
     }
 
     /// Whether a route may cross `c`.
+    #[inline]
     fn passable(&self, mem: &Occupancy, c: MemCell) -> bool {
         if !self.closed.is_empty() {
             let (o, (col, row)) = (mem.origin_index(), (c.col() as i32, c.row() as i32));
@@ -498,13 +537,10 @@ impl RouteField {
         if self.goal_cell == Some(c) {
             return true;
         }
-        match self.passage {
-            Passage::Believed => mem.belief(c) != Belief::Occupied,
-            Passage::Optimistic => mem.evidence(c) < CONFIRMED_EVIDENCE,
-            Passage::KnownFree => {
-                mem.belief(c) == Belief::Free && (self.near_ends(mem, c) || free_ring(mem, c))
-            }
+        if self.evidence_passes & (1 << mem.evidence_nibble(c)) == 0 {
+            return false;
         }
+        self.passage != Passage::KnownFree || self.near_ends(mem, c) || free_ring(mem, c)
     }
 
     /// Whether `c` lies within [`END_SLACK_CELLS`] of the wave's goal or of the cell its
@@ -701,6 +737,27 @@ impl Iterator for Walk<'_> {
     }
 }
 
+/// Which evidence nibbles `passage` lets a route cross ([`RouteField::passable`]), as a
+/// bit set: bit n for the evidence whose nibble is n.
+fn evidence_passes(passage: Passage) -> u16 {
+    (0..16u8)
+        .filter(|&n| {
+            let e = crate::occupancy::decode(n);
+            match passage {
+                Passage::Believed => belief_of(e) != Belief::Occupied,
+                Passage::Optimistic => e < CONFIRMED_EVIDENCE,
+                Passage::KnownFree => belief_of(e) == Belief::Free,
+            }
+        })
+        .fold(0, |set, n| set | 1 << n)
+}
+
+/// The high bit of each nibble of `x` that is zero, and no other bit (exact: a nibble's low
+/// three bits plus 7 cannot carry into the next nibble).
+fn zero_nibbles(x: u32) -> u32 {
+    !(((x & 0x7777_7777).wrapping_add(0x7777_7777)) | x | 0x7777_7777)
+}
+
 /// Whether the eight neighbours of `c` are all believed free (a robot centre in `c` has at
 /// least a cell of room on every side; a cell on the memory's edge has not).
 fn free_ring(mem: &Occupancy, c: MemCell) -> bool {
@@ -882,5 +939,133 @@ mod tests {
         r.begin(&mem, Vec2::new(7.0, 5.0), Vec2::new(5.0, 5.0), Passage::Optimistic);
         mem.follow(Vec2::new(20.0, 5.0), Vec2::new(90.0, 5.0)).unwrap();
         assert_eq!(r.step(&mem, 1_000), RouteStatus::Idle);
+    }
+    #[test]
+    fn zero_nibbles_marks_exactly_the_zero_nibbles() {
+        // Every value of each nibble, among neighbours that are zero, fifteen, or cycle.
+        for pos in 0..8 {
+            for v in 0..16u32 {
+                for fill in [0u32, 0xffff_ffff, 0x1234_5678, 0x8888_8888, 0x7070_0707] {
+                    let x = (fill & !(0xf << (4 * pos))) | v << (4 * pos);
+                    let want = (0..8)
+                        .filter(|k| (x >> (4 * k)) & 0xf == 0)
+                        .fold(0u32, |m, k| m | 0x8 << (4 * k));
+                    assert_eq!(zero_nibbles(x), want, "x = {x:#010x}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_evidence_table_agrees_with_the_beliefs() {
+        for e in -8i8..8 {
+            let n = (e as u8) & 0xf;
+            let has = |p| evidence_passes(p) & (1 << n) != 0;
+            assert_eq!(has(Passage::Believed), belief_of(e) != Belief::Occupied, "e = {e}");
+            assert_eq!(has(Passage::Optimistic), e < CONFIRMED_EVIDENCE, "e = {e}");
+            assert_eq!(has(Passage::KnownFree), belief_of(e) == Belief::Free, "e = {e}");
+        }
+    }
+
+    /// Shortest route lengths (units) from `goal` over every memory cell, by a textbook
+    /// Dijkstra with a binary heap: the same steps, costs, passability and corner rule as
+    /// the wave, none of its bookkeeping.
+    fn reference(mem: &Occupancy, goal: MemCell, passage: Passage) -> std::vec::Vec<Option<u32>> {
+        use std::cmp::Reverse;
+        use std::collections::BinaryHeap;
+        let n = MEMORY_SIDE;
+        let pass = |col: i32, row: i32| -> bool {
+            let (Ok(c), Ok(r)) = (usize::try_from(col), usize::try_from(row)) else {
+                return false;
+            };
+            let Some(cell) = mem.cell(c, r) else { return false };
+            cell == goal
+                || match passage {
+                    Passage::Believed => mem.belief(cell) != Belief::Occupied,
+                    Passage::Optimistic => mem.evidence(cell) < CONFIRMED_EVIDENCE,
+                    Passage::KnownFree => unreachable!("not compared"),
+                }
+        };
+        let mut dist = std::vec![None; n * n];
+        let mut heap = BinaryHeap::new();
+        heap.push(Reverse((0u32, goal.col() as i32, goal.row() as i32)));
+        while let Some(Reverse((d, col, row))) = heap.pop() {
+            let i = row as usize * n + col as usize;
+            if dist[i].is_some() {
+                continue;
+            }
+            dist[i] = Some(d);
+            for &(dc, dr, cost) in &NEIGHBOURS {
+                let (x, y) = (col + dc, row + dr);
+                let corner_ok = dc == 0 || dr == 0 || (pass(col + dc, row) && pass(col, row + dr));
+                if pass(x, y) && corner_ok && dist[y as usize * n + x as usize].is_none() {
+                    heap.push(Reverse((d + cost, x, y)));
+                }
+            }
+        }
+        dist
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(48))]
+
+        /// The wave's kept route lengths are the shortest ones, on random walls and evidence
+        /// (the memory's border walled, so no route leaves it), from any goal to any window.
+        #[test]
+        fn the_window_holds_the_shortest_route_lengths(
+            cells in proptest::collection::vec((1usize..MEMORY_SIDE - 1, 1usize..MEMORY_SIDE - 1, -8i8..8), 0..1500),
+            goal in (1usize..MEMORY_SIDE - 1, 1usize..MEMORY_SIDE - 1),
+            centre in (1usize..MEMORY_SIDE - 1, 1usize..MEMORY_SIDE - 1),
+            optimistic in proptest::bool::ANY,
+            budget in 1u32..3000,
+        ) {
+            let mut mem = memory();
+            for k in 0..MEMORY_SIDE {
+                for (c, r) in [(k, 0), (k, MEMORY_SIDE - 1), (0, k), (MEMORY_SIDE - 1, k)] {
+                    mem.add(mem.cell(c, r).unwrap(), EVIDENCE_MAX);
+                }
+            }
+            for &(c, r, e) in &cells {
+                mem.add(mem.cell(c, r).unwrap(), e);
+            }
+            let passage = if optimistic { Passage::Optimistic } else { Passage::Believed };
+            let (g, at) = (mem.cell(goal.0, goal.1).unwrap(), mem.cell(centre.0, centre.1).unwrap());
+            let mut route = RouteField::new();
+            route.begin(&mem, mem.centre(g), mem.centre(at), passage);
+            for _ in 0..1_000_000 {
+                if route.step(&mem, budget) != RouteStatus::Running {
+                    break;
+                }
+            }
+            proptest::prop_assert_eq!(route.status(), RouteStatus::Done);
+            let dist = reference(&mem, g, passage);
+            let half = ROUTE_WINDOW as i32 / 2;
+            let near_centre = (-1..=1)
+                .flat_map(|dr| (-1..=1).map(move |dc| (dc, dr)))
+                .filter_map(|(dc, dr)| {
+                    let (c, r) = (centre.0 as i32 + dc, centre.1 as i32 + dr);
+                    dist[r as usize * MEMORY_SIDE + c as usize]
+                })
+                .min();
+            for wr in 0..ROUTE_WINDOW as i32 {
+                for wc in 0..ROUTE_WINDOW as i32 {
+                    let (c, r) = (centre.0 as i32 - half + wc, centre.1 as i32 - half + wr);
+                    let Some(cell) = mem.cell_of_index(mem.origin_index().0 + c, mem.origin_index().1 + r) else {
+                        continue;
+                    };
+                    let want = dist[cell.row() * MEMORY_SIDE + cell.col()];
+                    let got = route.length_units(mem.centre(cell));
+                    match (got, want) {
+                        (Some(g), w) => proptest::prop_assert_eq!(Some(g), w, "cell {:?}", cell),
+                        // Beyond the stop span the wave need not have gone.
+                        (None, Some(w)) => proptest::prop_assert!(
+                            near_centre.is_some_and(|n| w > n + STOP_SPAN_UNITS),
+                            "cell {:?} has no route, the shortest is {}", cell, w
+                        ),
+                        (None, None) => {}
+                    }
+                }
+            }
+        }
     }
 }
