@@ -42,7 +42,7 @@ use crate::config::MAX_SONARS;
 use crate::drivers::sonar::Reading;
 use crate::geometry::{Pose, Vec2, distance, within, wrap_angle};
 use crate::grid::{CellKind, LocalGrid};
-use crate::sector::{HalfAngle, Sector, arc_points};
+use crate::sector::{Sector, arc_points};
 use crate::sensing::Scan;
 use core::ops::Range;
 
@@ -444,7 +444,9 @@ impl Occupancy {
     /// drawn like the sensing model from the robot centre out to the range plus the mount
     /// radius less half a cell, and its echo arc within ε. Invalid readings add nothing.
     pub fn note_reading<const N: usize>(&mut self, scan: &Scan<N>, k: usize) {
-        let (Some(s), Some(axis)) = (scan.sample(k), scan.axis_rad(k)) else {
+        let (Some(s), Some(dir), Some(half)) =
+            (scan.sample(k), scan.axis_dir(k), scan.half_angle())
+        else {
             return;
         };
         let (free_r, echo) = match s.reading {
@@ -452,11 +454,10 @@ impl Occupancy {
             Reading::NoEcho => (scan.range_m(), None),
             Reading::Invalid => return,
         };
-        let half = scan.half_beam_rad();
         let apex = s.pose.position;
         let radius = free_r + scan.mount_radius_m() - 0.5 * self.cell_m;
         if radius > 0.0 {
-            self.note_sector(apex, radius, axis, half, echo.is_some());
+            self.note_sector(Sector::with_dir(apex, radius, dir, half), echo.is_some());
         }
         let moved = self.arc_poses.get(k).copied().flatten().is_none_or(|q| {
             distance(q.position, s.pose.position) >= ARC_POSE_STEP_M
@@ -470,10 +471,11 @@ impl Occupancy {
         }
     }
 
-    /// Free evidence over the cells whose centre lies within `radius` of `apex` and `half` of
-    /// `axis`; with `strong` false (no echo) occupied cells keep their evidence.
-    fn note_sector(&mut self, apex: Vec2, radius: f32, axis: f32, half: f32, strong: bool) {
-        let Some(sector) = Sector::new(apex, radius, axis, half) else { return };
+    /// Free evidence over the cells whose centre lies in `sector`; with `strong` false (no
+    /// echo) occupied cells keep their evidence.
+    fn note_sector(&mut self, sector: Option<Sector>, strong: bool) {
+        let Some(sector) = sector else { return };
+        let (apex, radius) = (sector.apex(), sector.radius());
         let (y_lo, y_hi) = sector.y_extent();
         let (o, cell) = (self.origin_m(), self.cell_m);
         let (cols, rows) =
@@ -764,16 +766,16 @@ fn seen_through<const N: usize>(
     points: impl Iterator<Item = Vec2> + Clone,
     shy_m: f32,
 ) -> u64 {
-    let Some(half) = HalfAngle::new(scan.half_beam_rad()) else { return 0 };
+    let Some(half) = scan.half_angle() else { return 0 };
     let mut through = 0u64;
     for j in (0..scan.len()).filter(|&j| j != k) {
-        let (Some(s), Some(axis), Some(free)) =
-            (scan.sample(j), scan.axis_rad(j), scan.free_range_m(j))
+        let (Some(s), Some(dir), Some(free)) =
+            (scan.sample(j), scan.axis_dir(j), scan.free_range_m(j))
         else {
             continue;
         };
         let radius = free + scan.mount_radius_m() - shy_m;
-        let cone = Sector::with_half(s.pose.position, radius, axis, half);
+        let cone = Sector::with_dir(s.pose.position, radius, dir, half);
         let Some(cone) = cone.filter(|_| radius > 0.0) else { continue };
         for (i, p) in points.clone().enumerate().take(64) {
             if cone.contains(p) {

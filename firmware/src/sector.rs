@@ -64,6 +64,11 @@ impl HalfAngle {
             Self { cos, sin }
         })
     }
+
+    /// Its cosine (the same bits as `libm::cosf` of the angle).
+    pub fn cos(&self) -> f32 {
+        self.cos
+    }
 }
 
 impl Sector {
@@ -75,11 +80,20 @@ impl Sector {
 
     /// [`new`](Self::new) with the half-angle's cosine and sine known.
     pub fn with_half(apex: Vec2, radius: f32, axis: f32, half: HalfAngle) -> Option<Self> {
-        let finite = apex.x.is_finite() && apex.y.is_finite() && axis.is_finite();
+        if !axis.is_finite() {
+            return None;
+        }
+        Self::with_dir(apex, radius, unit(axis), half)
+    }
+
+    /// [`with_half`](Self::with_half) with the axis given as its unit vector `u` (as
+    /// [`unit`] makes it): a sector of a transducer whose direction the scan keeps costs no
+    /// sine or cosine at all.
+    pub fn with_dir(apex: Vec2, radius: f32, u: Vec2, half: HalfAngle) -> Option<Self> {
+        let finite = apex.x.is_finite() && apex.y.is_finite() && u.x.is_finite() && u.y.is_finite();
         if !(finite && radius.is_finite() && radius >= 0.0) {
             return None;
         }
-        let u = unit(axis);
         let (c, s) = (half.cos, half.sin);
         // The axis turned clockwise and counter-clockwise by the half-angle.
         let edges = [
@@ -87,6 +101,16 @@ impl Sector {
             Vec2::new(u.x * c - u.y * s, u.y * c + u.x * s),
         ];
         Some(Self { apex, radius, r2: radius * radius, u, cos2: c * c, edges })
+    }
+
+    /// The apex.
+    pub fn apex(&self) -> Vec2 {
+        self.apex
+    }
+
+    /// The radius.
+    pub fn radius(&self) -> f32 {
+        self.radius
     }
 
     /// Whether `p` lies in the sector: |d| ≤ radius and d·u ≥ cos(half)·|d| for d = p − apex,
@@ -235,6 +259,21 @@ mod tests {
         let d = p - apex;
         let d2 = d.dot(&d);
         d2 <= radius * radius && d.dot(&unit(axis)) >= libm::cosf(half) * libm::sqrtf(d2)
+    }
+
+    #[test]
+    fn a_sector_from_its_axis_unit_is_the_one_from_its_axis() {
+        let half = HalfAngle::new(0.26).unwrap();
+        for axis in [-3.0f32, -1.0, 0.0, 0.7, 2.9] {
+            let apex = Vec2::new(0.5, -1.25);
+            assert_eq!(
+                Sector::with_dir(apex, 3.0, unit(axis), half),
+                Sector::with_half(apex, 3.0, axis, half)
+            );
+        }
+        let nan = Vec2::new(f32::NAN, 0.0);
+        assert!(Sector::with_dir(Vec2::zeros(), 1.0, nan, half).is_none());
+        assert!(Sector::with_half(Vec2::zeros(), 1.0, f32::INFINITY, half).is_none());
     }
 
     #[test]

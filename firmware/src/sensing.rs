@@ -54,7 +54,7 @@ use crate::config::{Config, MAX_SONARS};
 use crate::drivers::sonar::Reading;
 use crate::geometry::{Pose, Vec2, distance, unit, wrap_angle};
 use crate::grid::{CellKind, LocalGrid};
-use crate::sector::Sector;
+use crate::sector::{HalfAngle, Sector};
 
 /// One transducer's latest reading and where it was taken.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -85,10 +85,31 @@ pub struct Sample {
 #[derive(Clone, Debug)]
 pub struct Scan<const N: usize = MAX_SONARS> {
     samples: [Option<Sample>; N],
+    /// Each sample's axis and origin, worked out once when it arrives: every consumer of a
+    /// reading (the planner's memory, the occupancy memory and its seen-through test over
+    /// the whole ring, the guard) needs them, and on the chip a sine and cosine cost ~1 k
+    /// instructions in software.
+    rays: [Ray; N],
+    /// The half beam's cosine and sine, once known.
+    half: Option<HalfAngle>,
     count: usize,
     range_m: f32,
     mount_radius_m: f32,
     half_beam_rad: f32,
+}
+
+/// Where a sample looked: its world axis (wrapped), that axis as a unit vector, and the
+/// transducer's position on the body edge.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Ray {
+    axis_rad: f32,
+    dir: Vec2,
+    origin: Vec2,
+}
+
+impl Ray {
+    const NONE: Self =
+        Self { axis_rad: 0.0, dir: Vec2::new(0.0, 0.0), origin: Vec2::new(0.0, 0.0) };
 }
 
 impl<const N: usize> Scan<N> {
@@ -96,11 +117,24 @@ impl<const N: usize> Scan<N> {
     pub const fn new(cfg: &Config) -> Self {
         Self {
             samples: [None; N],
+            rays: [Ray::NONE; N],
+            half: None,
             count: if cfg.sonar_count < N { cfg.sonar_count } else { N },
             range_m: cfg.sonar_range_m,
             mount_radius_m: cfg.sonar_mount_radius_m,
             half_beam_rad: 0.5 * cfg.sonar_beam_rad,
         }
+    }
+
+    /// [`new`](Self::new) in place, for the ring of `cfg`: no temporary of the scan's size on
+    /// the stack.
+    pub fn reset(&mut self, cfg: &Config) {
+        self.samples = [None; N];
+        self.half = None;
+        self.count = if cfg.sonar_count < N { cfg.sonar_count } else { N };
+        self.range_m = cfg.sonar_range_m;
+        self.mount_radius_m = cfg.sonar_mount_radius_m;
+        self.half_beam_rad = 0.5 * cfg.sonar_beam_rad;
     }
 
     /// Forgets every reading.
@@ -124,13 +158,20 @@ impl<const N: usize> Scan<N> {
         if k >= self.count {
             return false;
         }
-        match self.samples.get_mut(k) {
-            Some(slot) => {
-                *slot = Some(Sample { reading, pose, time_us });
-                true
-            }
-            None => false,
+        let mount = self.mount_angle_rad(k);
+        let (Some(slot), Some(ray)) = (self.samples.get_mut(k), self.rays.get_mut(k)) else {
+            return false;
+        };
+        *slot = Some(Sample { reading, pose, time_us });
+        // The origin turns by the unwrapped axis, the direction is the wrapped one's: the
+        // two may differ in their last bit, and each consumer has always had its own.
+        let axis_rad = wrap_angle(pose.heading_rad + mount);
+        let origin = pose.position + unit(pose.heading_rad + mount) * self.mount_radius_m;
+        *ray = Ray { axis_rad, dir: unit(axis_rad), origin };
+        if self.half.is_none() {
+            self.half = HalfAngle::new(self.half_beam_rad);
         }
+        true
     }
 
     /// Transducer `k`'s latest sample, if it has one.
@@ -185,22 +226,37 @@ impl<const N: usize> Scan<N> {
         k as f32 * core::f32::consts::TAU / self.count.max(1) as f32
     }
 
-    /// World direction of transducer `k`'s axis when it fired.
+    /// The ray of transducer `k`'s sample, if it has one.
+    fn ray(&self, k: usize) -> Option<&Ray> {
+        self.sample(k).and(self.rays.get(k))
+    }
+
+    /// World direction of transducer `k`'s axis when it fired, in (−π, π].
     pub fn axis_rad(&self, k: usize) -> Option<f32> {
-        self.sample(k).map(|s| wrap_angle(s.pose.heading_rad + self.mount_angle_rad(k)))
+        self.ray(k).map(|r| r.axis_rad)
+    }
+
+    /// [`axis_rad`](Self::axis_rad) as a unit vector (`unit` of it, the same bits).
+    pub fn axis_dir(&self, k: usize) -> Option<Vec2> {
+        self.ray(k).map(|r| r.dir)
+    }
+
+    /// Half the cone angle with its cosine and sine; `None` before the first reading or if
+    /// the beam is not below a half turn wide.
+    pub fn half_angle(&self) -> Option<HalfAngle> {
+        self.half
     }
 
     /// World position of transducer `k` when it fired (on the body edge).
     pub fn origin(&self, k: usize) -> Option<Vec2> {
-        let s = self.sample(k)?;
-        let axis = s.pose.heading_rad + self.mount_angle_rad(k);
-        Some(s.pose.position + unit(axis) * self.mount_radius_m)
+        self.ray(k).map(|r| r.origin)
     }
 
     /// The echo of transducer `k` on its axis, if it has a range.
     pub fn echo_point(&self, k: usize) -> Option<Vec2> {
         let r = self.sample(k)?.reading.range_m()?;
-        Some(self.origin(k)? + unit(self.axis_rad(k)?) * r)
+        let ray = self.ray(k)?;
+        Some(ray.origin + ray.dir * r)
     }
 
     /// How far transducer `k`'s cone is known free: its range, ε for no echo, `None` if
@@ -423,6 +479,32 @@ mod tests {
 
     fn kind_at<const W: usize, const H: usize>(g: &LocalGrid<W, H>, p: Vec2) -> CellKind {
         g.cell_at(p).map_or(CellKind::Unknown, |c| g.kind(c))
+    }
+
+    #[test]
+    fn a_sample_keeps_the_axis_and_origin_it_was_fired_along_bit_for_bit() {
+        let cfg = Config::default();
+        let mut scan: Scan = Scan::new(&cfg);
+        assert_eq!((scan.axis_dir(3), scan.origin(3), scan.half_angle()), (None, None, None));
+        // Headings that wrap, and one far from the origin of angles.
+        for (step, heading) in [0.3f32, 3.1, -3.1, 7.5, -20.0, 1234.5].into_iter().enumerate() {
+            let pose = Pose::new(1.5 + step as f32, -2.25, heading);
+            for k in 0..scan.len() {
+                assert!(scan.update(k, Reading::Range(1.0), pose, 0));
+                let axis = heading + scan.mount_angle_rad(k);
+                assert_eq!(scan.axis_rad(k), Some(wrap_angle(axis)));
+                let dir = scan.axis_dir(k).unwrap();
+                assert_eq!(dir, unit(wrap_angle(axis)), "k {k} heading {heading}");
+                let origin = pose.position + unit(axis) * cfg.sonar_mount_radius_m;
+                assert_eq!(scan.origin(k), Some(origin));
+                assert_eq!(scan.echo_point(k), Some(origin + dir * 1.0));
+            }
+        }
+        let half = scan.half_angle().unwrap();
+        assert_eq!(half.cos(), libm::cosf(0.5 * cfg.sonar_beam_rad));
+        // A reset forgets the samples and with them their rays.
+        scan.reset(&cfg);
+        assert_eq!((scan.axis_dir(3), scan.origin(3), scan.half_angle()), (None, None, None));
     }
 
     #[test]

@@ -289,8 +289,8 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         self.solver.reset();
         self.cfg = cfg;
         self.goal = goal;
-        self.masks = Masks::new();
-        self.scan = Scan::new(&cfg);
+        self.masks.clear();
+        self.scan.reset(&cfg);
         self.planner.reset();
         self.memory.clear();
         self.memory.begin_attempt()?;

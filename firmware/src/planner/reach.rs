@@ -144,6 +144,16 @@ impl<const H: usize> Masks<H> {
         }
     }
 
+    /// Empties every mask in place ([`new`](Self::new) without a temporary of the masks'
+    /// size on the stack).
+    pub fn clear(&mut self) {
+        self.reach = [0; H];
+        self.interior = [0; H];
+        self.band = [0; H];
+        self.probe = [0; H];
+        self.forget();
+    }
+
     /// Forgets what earlier scans saw.
     pub fn forget(&mut self) {
         self.seen = [0; H];
@@ -229,6 +239,7 @@ impl<const H: usize> Masks<H> {
         else {
             return;
         };
+        let (Some(dir), Some(half_angle)) = (scan.axis_dir(k), scan.half_angle()) else { return };
         let cell = grid.cell_m();
         let half = scan.half_beam_rad();
         let shy = 0.75 * cell;
@@ -241,7 +252,9 @@ impl<const H: usize> Masks<H> {
         };
         let apex = s.pose.position;
         let radius = free_r + scan.mount_radius_m();
-        if let Some(sector) = Sector::new(apex, radius, axis, half).filter(|_| radius > 0.0) {
+        if let Some(sector) =
+            Sector::with_dir(apex, radius, dir, half_angle).filter(|_| radius > 0.0)
+        {
             let (y_lo, y_hi) = sector.y_extent();
             let (lo, hi) = (Vec2::new(apex.x - radius, y_lo), Vec2::new(apex.x + radius, y_hi));
             let (cols, rows) = grid.box_cells(lo, hi);

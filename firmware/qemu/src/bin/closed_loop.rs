@@ -116,6 +116,28 @@ mod closed {
         }
     }
 
+    /// Steps the simulation to its end, reporting each cycle's counts; returns the cycles run.
+    ///
+    /// Not inlined: a cycle's frames would otherwise sit in `run`'s frame, under `start`'s
+    /// during start-up too, and the start-up's stack would be theirs added to its own.
+    #[inline(never)]
+    fn cycles(sim: &mut Sim, chip: &mut Chip, meter: &Meter) -> u32 {
+        let mut phases = PhaseMeter::new(meter);
+        let mut index = 0u32;
+        // `step` is bounded by the run's own limits; `max_cycles` bounds this loop too.
+        for _ in 0..sim.max_cycles() {
+            let going = sim.step(chip, &mut phases);
+            let mut counts = phases.finish();
+            counts.sweeps = core::mem::take(&mut chip.sweeps);
+            report::cycle(index, &counts);
+            index += 1;
+            if !going {
+                break;
+            }
+        }
+        index
+    }
+
     /// Runs every attempt; `true` when the last one reached the goal.
     pub fn run(meter: &Meter) -> bool {
         let Some(sim) = start() else { return false };
@@ -128,19 +150,7 @@ mod closed {
         );
         stack::end_of_start_up();
         let mut chip = Chip { digest: PathDigest::new(), points: 0, sweeps: 0 };
-        let mut phases = PhaseMeter::new(meter);
-        let mut index = 0u32;
-        // `step` is bounded by the run's own limits; `max_cycles` bounds this loop too.
-        for _ in 0..sim.max_cycles() {
-            let going = sim.step(&mut chip, &mut phases);
-            let mut counts = phases.finish();
-            counts.sweeps = core::mem::take(&mut chip.sweeps);
-            report::cycle(index, &counts);
-            index += 1;
-            if !going {
-                break;
-            }
-        }
+        let index = cycles(sim, &mut chip, meter);
         let summary = sim.summary();
         report::digest(chip.digest.value(), chip.digest.cycles());
         log::info!("run: {} attempts, ended {}", summary.attempts, summary.end.as_str());

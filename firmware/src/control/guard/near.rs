@@ -120,7 +120,8 @@ impl NearEchoes {
     /// passes through and sees through those its cone shows free (see the type's docs), its
     /// arc is added, and points beyond [`KEEP_M`] are dropped.
     pub fn note<const N: usize>(&mut self, scan: &Scan<N>, k: usize) {
-        let (Some(s), Some(o), Some(axis)) = (scan.sample(k), scan.origin(k), scan.axis_rad(k))
+        let (Some(s), Some(o), Some(axis), Some(u), Some(half_angle)) =
+            (scan.sample(k), scan.origin(k), scan.axis_rad(k), scan.axis_dir(k), scan.half_angle())
         else {
             return;
         };
@@ -132,8 +133,7 @@ impl NearEchoes {
         let echo = s.reading.range_m();
         let at = s.pose.position;
         let half = scan.half_beam_rad();
-        let cos_half = libm::cosf(half);
-        let u = unit(axis);
+        let cos_half = half_angle.cos();
         let mount = scan.mount_radius_m();
         let mut kept = 0;
         for i in 0..self.points.len() {
