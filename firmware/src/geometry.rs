@@ -2,8 +2,10 @@
 //!
 //! Where it sits: below every box of DESIGN.md's flow (sensing, planner, control, improve all
 //! use it; it uses none of them). World coordinates are metres in the inertial frame of the
-//! paper's figures; headings are radians, counter-clockwise from +x. All maths goes through
-//! `libm` so the host and the chip compute the same bits.
+//! paper's figures; headings are radians, counter-clockwise from +x. All maths is plain `f32`
+//! arithmetic in a fixed order or goes through `libm`, so the host and the chip compute the
+//! same bits; sine and cosine are this module's own [`sincos`], in `f32` (libm's run in
+//! software double precision on the chip).
 
 /// A point or vector in the plane, metres.
 pub type Vec2 = nalgebra::Vector2<f32>;
@@ -39,14 +41,58 @@ pub fn wrap_angle(angle_rad: f32) -> f32 {
     a
 }
 
-/// Unit vector at `angle_rad`.
-///
-/// One `sincosf`, not a `cosf` and a `sinf`: the same bits (it shares their argument reduction
-/// and kernels, which on the chip run in software double precision), for little more than
-/// the price of one.
+/// Unit vector at `angle_rad` ([`sincos`]).
 pub fn unit(angle_rad: f32) -> Vec2 {
-    let (sin, cos) = libm::sincosf(angle_rad);
+    let (sin, cos) = sincos(angle_rad);
     Vec2::new(cos, sin)
+}
+
+/// Largest |angle| [`sincos`] reduces itself; beyond it (never met by the loop) `libm` does.
+const SINCOS_FAST_MAX: f32 = 8192.0;
+
+/// Below this |angle| [`sincos`] is (x, 1): 2⁻¹².
+const SINCOS_TINY: f32 = 1.0 / 4096.0;
+
+/// π/2 in three parts, P1 + P2 + P3 (within 2·10⁻¹⁵): P1 has 8 significant bits and P2 11,
+/// so n·P1 and n·P2 are exact in `f32` for every quadrant count n of |x| ≤
+/// [`SINCOS_FAST_MAX`] (n < 2¹³).
+const FRAC_PI_2_PARTS: [f32; 3] = [1.570_312_5, 4.837_513e-4, 7.549_79e-8];
+
+/// sin and cos of `x`, radians, to within 2 ulp, all in `f32`.
+///
+/// `libm::sincosf` evaluates its kernels in `f64`, which a Cortex-M4F runs in software:
+/// ~2 k instructions a call, and the loop makes dozens a cycle (arcs, cones, the guard, the
+/// follower, odometry). Here the angle is reduced by Cody–Waite with π/2 in three parts
+/// (exact products, so r = x − n·π/2 to within ~10⁻¹¹ for |x| ≤ 8192) and sin and cos of
+/// |r| ≤ π/4 are their Taylor polynomials through r⁹ and r¹⁰ (truncation below 3·10⁻⁹).
+/// Plain `f32` arithmetic in a fixed order: the host and the chip get the same bits.
+pub fn sincos(x: f32) -> (f32, f32) {
+    if x.is_nan() || x.abs() > SINCOS_FAST_MAX {
+        // NaN, ±∞ (NaN for both) and huge angles.
+        return libm::sincosf(x);
+    }
+    if x.abs() < SINCOS_TINY {
+        // sin x = x and cos x = 1 to within half an ulp (x³/6 < 2⁻²⁶·|x|, x²/2 < 2⁻²⁵); the
+        // sign of a zero is kept.
+        return (x, 1.0);
+    }
+    let [p1, p2, p3] = FRAC_PI_2_PARTS;
+    // The nearest quadrant count (the cast truncates x·2/π ± ½ toward zero).
+    let t = x * core::f32::consts::FRAC_2_PI;
+    let n = (t + if t < 0.0 { -0.5 } else { 0.5 }) as i32;
+    let nf = n as f32;
+    let r = ((x - nf * p1) - nf * p2) - nf * p3;
+    let r2 = r * r;
+    let s = r + r * r2 * (-1.0 / 6.0 + r2 * (1.0 / 120.0 + r2 * (-1.0 / 5040.0 + r2 / 362_880.0)));
+    let c_tail =
+        r2 * r2 * (1.0 / 24.0 + r2 * (-1.0 / 720.0 + r2 * (1.0 / 40_320.0 - r2 / 3_628_800.0)));
+    let c = (1.0 - 0.5 * r2) + c_tail;
+    match n & 3 {
+        0 => (s, c),
+        1 => (c, -s),
+        2 => (-s, -c),
+        _ => (-c, s),
+    }
 }
 
 /// Direction of `v` in radians, (−π, π].
@@ -129,22 +175,58 @@ mod tests {
         assert_eq!(wrap_angle(f32::NAN), 0.0);
     }
 
+    /// Error of `got` against the exact `want`, in units in the last place of `want` as an
+    /// `f32` — but at least 2⁻³⁰ (~10⁻⁹): near a zero of sin or cos what counts is the
+    /// absolute error, and an `f32` angle of thousands of radians is itself only known to
+    /// ~10⁻⁴.
+    fn ulps(got: f32, want: f64) -> f64 {
+        let w = (want as f32).abs();
+        let ulp = f64::from(f32::from_bits(w.to_bits() + 1)) - f64::from(w);
+        (f64::from(got) - want).abs() / ulp.max(2f64.powi(-30))
+    }
+
     #[test]
-    fn unit_is_bit_for_bit_cos_and_sin() {
-        // Paths, and the host/chip digest, rest on these bits: `sincosf` must give exactly
-        // what `cosf` and `sinf` give, across and beyond the angles the loop meets.
-        for i in -200_000..=200_000 {
-            let a = i as f32 * 1.9e-4;
-            let u = unit(a);
-            assert_eq!(u.x.to_bits(), libm::cosf(a).to_bits(), "cos {a}");
-            assert_eq!(u.y.to_bits(), libm::sinf(a).to_bits(), "sin {a}");
+    fn sincos_is_within_two_ulp_of_the_exact_values() {
+        let mut worst = (0.0f64, 0.0f32);
+        let mut check = |a: f32| {
+            let (s, c) = sincos(a);
+            let x = f64::from(a);
+            for (got, want) in [(s, x.sin()), (c, x.cos())] {
+                let e = ulps(got, want);
+                if e > worst.0 {
+                    worst = (e, a);
+                }
+            }
+        };
+        for i in -400_000..=400_000 {
+            check(i as f32 * 1.9e-4);
         }
-        for a in [1e5f32, -3.5e7, 1e30, f32::MIN_POSITIVE, -0.0] {
-            assert_eq!(
-                (unit(a).x.to_bits(), unit(a).y.to_bits()),
-                (libm::cosf(a).to_bits(), libm::sinf(a).to_bits()),
-                "{a}"
-            );
+        for i in 0..200_000u32 {
+            // Spread over the whole fast range, and tiny angles.
+            let a = (i as f32 / 200_000.0 - 0.5) * 2.0 * SINCOS_FAST_MAX;
+            check(a);
+            check(a * 1e-6);
+        }
+        assert!(worst.0 <= 2.0, "{} ulp at {}", worst.0, worst.1);
+    }
+
+    #[test]
+    fn sincos_keeps_its_special_values() {
+        assert_eq!(sincos(0.0), (0.0, 1.0));
+        assert!(sincos(-0.0).0.is_sign_negative());
+        assert_eq!(sincos(1e-30), (1e-30, 1.0));
+        for a in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY] {
+            let (s, c) = sincos(a);
+            assert!(s.is_nan() && c.is_nan(), "{a}");
+        }
+        // Beyond the fast range, libm's values.
+        for a in [8192.5f32, -1e5, 3.5e7, 1e30] {
+            assert_eq!(sincos(a), libm::sincosf(a), "{a}");
+        }
+        // Never outside [−1, 1], so a unit vector is never longer than one.
+        for i in -100_000..=100_000 {
+            let (s, c) = sincos(i as f32 * 7.3e-3);
+            assert!(s.abs() <= 1.0 && c.abs() <= 1.0);
         }
     }
 

@@ -60,12 +60,12 @@ impl HalfAngle {
     /// `half` radians; `None` unless it is in [0, π/2).
     pub fn new(half: f32) -> Option<Self> {
         (0.0..core::f32::consts::FRAC_PI_2).contains(&half).then(|| {
-            let (sin, cos) = libm::sincosf(half);
+            let (sin, cos) = crate::geometry::sincos(half);
             Self { cos, sin }
         })
     }
 
-    /// Its cosine (the same bits as `libm::cosf` of the angle).
+    /// Its cosine.
     pub fn cos(&self) -> f32 {
         self.cos
     }

@@ -412,7 +412,7 @@ fn mark_band<const W: usize, const H: usize>(
     }
     let reach = Vec2::new(r_out, r_out);
     let (cols, rows) = grid.box_cells(apex - reach, apex + reach);
-    let cos_half = libm::cosf(half_rad);
+    let cos_half = crate::geometry::sincos(half_rad).1;
     let u = unit(axis_rad);
     let (r_in2, r_out2) = (r_in.max(0.0) * r_in.max(0.0), r_out * r_out);
     // Each row's cells are looked at only around the cone's chord, not across the whole box.
@@ -501,7 +501,7 @@ mod tests {
             }
         }
         let half = scan.half_angle().unwrap();
-        assert_eq!(half.cos(), libm::cosf(0.5 * cfg.sonar_beam_rad));
+        assert_eq!(half.cos(), crate::geometry::sincos(0.5 * cfg.sonar_beam_rad).1);
         // A reset forgets the samples and with them their rays.
         scan.reset(&cfg);
         assert_eq!((scan.axis_dir(3), scan.origin(3), scan.half_angle()), (None, None, None));

@@ -213,7 +213,7 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
             return (self.turn_in_place(e), e);
         }
         let ld = norm(to_look).max(MIN_LOOKAHEAD_M);
-        let (sin_e, cos_e) = libm::sincosf(e);
+        let (sin_e, cos_e) = crate::geometry::sincos(e);
         let curvature = 2.0 * sin_e / ld;
         // Slow down to stop at q_p, near obstacles, and with a heading error.
         let v_end = libm::sqrtf(2.0 * BRAKE_ACCEL_FRACTION * self.cfg.max_accel_mps2 * remaining_m);

@@ -199,11 +199,15 @@ fn advance(p: Pose, left_m: f32, right_m: f32, wheel_base_m: f32) -> Pose {
     let ds = 0.5 * (left_m + right_m);
     let dtheta = (right_m - left_m) / wheel_base_m;
     let half = 0.5 * dtheta;
-    let sinc = if half.abs() < 1e-4 { 1.0 - half * half / 6.0 } else { libm::sinf(half) / half };
+    let sinc = if half.abs() < 1e-4 {
+        1.0 - half * half / 6.0
+    } else {
+        crate::geometry::sincos(half).0 / half
+    };
     let chord = ds * sinc;
     let mean = p.heading_rad + half;
     let mut out = p;
-    let (sin, cos) = libm::sincosf(mean);
+    let (sin, cos) = crate::geometry::sincos(mean);
     out.position.x += chord * cos;
     out.position.y += chord * sin;
     out.heading_rad = wrap_angle(p.heading_rad + dtheta);

@@ -109,7 +109,7 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         let target = if driving {
             let max_w = cfg.max_turn_rate_rps;
             let w = within(ESCAPE_TURN_GAIN * e, -max_w, max_w);
-            let v = ESCAPE_MPS * libm::cosf(e);
+            let v = ESCAPE_MPS * crate::geometry::sincos(e).1;
             self.wheel_speeds(if back { -v } else { v }, w)
         } else {
             self.turn_in_place(e)
