@@ -85,7 +85,8 @@ impl PathMemory {
     }
 
     /// Closes any open attempt and opens a new one; returns its index. With
-    /// [`MAX_ATTEMPTS`] attempts stored, the oldest is dropped first.
+    /// [`MAX_ATTEMPTS`] attempts stored, the oldest but the best one that reached is dropped
+    /// first.
     ///
     /// # Errors
     /// [`AttemptsFull`] only if the oldest attempt cannot be dropped (never with
@@ -94,7 +95,7 @@ impl PathMemory {
         if let Some(last) = self.spans.last_mut() {
             last.open = false;
         }
-        if self.spans.is_full() && !self.drop_oldest() {
+        if self.spans.is_full() && !self.spare().is_some_and(|i| self.drop_attempt(i)) {
             return Err(AttemptsFull);
         }
         let start = self.points.len() as u16;
@@ -121,66 +122,82 @@ impl PathMemory {
         self.points.push(p)
     }
 
-    /// Frees room for more points: drops the oldest finished attempt if there is one, else
-    /// thins the current attempt to every other point (keeping its first and last). Returns
-    /// whether anything was freed.
+    /// Frees room for more points, never at the cost of the best attempt that reached (it is
+    /// what later attempts learn from and fall back on): drops the oldest other finished
+    /// attempt if there is one; else thins the larger of the best attempt and the current one
+    /// to every other point (keeping its first and last). Returns whether anything was freed.
     pub fn make_room(&mut self) -> bool {
-        if self.spans.len() > 1 && self.drop_oldest() {
-            return true;
+        if let Some(i) = self.spare() {
+            return self.drop_attempt(i);
         }
-        let Some(start) = self.spans.last().map(|s| usize::from(s.start)) else { return false };
-        let len = self.points.len();
-        if len < start + 3 {
+        let current = self.spans.len().saturating_sub(1);
+        let size = |i: usize| self.attempt(i).map_or(0, <[PathPoint]>::len);
+        match self.best_attempt() {
+            Some(best) if best != current && size(best) > size(current) => self.thin(best),
+            _ => self.thin(current),
+        }
+    }
+
+    /// The oldest finished attempt that is not the best one that reached, if any.
+    fn spare(&self) -> Option<usize> {
+        let best = self.best_attempt();
+        let finished = self.spans.len().saturating_sub(1);
+        (0..finished).find(|&i| Some(i) != best)
+    }
+
+    /// Thins attempt `i` to every other point, keeping its first and last; whether any point
+    /// went.
+    fn thin(&mut self, i: usize) -> bool {
+        let Some(start) = self.spans.get(i).map(|s| usize::from(s.start)) else { return false };
+        let end = self.spans.get(i + 1).map_or(self.points.len(), |s| usize::from(s.start));
+        if end < start + 3 {
             return false;
         }
-        // Keep start, start+2, start+4, … and the last point.
+        // Keep start, start+2, start+4, … and the last point; then the later attempts.
+        let len = self.points.len();
         let mut write = start;
-        let mut read = start;
-        while read < len {
-            let keep = (read - start) % 2 == 0 || read + 1 == len;
+        for read in start..len {
+            let keep = read >= end || (read - start) % 2 == 0 || read + 1 == end;
             if keep {
-                if let (Some(&p), true) = (self.points.get(read), write <= read) {
+                if let Some(&p) = self.points.get(read) {
                     if let Some(slot) = self.points.get_mut(write) {
                         *slot = p;
                     }
-                    write += 1;
                 }
+                write += 1;
             }
-            read += 1;
         }
+        let freed = len - write;
         self.points.truncate(write);
-        write < len
+        for s in self.spans.iter_mut().skip(i + 1) {
+            s.start = s.start.saturating_sub(freed as u16);
+        }
+        freed > 0
     }
 
-    /// Drops the oldest attempt, shifting the others down.
-    fn drop_oldest(&mut self) -> bool {
-        if self.spans.is_empty() {
-            return false;
-        }
-        let cut = self.spans.get(1).map_or(self.points.len(), |s| usize::from(s.start));
-        let n = self.points.len();
-        for i in cut..n {
-            if let Some(&p) = self.points.get(i) {
-                if let Some(slot) = self.points.get_mut(i - cut) {
+    /// Drops attempt `i` and its points; the later attempts move down one index.
+    fn drop_attempt(&mut self, i: usize) -> bool {
+        let Some(start) = self.spans.get(i).map(|s| usize::from(s.start)) else { return false };
+        let end = self.spans.get(i + 1).map_or(self.points.len(), |s| usize::from(s.start));
+        let (n, cut) = (self.points.len(), end - start);
+        for k in end..n {
+            if let Some(&p) = self.points.get(k) {
+                if let Some(slot) = self.points.get_mut(k - cut) {
                     *slot = p;
                 }
             }
         }
         self.points.truncate(n - cut);
-        // Shift the spans down by one (no `remove`: its bounds check could panic).
+        // Shift the later spans down by one (no `remove`: its bounds check could panic).
         let spans = self.spans.len();
-        for i in 1..spans {
-            if let Some(&next) = self.spans.get(i) {
-                if let Some(slot) = self.spans.get_mut(i - 1) {
-                    *slot = next;
+        for k in i + 1..spans {
+            if let Some(&next) = self.spans.get(k) {
+                if let Some(slot) = self.spans.get_mut(k - 1) {
+                    *slot = Span { start: next.start.saturating_sub(cut as u16), ..next };
                 }
             }
         }
         self.spans.truncate(spans.saturating_sub(1));
-        let cut16 = cut as u16;
-        for s in self.spans.iter_mut() {
-            s.start = s.start.saturating_sub(cut16);
-        }
         true
     }
 
@@ -284,24 +301,76 @@ mod tests {
     }
 
     #[test]
-    fn make_room_drops_oldest_then_thins_current() {
+    fn make_room_keeps_the_best_attempt_and_thins_the_larger_of_it_and_the_current() {
+        let mut m = PathMemory::new();
+        // A failed attempt, the best one (it reached), and the current one.
+        for (len, reached) in [(10, false), (10, true)] {
+            m.begin_attempt().unwrap();
+            for i in 0..len {
+                m.push(pt(i as f32)).unwrap();
+            }
+            m.end_attempt(reached);
+        }
+        m.begin_attempt().unwrap();
+        for i in 0..7 {
+            m.push(pt(100.0 + i as f32)).unwrap();
+        }
+        // The failed attempt goes first.
+        assert!(m.make_room());
+        assert_eq!((m.attempts(), m.best_attempt(), m.len()), (2, Some(0), 17));
+        // Then the best, larger than the current, is thinned (first and last kept) ...
+        assert!(m.make_room());
+        let xs = |m: &PathMemory, i| -> heapless::Vec<f32, 16> {
+            m.attempt(i).unwrap().iter().map(|p| p.position.x).collect()
+        };
+        assert_eq!(xs(&m, 0).as_slice(), &[0.0, 2.0, 4.0, 6.0, 8.0, 9.0]);
+        assert_eq!(m.current().len(), 7);
+        // ... and then the current one, now the larger.
+        assert!(m.make_room());
+        assert_eq!(xs(&m, 1).as_slice(), &[100.0, 102.0, 104.0, 106.0]);
+        assert_eq!(xs(&m, 0).len(), 6);
+        assert!(m.reached(0) && m.best_attempt() == Some(0));
+        assert!(m.push(pt(200.0)).is_ok());
+    }
+
+    #[test]
+    fn without_a_best_attempt_make_room_drops_the_oldest_then_thins_the_current() {
         let mut m = PathMemory::new();
         m.begin_attempt().unwrap();
         for i in 0..10 {
             m.push(pt(i as f32)).unwrap();
         }
-        m.end_attempt(true);
+        m.end_attempt(false);
         m.begin_attempt().unwrap();
         for i in 0..7 {
             m.push(pt(100.0 + i as f32)).unwrap();
         }
         assert!(m.make_room());
         assert_eq!(m.attempts(), 1);
-        assert_eq!(m.current().len(), 7);
         assert!(m.make_room());
         let xs: heapless::Vec<f32, 8> = m.current().iter().map(|p| p.position.x).collect();
         assert_eq!(xs.as_slice(), &[100.0, 102.0, 104.0, 106.0]);
-        assert!(m.push(pt(200.0)).is_ok());
+        // Two points cannot be thinned.
+        let mut tiny = PathMemory::new();
+        tiny.begin_attempt().unwrap();
+        tiny.push(pt(1.0)).unwrap();
+        tiny.push(pt(2.0)).unwrap();
+        assert!(!tiny.make_room());
+    }
+
+    #[test]
+    fn with_every_attempt_slot_taken_the_best_attempt_stays() {
+        let mut m = PathMemory::new();
+        for a in 0..MAX_ATTEMPTS + 3 {
+            m.begin_attempt().unwrap();
+            m.push(pt(a as f32)).unwrap();
+            m.push(pt(a as f32 + 0.5)).unwrap();
+            // Only the second attempt reaches.
+            m.end_attempt(a == 1);
+        }
+        assert_eq!(m.attempts(), MAX_ATTEMPTS);
+        let best = m.best_attempt().unwrap();
+        assert_eq!(m.attempt(best).unwrap().first().unwrap().position.x, 1.0);
     }
 
     #[test]
