@@ -149,7 +149,7 @@ impl Sector {
         if rest.is_nan() || rest < 0.0 {
             return None;
         }
-        let half_chord = libm::sqrtf(rest);
+        let half_chord = bound_sqrt(rest);
         let (mut lo, mut hi) = (-half_chord, half_chord);
         // Inside the clockwise edge e: e × d ≥ 0; inside the counter-clockwise one: d × e ≥ 0.
         // Either is a·dx + b ≥ 0 on the line.
@@ -197,8 +197,10 @@ impl Sector {
     ) -> Range<usize> {
         let empty = cols.start..cols.start;
         let Some((xl, xh)) = self.span_at(y).filter(|_| !cols.is_empty()) else { return empty };
+        // ⌊c⌋ clamped to `cols`, without a `floorf` (software on the chip): against the
+        // integer ends, c < start ⇔ ⌊c⌋ < start and c ≥ end ⇔ ⌊c⌋ ≥ end, and in between c
+        // is not negative, where the cast's truncation is the floor.
         let clamp = |c: f32| {
-            let c = libm::floorf(c);
             if c.is_nan() || c < cols.start as f32 {
                 cols.start
             } else if c >= cols.end as f32 {
@@ -209,6 +211,17 @@ impl Sector {
         };
         clamp(column_at(xl) - ROUNDING_CELLS)..clamp(column_at(xh) + ROUNDING_CELLS + 1.0)
     }
+}
+
+/// √x to within 10⁻⁶ relative, for the chord of [`Sector::span_at`]: an initial guess from
+/// the float's bits and two Newton steps, ~10 instructions against ~70 for `libm::sqrtf` in
+/// software on the chip. The chord only bounds the candidate columns of a row, each end a
+/// [`ROUNDING_CELLS`] cell beyond it, which every caller then tests cell by cell: an error
+/// far below half a cell changes no run and no cell (`x` ≥ 0 and finite; 0 gives ~10⁻²⁰).
+fn bound_sqrt(x: f32) -> f32 {
+    let y = f32::from_bits(0x1fbd_1df5 + (x.to_bits() >> 1));
+    let y = 0.5 * (y + x / y);
+    0.5 * (y + x / y)
 }
 
 /// `steps + 1` points evenly spaced along the arc of radius `r` around `centre`, counter-
@@ -259,6 +272,21 @@ mod tests {
         let d = p - apex;
         let d2 = d.dot(&d);
         d2 <= radius * radius && d.dot(&unit(axis)) >= libm::cosf(half) * libm::sqrtf(d2)
+    }
+
+    #[test]
+    fn the_chord_root_is_within_a_millionth() {
+        for i in 1..200_000u32 {
+            // 10⁻⁶ to 10⁴ m², every chord a cone of up to 100 m meets.
+            let x = 1e-6f32 * 1.0001f32.powi(i as i32 / 2);
+            if x > 1e4 {
+                break;
+            }
+            let want = f64::from(x).sqrt();
+            let got = f64::from(bound_sqrt(x));
+            assert!((got - want).abs() <= 1e-6 * want, "sqrt({x}) = {got}, not {want}");
+        }
+        assert!(bound_sqrt(0.0) < 1e-15);
     }
 
     #[test]
