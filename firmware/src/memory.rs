@@ -9,9 +9,10 @@
 //!
 //! Capacity is fixed ([`MAX_PATH_POINTS`] points, [`MAX_ATTEMPTS`] attempts); growth is
 //! fallible ([`PathMemory::push`] returns the point when full) and
-//! [`PathMemory::make_room`] frees space without losing the current attempt's extent: it
-//! drops the oldest finished attempts first, then thins the current one to every other
-//! point. Nothing here panics or allocates.
+//! [`PathMemory::make_room`] frees space without losing the best attempt that reached or the
+//! current attempt's extent: it drops the oldest other finished attempts first, then thins
+//! the larger of the best and the current one to every other point. Each attempt keeps the
+//! length it was driven, which thinning does not shorten. Nothing here panics or allocates.
 
 use crate::geometry::Vec2;
 
@@ -31,11 +32,13 @@ pub struct PathPoint {
 }
 
 /// One attempt's span in the point buffer.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 struct Span {
     start: u16,
     reached: bool,
     open: bool,
+    /// Length of the path as recorded, metres (kept when its points are thinned).
+    length_m: f32,
 }
 
 /// The paths of the attempts so far, oldest first, in one fixed buffer.
@@ -95,11 +98,14 @@ impl PathMemory {
         if let Some(last) = self.spans.last_mut() {
             last.open = false;
         }
-        if self.spans.is_full() && !self.spare().is_some_and(|i| self.drop_attempt(i)) {
+        // Every attempt is finished now, the one just closed too.
+        let finished = self.spans.len();
+        if self.spans.is_full() && !self.spare(finished).is_some_and(|i| self.drop_attempt(i)) {
             return Err(AttemptsFull);
         }
         let start = self.points.len() as u16;
-        self.spans.push(Span { start, reached: false, open: true }).map_err(|_| AttemptsFull)?;
+        let span = Span { start, reached: false, open: true, length_m: 0.0 };
+        self.spans.push(span).map_err(|_| AttemptsFull)?;
         Ok(self.spans.len() - 1)
     }
 
@@ -116,10 +122,12 @@ impl PathMemory {
     /// # Errors
     /// The point back if the buffer is full or no attempt is open.
     pub fn push(&mut self, p: PathPoint) -> Result<(), PathPoint> {
-        if !self.spans.last().is_some_and(|s| s.open) {
-            return Err(p);
-        }
-        self.points.push(p)
+        let Some(span) = self.spans.last_mut().filter(|s| s.open) else { return Err(p) };
+        let last = self.points.last().filter(|_| self.points.len() > usize::from(span.start));
+        let step = last.map(|q| crate::geometry::distance(q.position, p.position));
+        self.points.push(p)?;
+        span.length_m += step.unwrap_or(0.0);
+        Ok(())
     }
 
     /// Frees room for more points, never at the cost of the best attempt that reached (it is
@@ -127,8 +135,14 @@ impl PathMemory {
     /// attempt if there is one; else thins the larger of the best attempt and the current one
     /// to every other point (keeping its first and last). Returns whether anything was freed.
     pub fn make_room(&mut self) -> bool {
-        if let Some(i) = self.spare() {
-            return self.drop_attempt(i);
+        let before = self.points.len();
+        // Bounded by the attempts stored: each pass drops one.
+        for _ in 0..MAX_ATTEMPTS {
+            let Some(i) = self.spare(self.spans.len().saturating_sub(1)) else { break };
+            self.drop_attempt(i);
+            if self.points.len() < before {
+                return true;
+            }
         }
         let current = self.spans.len().saturating_sub(1);
         let size = |i: usize| self.attempt(i).map_or(0, <[PathPoint]>::len);
@@ -138,10 +152,9 @@ impl PathMemory {
         }
     }
 
-    /// The oldest finished attempt that is not the best one that reached, if any.
-    fn spare(&self) -> Option<usize> {
+    /// The oldest of the first `finished` attempts that is not the best one that reached.
+    fn spare(&self, finished: usize) -> Option<usize> {
         let best = self.best_attempt();
-        let finished = self.spans.len().saturating_sub(1);
         (0..finished).find(|&i| Some(i) != best)
     }
 
@@ -179,7 +192,7 @@ impl PathMemory {
     fn drop_attempt(&mut self, i: usize) -> bool {
         let Some(start) = self.spans.get(i).map(|s| usize::from(s.start)) else { return false };
         let end = self.spans.get(i + 1).map_or(self.points.len(), |s| usize::from(s.start));
-        let (n, cut) = (self.points.len(), end - start);
+        let (n, cut) = (self.points.len(), end.saturating_sub(start));
         for k in end..n {
             if let Some(&p) = self.points.get(k) {
                 if let Some(slot) = self.points.get_mut(k - cut) {
@@ -245,16 +258,10 @@ impl PathMemory {
             .min_by(|&a, &b| self.path_length_m(a).total_cmp(&self.path_length_m(b)))
     }
 
-    /// Length of attempt `i`'s path, metres.
+    /// Length of attempt `i`'s path as it was recorded, metres (its points may have been
+    /// thinned since; 0 for no such attempt).
     pub fn path_length_m(&self, i: usize) -> f32 {
-        self.attempt(i).map_or(0.0, |pts| {
-            pts.windows(2)
-                .map(|w| match w {
-                    [a, b] => crate::geometry::distance(a.position, b.position),
-                    _ => 0.0,
-                })
-                .sum()
-        })
+        self.spans.get(i).map_or(0.0, |s| s.length_m)
     }
 }
 
@@ -263,7 +270,11 @@ mod tests {
     use super::*;
 
     fn pt(x: f32) -> PathPoint {
-        PathPoint { position: Vec2::new(x, 0.0), clearance_m: 1.0 }
+        pt_at(x, 0.0)
+    }
+
+    fn pt_at(x: f32, y: f32) -> PathPoint {
+        PathPoint { position: Vec2::new(x, y), clearance_m: 1.0 }
     }
 
     #[test]
@@ -331,6 +342,43 @@ mod tests {
         assert_eq!(xs(&m, 0).len(), 6);
         assert!(m.reached(0) && m.best_attempt() == Some(0));
         assert!(m.push(pt(200.0)).is_ok());
+    }
+
+    #[test]
+    fn a_thinned_attempt_keeps_the_length_it_was_driven() {
+        let mut m = PathMemory::new();
+        m.begin_attempt().unwrap();
+        // A zigzag: thinning to every other point would straighten it to 4 m.
+        for i in 0..9 {
+            m.push(pt_at(i as f32 * 0.5, if i % 2 == 1 { 0.5 } else { 0.0 })).unwrap();
+        }
+        let driven = m.path_length_m(0);
+        assert!((driven - 8.0 * libm::sqrtf(0.5)).abs() < 1e-5, "{driven}");
+        m.end_attempt(true);
+        m.begin_attempt().unwrap();
+        m.push(pt(100.0)).unwrap();
+        assert!(m.make_room());
+        assert_eq!(m.attempt(0).unwrap().len(), 5);
+        assert_eq!(m.path_length_m(0), driven);
+        assert_eq!(m.path_length_m(7), 0.0);
+    }
+
+    #[test]
+    fn make_room_goes_on_past_an_attempt_without_points() {
+        let mut m = PathMemory::new();
+        m.begin_attempt().unwrap();
+        m.end_attempt(false);
+        m.begin_attempt().unwrap();
+        for i in 0..6 {
+            m.push(pt(i as f32)).unwrap();
+        }
+        m.end_attempt(true);
+        m.begin_attempt().unwrap();
+        m.push(pt(50.0)).unwrap();
+        let before = m.len();
+        assert!(m.make_room());
+        assert!(m.len() < before, "room was made");
+        assert_eq!(m.best_attempt(), Some(0));
     }
 
     #[test]
