@@ -58,7 +58,8 @@ const SINCOS_TINY: f32 = 1.0 / 4096.0;
 /// [`SINCOS_FAST_MAX`] (n < 2¹³).
 const FRAC_PI_2_PARTS: [f32; 3] = [1.570_312_5, 4.837_513e-4, 7.549_79e-8];
 
-/// sin and cos of `x`, radians, to within 2 ulp, all in `f32`.
+/// sin and cos of `x`, radians, to within 2 ulp or 10⁻⁹ absolute (near a zero of either,
+/// at large |x|), all in `f32`.
 ///
 /// `libm::sincosf` evaluates its kernels in `f64`, which a Cortex-M4F runs in software:
 /// ~2 k instructions a call, and the loop makes dozens a cycle (arcs, cones, the guard, the

@@ -239,7 +239,6 @@ impl<const H: usize> Masks<H> {
         else {
             return;
         };
-        let (Some(dir), Some(half_angle)) = (scan.axis_dir(k), scan.half_angle()) else { return };
         let cell = grid.cell_m();
         let half = scan.half_beam_rad();
         let shy = 0.75 * cell;
@@ -252,9 +251,9 @@ impl<const H: usize> Masks<H> {
         };
         let apex = s.pose.position;
         let radius = free_r + scan.mount_radius_m();
-        if let Some(sector) =
-            Sector::with_dir(apex, radius, dir, half_angle).filter(|_| radius > 0.0)
-        {
+        let cone = scan.axis_dir(k).zip(scan.half_angle());
+        let cone = cone.and_then(|(dir, half)| Sector::with_dir(apex, radius, dir, half));
+        if let Some(sector) = cone.filter(|_| radius > 0.0) {
             let (y_lo, y_hi) = sector.y_extent();
             let (lo, hi) = (Vec2::new(apex.x - radius, y_lo), Vec2::new(apex.x + radius, y_hi));
             let (cols, rows) = grid.box_cells(lo, hi);

@@ -14,7 +14,7 @@
 #![allow(clippy::doc_markdown)]
 
 use crate::drivers::sonar::Reading;
-use crate::geometry::{Pose, Vec2, centimetres, distance, norm, unit, within};
+use crate::geometry::{Pose, Vec2, centimetres, distance, norm, sincos, unit, within};
 use crate::sensing::Scan;
 
 /// Most echo points kept near the body.
@@ -120,8 +120,8 @@ impl NearEchoes {
     /// passes through and sees through those its cone shows free (see the type's docs), its
     /// arc is added, and points beyond [`KEEP_M`] are dropped.
     pub fn note<const N: usize>(&mut self, scan: &Scan<N>, k: usize) {
-        let (Some(s), Some(o), Some(axis), Some(u), Some(half_angle)) =
-            (scan.sample(k), scan.origin(k), scan.axis_rad(k), scan.axis_dir(k), scan.half_angle())
+        let (Some(s), Some(o), Some(axis), Some(u)) =
+            (scan.sample(k), scan.origin(k), scan.axis_rad(k), scan.axis_dir(k))
         else {
             return;
         };
@@ -133,7 +133,7 @@ impl NearEchoes {
         let echo = s.reading.range_m();
         let at = s.pose.position;
         let half = scan.half_beam_rad();
-        let cos_half = half_angle.cos();
+        let cos_half = scan.half_angle().map_or_else(|| sincos(half).1, |h| h.cos());
         let mount = scan.mount_radius_m();
         let mut kept = 0;
         for i in 0..self.points.len() {
