@@ -87,8 +87,8 @@ pub struct Scan<const N: usize = MAX_SONARS> {
     samples: [Option<Sample>; N],
     /// Each sample's axis and origin, worked out once when it arrives: every consumer of a
     /// reading (the planner's memory, the occupancy memory and its seen-through test over
-    /// the whole ring, the guard) needs them, and on the chip a sine and cosine cost ~1 k
-    /// instructions in software.
+    /// the whole ring, the guard) needs them, and the seen-through test needs every other
+    /// transducer's for each arc it notes.
     rays: [Ray; N],
     /// The half beam's cosine and sine, once known.
     half: Option<HalfAngle>,
