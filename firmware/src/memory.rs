@@ -161,17 +161,37 @@ impl PathMemory {
     /// Thins attempt `i` to every other point, keeping its first and last; whether any point
     /// went.
     fn thin(&mut self, i: usize) -> bool {
-        let Some(start) = self.spans.get(i).map(|s| usize::from(s.start)) else { return false };
-        let end = self.spans.get(i + 1).map_or(self.points.len(), |s| usize::from(s.start));
-        if end < start + 3 {
+        self.keep_points(i, |k, n| n < 3 || k % 2 == 0 || k + 1 == n) > 0
+    }
+
+    /// Drops attempt `i` and its points; the later attempts move down one index.
+    fn drop_attempt(&mut self, i: usize) -> bool {
+        if i >= self.spans.len() {
             return false;
         }
-        // Keep start, start+2, start+4, … and the last point; then the later attempts.
-        let len = self.points.len();
+        self.keep_points(i, |_, _| false);
+        // Shift the later spans down by one (no `remove`: its bounds check could panic).
+        let spans = self.spans.len();
+        for k in i + 1..spans {
+            if let Some(&next) = self.spans.get(k) {
+                if let Some(slot) = self.spans.get_mut(k - 1) {
+                    *slot = next;
+                }
+            }
+        }
+        self.spans.truncate(spans.saturating_sub(1));
+        true
+    }
+
+    /// Keeps of attempt `i`'s n points those whose index k in it passes `keep(k, n)`, moving
+    /// the later attempts' points down after them; returns how many went.
+    fn keep_points(&mut self, i: usize, keep: impl Fn(usize, usize) -> bool) -> usize {
+        let Some(start) = self.spans.get(i).map(|s| usize::from(s.start)) else { return 0 };
+        let end = self.spans.get(i + 1).map_or(self.points.len(), |s| usize::from(s.start));
+        let (len, n) = (self.points.len(), end.saturating_sub(start));
         let mut write = start;
         for read in start..len {
-            let keep = read >= end || (read - start) % 2 == 0 || read + 1 == end;
-            if keep {
+            if read >= end || keep(read - start, n) {
                 if let Some(&p) = self.points.get(read) {
                     if let Some(slot) = self.points.get_mut(write) {
                         *slot = p;
@@ -180,38 +200,12 @@ impl PathMemory {
                 write += 1;
             }
         }
-        let freed = len - write;
+        let freed = len.saturating_sub(write);
         self.points.truncate(write);
         for s in self.spans.iter_mut().skip(i + 1) {
             s.start = s.start.saturating_sub(freed as u16);
         }
-        freed > 0
-    }
-
-    /// Drops attempt `i` and its points; the later attempts move down one index.
-    fn drop_attempt(&mut self, i: usize) -> bool {
-        let Some(start) = self.spans.get(i).map(|s| usize::from(s.start)) else { return false };
-        let end = self.spans.get(i + 1).map_or(self.points.len(), |s| usize::from(s.start));
-        let (n, cut) = (self.points.len(), end.saturating_sub(start));
-        for k in end..n {
-            if let Some(&p) = self.points.get(k) {
-                if let Some(slot) = self.points.get_mut(k - cut) {
-                    *slot = p;
-                }
-            }
-        }
-        self.points.truncate(n - cut);
-        // Shift the later spans down by one (no `remove`: its bounds check could panic).
-        let spans = self.spans.len();
-        for k in i + 1..spans {
-            if let Some(&next) = self.spans.get(k) {
-                if let Some(slot) = self.spans.get_mut(k - 1) {
-                    *slot = Span { start: next.start.saturating_sub(cut as u16), ..next };
-                }
-            }
-        }
-        self.spans.truncate(spans.saturating_sub(1));
-        true
+        freed
     }
 
     /// Attempts stored.
