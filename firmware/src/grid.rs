@@ -982,8 +982,8 @@ mod tests {
             let mut g = free::<24, 20>();
             let n = g.mark_sector(apex, radius, from, from + span, CellKind::Obstacle, None);
             let span = arc_span(from, from + span).unwrap();
-            let from_dir = Vec2::new(libm::cosf(from), libm::sinf(from));
-            let to_dir = Vec2::new(libm::cosf(from + span), libm::sinf(from + span));
+            // The edges' directions as `mark_sector` works them out.
+            let (from_dir, to_dir) = (unit(from), unit(from + span));
             let mut plain = 0;
             for row in 0..20 {
                 for col in 0..24 {

@@ -393,8 +393,7 @@ impl Occupancy {
     /// The evidence of `c`.
     #[inline]
     pub fn evidence(&self, c: MemCell) -> i8 {
-        let byte = self.cells.get(c.row()).and_then(|r| r.get(c.col() / 2)).copied().unwrap_or(0);
-        decode(if c.col & 1 == 0 { byte } else { byte >> 4 })
+        decode(self.evidence_nibble(c))
     }
 
     /// What the memory believes of `c`.
