@@ -622,7 +622,7 @@ mod tests {
             g.mark_sector(apex, 1.0, axis, axis + 0.5, CellKind::Free, None);
             let before = g.clone();
             let n = mark_band(&mut g, apex, r_in, r_in + depth, axis, half, CellKind::Obstacle);
-            let (cos_half, u) = (libm::cosf(half), unit(axis));
+            let (cos_half, u) = (crate::geometry::sincos(half).1, unit(axis));
             let (r_in2, r_out2) = (r_in.max(0.0) * r_in.max(0.0), (r_in + depth) * (r_in + depth));
             let mut plain = 0;
             for row in 0..24 {
