@@ -14,17 +14,29 @@
 //! the stored path proves a way. An attempt falls back once; if the stored path fails too,
 //! the attempt ends as the planner says.
 //!
+//! An attempt that drives the best attempt's route again (nothing learned was expected
+//! shorter) and has had to leave it — a leg blocked, a regional goal out of reach — explores by
+//! the route field as any attempt does, which may find a way shorter still; but it falls back
+//! to the stored path as soon as its length so far, the way onto the stored path and the
+//! stored path's rest come to the best attempt's length ([`ControlLoop::replay_over_budget`]):
+//! later, the attempt could only end longer than the best.
+//!
 //! # No-panic contract
 //!
 //! Nothing here panics or allocates; every loop is bounded by the stored path's points.
 
 use super::{ControlLoop, Mode};
-use crate::geometry::{Vec2, distance};
+use crate::geometry::{Vec2, distance, point_segment_distance};
 use crate::improve::{MAX_WAYPOINTS, Waypoint};
+use crate::memory::{PathMemory, PathPoint};
 
 /// Distance along the stored path between two regional goals laid on it, metres (a path
 /// longer than the route holds at this spacing spreads them evenly over its capacity).
 pub const SPACING_M: f32 = 1.0;
+
+/// How far the stored path may stray from a leg's chord between two regional goals laid on it,
+/// as a fraction of the corridor's half width (`corridor_half_width_m`).
+pub const BEND_FRACTION: f32 = 0.5;
 
 impl<const W: usize, const H: usize> ControlLoop<W, H> {
     /// From `q_s`, an attempt that cannot go on by its route follows the best attempt's
@@ -34,38 +46,43 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         if !self.guided() || self.guidance.fell_back {
             return false;
         }
-        let Some(best) = self.memory.best_attempt() else { return false };
-        let Some(path) = self.memory.attempt(best) else { return false };
-        // The point of the path nearest the robot (the later of equals: further on).
-        let mut from = None::<(usize, f32)>;
-        for (i, p) in path.iter().enumerate() {
-            let d = distance(p.position, q_s);
-            if from.is_none_or(|(_, best_d)| d <= best_d) {
-                from = Some((i, d));
-            }
-        }
-        let Some((j, _)) = from else { return false };
-        let rest = path.get(j..).unwrap_or(&[]);
-        let step = |w: &[crate::memory::PathPoint]| match w {
-            [a, b] => (distance(a.position, b.position), b.position),
-            _ => (0.0, q_s),
-        };
-        let rest_m: f32 = rest.windows(2).map(|w| step(w).0).sum();
+        let Some((best, rest)) = Self::stored_from(&self.memory, q_s) else { return false };
+        let rest_m = length_m(rest);
         let spacing = SPACING_M.max(rest_m / (MAX_WAYPOINTS - 1) as f32);
+        // A leg is a corridor round its chord: where the path bends, its regional goal comes
+        // sooner, so that the path the robot drove stays well inside the corridor.
+        let bend_m = BEND_FRACTION * self.cfg.corridor_half_width_m;
+        // What the route being left found blocked is judged before it is replaced.
+        if !self.guidance.world_changed && self.guide_world_changed() {
+            log::info!("a leg of the route is blocked where it was seen free: the world changed");
+            self.guidance.world_changed = true;
+        }
         self.route.clear();
         self.route.start = q_s;
+        let (mut anchor, mut from) = (q_s, 0);
         let (mut run, mut along) = (0.0, 0.0);
-        for w in rest.windows(2) {
-            let (d, p) = step(w);
-            run += d;
+        for (i, w) in rest.windows(2).enumerate() {
+            let [a, b] = w else { continue };
+            let d = distance(a.position, b.position);
+            // The points between the last regional goal and `b`, off the chord to `b`.
+            let between = rest.get(from + 1..=i).unwrap_or(&[]);
+            let bends = between
+                .iter()
+                .any(|q| point_segment_distance(q.position, anchor, b.position) > bend_m);
+            let (goal, next) = if bends { (a, i) } else { (b, i + 1) };
+            if !bends {
+                run += d;
+            }
             along += d;
             // No short last leg: the goal itself ends it.
-            if run >= spacing && rest_m - along >= 0.5 * spacing {
+            if (bends || run >= spacing) && rest_m - along >= 0.5 * spacing {
                 if self.route.waypoints.len() + 1 >= MAX_WAYPOINTS {
                     break;
                 }
-                let _ = self.route.waypoints.push(Waypoint { position: p, corridor: true });
-                run = 0.0;
+                let _ =
+                    self.route.waypoints.push(Waypoint { position: goal.position, corridor: true });
+                (anchor, from) = (goal.position, next);
+                run = if bends { d } else { 0.0 };
             }
         }
         let _ = self.route.waypoints.push(Waypoint { position: self.goal, corridor: true });
@@ -82,6 +99,57 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         self.mode = Mode::Plan;
         true
     }
+
+    /// The best attempt that reached and its stored path from the point nearest `q_s` (the
+    /// later of equals: further on).
+    fn stored_from(memory: &PathMemory, q_s: Vec2) -> Option<(usize, &[PathPoint])> {
+        let best = memory.best_attempt()?;
+        let path = memory.attempt(best)?;
+        let mut from = None::<(usize, f32)>;
+        for (i, p) in path.iter().enumerate() {
+            let d = distance(p.position, q_s);
+            if from.is_none_or(|(_, best_d)| d <= best_d) {
+                from = Some((i, d));
+            }
+        }
+        Some((best, path.get(from?.0..)?))
+    }
+
+    /// Whether an attempt that drives the best attempt's route again, and has had to leave
+    /// it, is to fall back to the stored path from `q_s` now: its length so far, the way from
+    /// `q_s` onto the stored path and the stored path's rest come to the best attempt's
+    /// length (see the module docs). False for any other attempt, once it has fallen back,
+    /// and where the world changed on its route.
+    pub(super) fn replay_over_budget(&self, q_s: Vec2) -> bool {
+        let g = &self.guidance;
+        if !self.guided() || !g.replaying || g.fell_back || !g.left_route() {
+            return false;
+        }
+        let Some((best, rest)) = Self::stored_from(&self.memory, q_s) else { return false };
+        let Some(onto) = rest.first() else { return false };
+        let so_far =
+            self.memory.attempts().checked_sub(1).map_or(0.0, |i| self.memory.path_length_m(i));
+        let projected = so_far + distance(q_s, onto.position) + length_m(rest);
+        // Where the world changed on the route, the stored path may be blocked as well.
+        let over = projected >= self.memory.path_length_m(best) && !self.guide_world_changed();
+        if over {
+            log::info!(
+                "off the best attempt's route with {so_far:.2} m driven: by its stored path {projected:.2} m, its length {:.2} m",
+                self.memory.path_length_m(best)
+            );
+        }
+        over
+    }
+}
+
+/// Length of a stored path, metres.
+fn length_m(path: &[PathPoint]) -> f32 {
+    path.windows(2)
+        .map(|w| match w {
+            [a, b] => distance(a.position, b.position),
+            _ => 0.0,
+        })
+        .sum()
 }
 
 #[cfg(test)]
@@ -89,10 +157,10 @@ mod tests {
     extern crate std;
     use std::vec::Vec;
 
-    use super::SPACING_M;
+    use super::{BEND_FRACTION, SPACING_M};
     use crate::config::Config;
     use crate::control::Status;
-    use crate::geometry::{Vec2, distance};
+    use crate::geometry::{Vec2, distance, point_segment_distance};
     use crate::testkit::{PAPER_START, hardware, in_paper_world, run};
 
     #[test]
@@ -134,10 +202,45 @@ mod tests {
             goals.windows(2).all(|w| distance(w[0], w[1]) <= 1.5 * SPACING_M + 0.25),
             "{goals:?}"
         );
+        // Each leg's chord keeps the stored path it stands for within the bend allowed.
+        let bend_m = BEND_FRACTION * lp.config().corridor_half_width_m + 1e-4;
+        let mut at = stored.iter().position(|p| *p == on_path[0]).unwrap();
+        for w in on_path.windows(2) {
+            let to = at + stored[at..].iter().position(|p| *p == w[1]).unwrap();
+            let off = stored[at..=to]
+                .iter()
+                .map(|&p| point_segment_distance(p, w[0], w[1]))
+                .fold(0.0f32, f32::max);
+            assert!(off <= bend_m, "{off} m off the leg {:?}", w);
+            at = to;
+        }
         let second = run(&mut lp, &world, t, 6000);
         assert_eq!(second.status, Status::Reached, "cases {:?}", second.cases);
         assert_eq!(second.collisions, 0);
         let driven = second.path_m + distance(here, PAPER_START.position);
         assert!(driven <= 1.1 * first.path_m, "{driven} m vs the stored {} m", first.path_m);
+    }
+
+    #[test]
+    fn a_replay_that_left_its_route_falls_back_before_it_would_end_longer() {
+        let (mut lp, world) = in_paper_world(Config::default());
+        let first = run(&mut lp, &world, 0, 6000);
+        assert_eq!(first.status, Status::Reached);
+        lp.begin_attempt(1_000_000_000).unwrap();
+        let start = PAPER_START.position;
+        // Off the stored path by 2 m, nothing driven yet: by the stored path from here the
+        // attempt would come to more than the best attempt's length.
+        let off = start + Vec2::new(0.0, 2.0);
+        assert!(!lp.replay_over_budget(off), "not replaying: an attempt of its own");
+        lp.guidance.replaying = true;
+        lp.guidance.kept_route = true;
+        assert!(!lp.replay_over_budget(off), "still on its route");
+        lp.drop_learned_route(off);
+        assert!(lp.replay_over_budget(off));
+        // From the start the stored path is the best attempt itself: no longer, and taken
+        // (exploring could only come out longer or as long).
+        assert!(lp.replay_over_budget(start));
+        assert!(lp.fall_back_to_stored(off));
+        assert!(!lp.replay_over_budget(off), "once fallen back, it stays so");
     }
 }

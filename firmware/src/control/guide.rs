@@ -55,10 +55,14 @@ pub(super) struct Guidance {
     /// Whether this attempt has fallen back to the best attempt's stored path
     /// (`fallback.rs`): it does so once.
     pub(super) fell_back: bool,
+    /// Whether this attempt drives the best attempt's route again (nothing learned through
+    /// the memory was expected shorter): once it has had to leave that route, it falls back
+    /// to the best attempt's stored path before it would end longer (`fallback.rs`).
+    pub(super) replaying: bool,
     /// Whether this attempt has kept to its route so far: its regional goals reached in
     /// turn, none dropped (a leg planned by the route field instead of its corridor still
     /// keeps to them).
-    kept_route: bool,
+    pub(super) kept_route: bool,
     /// Whether this attempt found a leg of its route blocked where the memory had seen it
     /// free: the world changed.
     pub(super) world_changed: bool,
@@ -152,6 +156,7 @@ impl Guidance {
             learn_pending: false,
             learned: false,
             fell_back: false,
+            replaying: false,
             kept_route: false,
             world_changed: false,
             widened: false,
@@ -180,6 +185,7 @@ impl Guidance {
         self.learn_pending = false;
         self.learned = false;
         self.fell_back = false;
+        self.replaying = false;
         self.kept_route = false;
         self.world_changed = false;
         self.widened = false;
@@ -199,6 +205,12 @@ impl Guidance {
         self.last_stop = last_stop;
         self.fell_back = true;
         self.learned = true;
+    }
+
+    /// Whether this attempt has had to leave its route: a leg found blocked, or the route
+    /// dropped.
+    pub(super) fn left_route(&self) -> bool {
+        self.blocked_legs != 0 || !self.kept_route
     }
 
     /// Length of the best attempt so far that reached, metres.
@@ -415,6 +427,7 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
             None => {
                 if let Some(b) = g.best.as_ref() {
                     b.write(&mut self.route);
+                    g.replaying = true;
                 }
                 log::info!(
                     "no route through cells seen free expected shorter ({:?} m, overhead {overhead:.3}): the best attempt's route again ({} regional goals, {best_route_m:.2} m; {best_m:.2} m driven)",

@@ -110,6 +110,9 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
     /// field it is made by is ready.
     pub(super) fn prepare_plan(&mut self, pose: Pose) -> Prepared {
         let q_s = pose.position;
+        if self.replay_over_budget(q_s) {
+            self.fall_back_to_stored(q_s);
+        }
         self.stats.plans = self.stats.plans.saturating_add(1);
         let mut event = self.pass_reached_waypoints(q_s);
         // After a too-close stop the next segment keeps its distance.
