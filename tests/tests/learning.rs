@@ -120,3 +120,13 @@ fn a_start_by_a_wall_never_ends_longer_than_the_best() {
         .unwrap_or_else(|e| panic!("{e}"));
     assert_never_longer_than_the_best(&ehpf_tests::run(&sc));
 }
+
+#[test]
+fn a_goal_by_a_wall_is_reached_on_every_attempt() {
+    // `ehpf-sim bench maps --seed 9`, den312d pair 2 at 0.5 m per cell: the goal stands 5 cm
+    // clear of the walls of a corner, inside the padding every plan keeps. Attempt 3 (it drives
+    // attempt 2's route again) ends 0.2 m short with no plan that reaches the goal: it drives
+    // the last stretch straight, guarded, and reaches it.
+    let r = on_map("movingai/gppc/den312d.map", Some(0.5), (5.25, 31.25, 144.0), (32.25, 1.75));
+    assert_never_longer_than_the_best(&r);
+}

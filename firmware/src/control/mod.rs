@@ -166,6 +166,9 @@ pub struct ControlLoop<const W: usize = 64, const H: usize = 64> {
     follow: Follow,
     /// Whether the next plan follows a too-close stop.
     after_too_close: bool,
+    /// Whether this attempt has driven straight at a goal the planner found no way to
+    /// (`plan.rs`, [`ControlLoop::approach_goal`]): once an attempt.
+    approached: bool,
     /// When the next step is due (the schedule).
     next_due_us: Option<u64>,
     /// When the last step ran.
@@ -247,6 +250,7 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
             status: Status::Unreachable,
             follow: Follow::new(),
             after_too_close: false,
+            approached: false,
             next_due_us: None,
             last_now_us: None,
             next_group: 0,
@@ -311,6 +315,7 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         self.status = Status::Running;
         self.follow = Follow::new();
         self.after_too_close = false;
+        self.approached = false;
         self.next_due_us = None;
         self.last_now_us = None;
         self.next_group = 0;

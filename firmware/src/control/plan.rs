@@ -199,6 +199,9 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
                 event
             }
             Decision::Unreachable => {
+                if let Some(e) = self.approach_goal(q_s, raster) {
+                    return e;
+                }
                 // An improved attempt knows a way: the best attempt's path.
                 if self.fall_back_to_stored(q_s) {
                     return event;
@@ -289,6 +292,9 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
                 Event::None
             }
             _ => {
+                if let Some(e) = self.approach_goal(pose.position, RasterReport::default()) {
+                    return e;
+                }
                 if self.fall_back_to_stored(pose.position) {
                     return Event::None;
                 }
@@ -297,6 +303,28 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
                 Event::Unreachable
             }
         }
+    }
+
+    /// The last stretch to a goal the planner finds no way to — it lies in the padding by a
+    /// wall, nearer than a plan may end — from within `min_segment_m` of it: the robot drives
+    /// straight at it, as Step 3 drives to a goal that near ([`start_plan`](Self::start_plan)),
+    /// every command checked by the guard (`guard/`), which stops it where going on would
+    /// break the clearance it promises; Step 5 if it comes within the goal's tolerance first.
+    /// Once an attempt — even where the too-close stop fired: the guard keeps its promise
+    /// whatever the command, and one straight try cannot creep in. `None` if not tried.
+    fn approach_goal(&mut self, q_s: Vec2, raster: RasterReport) -> Option<Event> {
+        let goal = self.goal;
+        if self.approached || distance(q_s, goal) >= self.cfg.min_segment_m {
+            return None;
+        }
+        let cell = self.grid.cell_at(goal)?;
+        self.approached = true;
+        log::info!(
+            "no way on to the goal {:.2} m off: driving straight at it, guarded",
+            distance(q_s, goal)
+        );
+        let c = Choice { target: goal, cell, case: PlanCase::Goal, side: None };
+        self.start_plan(c, q_s, goal, raster)
     }
 
     /// The current stored leg is not to be planned as a corridor any more.
