@@ -23,10 +23,11 @@
 //!
 //! # No-panic contract
 //!
-//! Nothing here panics or allocates; every loop is bounded by the stored path's points.
+//! Nothing here panics or allocates; every loop is bounded by the stored path's points (laying
+//! its regional goals looks back over the points since the last one: at most its points squared).
 
 use super::{ControlLoop, Mode};
-use crate::geometry::{Vec2, distance, point_segment_distance};
+use crate::geometry::{Vec2, distance, point_segment_distance, steps_along};
 use crate::improve::{MAX_WAYPOINTS, Waypoint};
 use crate::memory::{PathMemory, PathPoint};
 
@@ -64,11 +65,15 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         for (i, w) in rest.windows(2).enumerate() {
             let [a, b] = w else { continue };
             let d = distance(a.position, b.position);
-            // The points between the last regional goal and `b`, off the chord to `b`.
+            // The points between the last regional goal and `b`, off the chord to `b` — while
+            // the route has room left to lay the rest at the spacing after one more goal.
+            let left = steps_along(rest_m - along, spacing, MAX_WAYPOINTS);
+            let room = self.route.waypoints.len() + 2 + left < MAX_WAYPOINTS;
             let between = rest.get(from + 1..=i).unwrap_or(&[]);
-            let bends = between
-                .iter()
-                .any(|q| point_segment_distance(q.position, anchor, b.position) > bend_m);
+            let bends = room
+                && between
+                    .iter()
+                    .any(|q| point_segment_distance(q.position, anchor, b.position) > bend_m);
             let (goal, next) = if bends { (a, i) } else { (b, i + 1) };
             if !bends {
                 run += d;
