@@ -130,3 +130,20 @@ fn a_goal_by_a_wall_is_reached_on_every_attempt() {
     let r = on_map("movingai/gppc/den312d.map", Some(0.5), (5.25, 31.25, 144.0), (32.25, 1.75));
     assert_never_longer_than_the_best(&r);
 }
+
+#[test]
+fn a_last_leg_round_a_wall_end_is_driven_without_a_loop() {
+    // `ehpf-sim bench maps --seed 9`, warehouse pair 3: the goal lies 0.85 m from the robot
+    // round the end of a shelf. Attempt 3 stood 3 cm from where attempt 2 had, beside the
+    // shelf's padding, and the streamline left q_s away from the goal and swung 5.6 m round
+    // Ω_s back to it (10.0 m against 5.6 m); the loop is cut out of the segment before it is
+    // driven. The pair's coordinates are the bench's to the last bit: a start a micrometre off
+    // never stands at that spot.
+    let r = on_map(
+        "ros/nav2_bringup/warehouse.yaml",
+        None,
+        (-7.575_000_3, 20.275_002, 217.0),
+        (-10.625, 22.925_001),
+    );
+    assert_never_longer_than_the_best(&r);
+}

@@ -17,7 +17,7 @@ use super::follow::Follow;
 use super::guide::Guidance;
 use super::report::{Event, PlanView, STREAMLINE_POINTS};
 use super::{ControlLoop, Mode, Status};
-use crate::config::Config;
+use crate::config::{Config, PlannerMode};
 use crate::field::{self, TraceOutcome};
 use crate::geometry::{Pose, Vec2, distance, polyline_length, wrap_angle};
 use crate::grid::{GridError, LocalGrid};
@@ -524,6 +524,12 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
             }
         }
         view.outcome = Some(line.outcome);
+        if self.cfg.mode == PlannerMode::Guided {
+            let cut = field::cut_detours(&self.grid, &mut view.points);
+            if cut > 0.0 {
+                log::info!("plan {}: a detour of {cut:.2} m cut out of the streamline", view.index);
+            }
+        }
         let length = polyline_length(&view.points);
         let wanted = 0.5 * self.cfg.min_segment_m.min(distance(view.start, view.target));
         if view.points.len() < 2 || length < wanted {

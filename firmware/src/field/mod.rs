@@ -5,11 +5,16 @@
 //! source q_s (V = 1) to the projected point q_p (V = 0). [`trace`] follows it in fixed steps,
 //! never enters a wall cell, and ends with a [`TraceOutcome`] — arrival, a stall, the step
 //! bound or a full buffer — so it can never loop. [`streamline_exit`] picks where the trace
-//! leaves q_s: the start of the direct streamline rather than the source cell itself.
+//! leaves q_s: the start of the direct streamline rather than the source cell itself;
+//! [`cut_detours`] (`detour.rs`) cuts the loops a streamline can swing out in.
 
 use crate::geometry::{Vec2, distance, norm};
 use crate::grid::{CellKind, LocalGrid};
 use crate::validate::{positive, require};
+
+pub mod detour;
+
+pub use detour::cut_detours;
 
 /// Most times a blocked step is halved before the tracer tries sliding along the wall.
 pub const MAX_STEP_HALVINGS: usize = 3;
