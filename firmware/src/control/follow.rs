@@ -26,7 +26,7 @@ use super::report::{Event, StepReport};
 use super::{ControlLoop, Mode, Status};
 use crate::error::Error;
 use crate::planner::PlanCase;
-use core::f32::consts::FRAC_PI_2;
+use core::f32::consts::{FRAC_PI_2, PI};
 
 use super::guard::promise_m;
 use crate::geometry::{
@@ -59,6 +59,10 @@ const ROTATE_DONE_RAD: f32 = 0.05;
 
 /// Gain of the turn-rate command on the heading error, 1/s.
 const TURN_GAIN: f32 = 2.5;
+
+/// Heading errors within this of ±π point nearly behind: a turn in place toward one keeps
+/// the way it turned ([`ControlLoop::keep_turning_way`]), radians (about 34°).
+const BEHIND_RAD: f32 = 0.6;
 
 /// Slowest forward speed the follower commands while not turning in place, m/s.
 const CREEP_MPS: f32 = 0.05;
@@ -210,6 +214,7 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         let e = wrap_angle(angle_of(to_look) - pose.heading_rad);
         let max_w = self.cfg.max_turn_rate_rps;
         if e.abs() > self.cfg.turn_in_place_rad {
+            let e = self.keep_turning_way(e);
             return (self.turn_in_place(e), e);
         }
         let ld = norm(to_look).max(MIN_LOOKAHEAD_M);
@@ -247,6 +252,21 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         let target = self.turn_in_place(e);
         self.mode = Mode::Rotate { heading_rad, cycles: cycles + 1 };
         target
+    }
+
+    /// A heading error `e_rad` to turn in place by, turned the same way as the last cycle's
+    /// if both point nearly behind ([`BEHIND_RAD`] of ±π): where the lookahead point is, the
+    /// error crosses ±π with it (its distance changes as a passage comes and goes in view),
+    /// and a turn that reverses each time it does never ends (a room's corner on
+    /// room-64-64-8: ±3 rad every other cycle, 377 plans in place).
+    fn keep_turning_way(&self, e_rad: f32) -> f32 {
+        let last = self.follow.heading_error_rad;
+        let behind = |e: f32| e.abs() > PI - BEHIND_RAD;
+        if behind(e_rad) && behind(last) && e_rad * last < 0.0 {
+            e_rad - libm::copysignf(2.0 * PI, e_rad)
+        } else {
+            e_rad
+        }
     }
 
     /// Wheel speeds turning in place toward a heading error of `e_rad`, within the turn-rate
@@ -323,5 +343,23 @@ mod tests {
         let step = cfg.max_accel_mps2 * cfg.period_s();
         assert!((l - step).abs() < 1e-6 && (r + step).abs() < 1e-6, "{l} {r}");
         assert_eq!(lp.limit((f32::NAN, 0.0), cfg.period_s()), (0.0, 0.0));
+    }
+
+    #[test]
+    fn a_turn_toward_a_point_behind_keeps_its_way_across_pi() {
+        use core::f32::consts::PI;
+        let cfg = Config::default();
+        let mut lp = ControlLoop::<16, 16>::new(cfg, Vec2::new(2.0, 0.0)).unwrap();
+        // Turning left toward a point just left of behind; the point, a little farther along
+        // the streamline next cycle, is now just right of behind: the turn goes on left.
+        lp.follow.heading_error_rad = 3.08;
+        let e = lp.keep_turning_way(-2.9);
+        assert!((e - (-2.9 + 2.0 * PI)).abs() < 1e-5, "{e}");
+        assert!(lp.turn_in_place(e).1 > 0.0, "still turning left");
+        // Once the point is off to the side, the turn takes the short way again.
+        assert_eq!(lp.keep_turning_way(-1.5), -1.5);
+        // Nothing is kept from a cycle that did not point behind.
+        lp.follow.heading_error_rad = 1.0;
+        assert_eq!(lp.keep_turning_way(-3.0), -3.0);
     }
 }
