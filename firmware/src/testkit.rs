@@ -153,6 +153,7 @@ pub(crate) fn prepared(world: &[Seg], pose: Pose) -> Prepared {
         aim_tolerance_m: at.cfg.goal_tolerance_m,
         extra_inflation_m: 0.0,
         tight: false,
+        narrow: false,
         memory: None,
         route: None,
         near: &[],

@@ -84,6 +84,11 @@ pub(super) struct Guidance {
     /// Whether the plan being set up routes through walls seen only from afar (nothing
     /// believed led on).
     pub(super) relaxed: bool,
+    /// Whether the plan being decided has been drawn again with half the margin for a gap
+    /// the robot has driven through (`plan.rs`).
+    pub(super) narrowed: bool,
+    /// Where the last plans were made from, and how many in a row from there.
+    pub(super) place_plans: (Vec2, u32),
 }
 
 /// The best attempt that reached so far (see the module docs).
@@ -166,6 +171,8 @@ impl Guidance {
             overhead: 1.0,
             last_stop: None,
             relaxed: false,
+            narrowed: false,
+            place_plans: (Vec2::new(f32::NAN, f32::NAN), 0),
         }
     }
 
@@ -193,6 +200,8 @@ impl Guidance {
         self.blocked_legs = 0;
         self.last_stop = None;
         self.relaxed = false;
+        self.narrowed = false;
+        self.place_plans = (Vec2::new(f32::NAN, f32::NAN), 0);
     }
 
     /// The attempt now drives a route of its own along the best attempt's stored path

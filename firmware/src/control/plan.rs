@@ -21,6 +21,7 @@ use crate::config::{Config, PlannerMode};
 use crate::field::{self, TraceOutcome};
 use crate::geometry::{Pose, Vec2, distance, polyline_length, wrap_angle};
 use crate::grid::{GridError, LocalGrid};
+use crate::memory::PathPoint;
 use crate::planner::{Choice, Decision, Leg, Masks, PlanCase, PlanInput, Planner};
 use crate::route::RouteStatus;
 use crate::sensing::{RasterReport, Scan};
@@ -32,6 +33,16 @@ const WIDE_CORRIDOR_FACTOR: f32 = 2.0;
 
 /// Travel behind the robot that does not count as an earlier pass, metres.
 const RECENT_PATH_M: f32 = 2.0;
+
+/// Route plans in a row from one place (within [`IN_PLACE_M`]) before the cell the route
+/// leads on through is closed: a segment given up before the robot gets away, planned again
+/// the same, is a livelock, and closures are finite. A backstop: the one measured (a room's
+/// corner on room-64-64-8, 377 plans and 20 minutes in place) was the follower's turn
+/// reversing at ±π, mended in `follow.rs`.
+pub const MAX_PLANS_IN_PLACE: u32 = 6;
+
+/// Plans made within this of each other are made from one place, metres.
+pub const IN_PLACE_M: f32 = 0.1;
 
 /// A plan whose grid is drawn, waiting for its decision.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -175,7 +186,34 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         if decision == Decision::Tighten {
             decision = self.decide_tight(q_s, aim, extra);
         }
+        self.guidance.narrowed = false;
+        if let Decision::Plan(c) = decision {
+            let plans = self.count_plan_from(q_s);
+            let routed = self.guided() && c.case == PlanCase::Route;
+            if routed && plans > MAX_PLANS_IN_PLACE && self.close_gap(c.target) {
+                log::info!(
+                    "{MAX_PLANS_IN_PLACE} plans from ({:.2}, {:.2}) without getting away: the route's way on closed",
+                    q_s.x,
+                    q_s.y
+                );
+                self.guidance.place_plans.1 = 0;
+                self.mode = Mode::Plan;
+                return event;
+            }
+        }
         self.act_on(decision, Prepared { q_s, raster, event }, aim, pose)
+    }
+
+    /// Counts a plan from `q_s`; returns how many in a row were made from within
+    /// [`IN_PLACE_M`] of where the first of them was.
+    fn count_plan_from(&mut self, q_s: Vec2) -> u32 {
+        let (first, n) = &mut self.guidance.place_plans;
+        if distance(*first, q_s) <= IN_PLACE_M {
+            *n = n.saturating_add(1);
+        } else {
+            (*first, *n) = (q_s, 1);
+        }
+        *n
     }
 
     /// What `decision` (for the plan `prepared` at `pose`, toward `aim`) starts: Step 5, a
@@ -223,6 +261,18 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
                 Event::WaypointPassed
             }
             Decision::Plan(c) => self.start_plan(c, q_s, aim.position, raster).unwrap_or(event),
+            Decision::Close(gap) if !self.guidance.narrowed && self.drove_through(gap) => {
+                // The robot has stood in the gap: it fits. Drawn again with half the margin
+                // (and none of the extra after a too-close stop) before it is closed.
+                log::info!(
+                    "route crosses ({:.2}, {:.2}), where the robot has driven: half the margin",
+                    gap.x,
+                    gap.y
+                );
+                self.guidance.narrowed = true;
+                let decision = self.decide_narrow(q_s, aim);
+                self.act_on(decision, prepared, aim, pose)
+            }
             Decision::Close(gap) => {
                 if self.close_gap(gap) {
                     self.mode = Mode::Plan;
@@ -276,6 +326,28 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         };
         Planner::prepare(&mut self.grid, &mut self.masks, &input);
         self.planner.decide(&self.grid, &self.masks, &input)
+    }
+
+    /// The plan toward `aim` decided again on the grid drawn with δ and half the margin
+    /// ([`PlanInput::narrow`]).
+    fn decide_narrow(&mut self, q_s: Vec2, aim: Aim) -> Decision {
+        let guide = self.guided().then_some(&self.guidance);
+        let near = self.safety.near.confirmed();
+        let input = PlanInput {
+            narrow: true,
+            ..plan_input(&self.scan, &self.cfg, q_s, aim, 0.0, guide, near)
+        };
+        Planner::prepare(&mut self.grid, &mut self.masks, &input);
+        self.planner.decide(&self.grid, &self.masks, &input)
+    }
+
+    /// Whether the robot's centre has passed within a memory cell of `gap` (a memory cell's
+    /// centre), on this attempt's path or an earlier one's.
+    pub(super) fn drove_through(&self, gap: Vec2) -> bool {
+        let cell = self.cfg.memory_cell_m;
+        let inside = |p: &PathPoint| distance(p.position, gap) <= cell;
+        let earlier = (0..self.memory.attempts()).filter_map(|i| self.memory.attempt(i));
+        self.memory.current().iter().any(inside) || earlier.flatten().any(inside)
     }
 
     /// A view without a way on: turn to look again, or end the attempt unreachable.
@@ -576,5 +648,33 @@ mod tests {
         assert!(lp.returned_to(Vec2::new(0.3, 0.2)));
         assert!(!lp.returned_to(Vec2::new(5.8, 0.2)));
         assert!(!lp.returned_to(Vec2::new(3.0, 3.0)));
+    }
+
+    #[test]
+    fn plans_are_counted_in_place() {
+        let cfg = Config::default();
+        let mut lp = ControlLoop::<64, 64>::new(cfg, Vec2::new(8.0, 0.0)).unwrap();
+        let here = Vec2::new(1.0, 1.0);
+        assert_eq!(lp.count_plan_from(here), 1);
+        assert_eq!(lp.count_plan_from(here + Vec2::new(0.05, 0.0)), 2);
+        assert_eq!(lp.count_plan_from(here + Vec2::new(0.3, 0.0)), 1, "moved away: anew");
+    }
+
+    #[test]
+    fn a_gap_is_driven_through_if_the_centre_passed_within_a_memory_cell() {
+        let cfg = Config::default();
+        let cell = cfg.memory_cell_m;
+        let mut lp = ControlLoop::<64, 64>::new(cfg, Vec2::new(8.0, 0.0)).unwrap();
+        for i in 0..20 {
+            let p = PathPoint { position: Vec2::new(0.15 * i as f32, 0.0), clearance_m: 1.0 };
+            lp.memory.push(p).unwrap();
+        }
+        assert!(lp.drove_through(Vec2::new(1.5, 0.9 * cell)));
+        assert!(!lp.drove_through(Vec2::new(1.5, 1.1 * cell)));
+        // An earlier attempt's path counts too.
+        lp.memory.begin_attempt().unwrap();
+        assert!(lp.memory.current().is_empty());
+        assert!(lp.drove_through(Vec2::new(2.0, 0.0)));
+        assert!(!lp.drove_through(Vec2::new(5.0, 0.0)));
     }
 }

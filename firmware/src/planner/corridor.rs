@@ -205,6 +205,7 @@ mod tests {
             aim_tolerance_m: at.cfg.waypoint_tolerance_m,
             extra_inflation_m: 0.0,
             tight: false,
+            narrow: false,
             memory: None,
             route: None,
             near: &[],

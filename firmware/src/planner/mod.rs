@@ -147,6 +147,9 @@ pub struct PlanInput<'a, const N: usize = MAX_SONARS> {
     pub extra_inflation_m: f32,
     /// Inflate by δ and [`TIGHT_EXTRA_M`] only (the last metres to a goal in the margin).
     pub tight: bool,
+    /// Inflate by δ and half the margin first, without the extra after a too-close stop (a
+    /// gap the robot has driven through before, shut by the full margin).
+    pub narrow: bool,
     /// The occupancy memory, seeding what the scan leaves unknown (`None`: only the masks'
     /// memory of the window).
     pub memory: Option<&'a crate::occupancy::Occupancy>,
@@ -176,6 +179,7 @@ impl<'a, const N: usize> PlanInput<'a, N> {
             aim_tolerance_m,
             extra_inflation_m: 0.0,
             tight: false,
+            narrow: false,
             memory: None,
             route: None,
             near: &[],

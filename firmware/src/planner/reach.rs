@@ -495,7 +495,8 @@ const MIN_REACH_CELLS: u32 = 9;
 impl Planner {
     /// Step 1 into Ω_s: draws `input.scan` into `grid` around q_s (`input.start`), carries
     /// what earlier scans saw over it and builds `masks`; returns the raster report.
-    /// Obstacles are inflated by δ + margin + `input.extra_inflation_m`. If the robot's
+    /// Obstacles are inflated by δ + margin + `input.extra_inflation_m` (δ and a hair with
+    /// `input.tight`, δ and half the margin with `input.narrow`). If the robot's
     /// reachable region is tiny, or shut in — no free edge toward unknown space and not the
     /// aim (it stands in or before a passage narrower than the padding: two δ + margin do not
     /// fit in a gap of 2δ + 0.15 m) — the scan is drawn again with δ + margin, then half the
@@ -512,13 +513,20 @@ impl Planner {
         let (scan, cfg, q_s) = (input.scan, input.cfg, input.start);
         let normal = cfg.inflation_m();
         let wide = normal + input.extra_inflation_m.max(0.0);
+        let half_margin = 0.5 * (normal + cfg.robot_radius_m);
         // The last metres to a goal in the clearance margin: δ and a hair, no margin.
-        let first = if input.tight { cfg.robot_radius_m + TIGHT_EXTRA_M } else { wide };
+        let first = if input.tight {
+            cfg.robot_radius_m + TIGHT_EXTRA_M
+        } else if input.narrow {
+            half_margin
+        } else {
+            wide
+        };
         let mut report = RasterReport::default();
         // The body, to the grid's rounding: an obstacle cell's centre lies up to half a cell
         // inside the free space from what was sensed.
         let body = cfg.robot_radius_m - 0.5 * cfg.cell_m;
-        for inflation in [first, normal, 0.5 * (normal + cfg.robot_radius_m), body] {
+        for inflation in [first, normal, half_margin, body] {
             report = draw(scan, q_s, cfg.robot_radius_m, grid);
             masks.remember(grid);
             // What the scan left unknown, the memory may know (seen earlier, elsewhere).
@@ -581,6 +589,7 @@ mod tests {
             aim_tolerance_m: cfg.goal_tolerance_m,
             extra_inflation_m: 0.0,
             tight: false,
+            narrow: false,
             memory: None,
             route: None,
             near: &[],
@@ -614,6 +623,32 @@ mod tests {
         let scan = scan_of(&cfg, later, &world);
         prepare(&mut grid, &mut masks, &scan, &cfg, later.position);
         assert_eq!(grid.kind(grid.cell_at(beyond).unwrap()), CellKind::Free);
+    }
+
+    #[test]
+    fn half_the_margin_opens_a_gap_the_full_margin_shuts() {
+        // A wall across the room with a 0.7 m gap 0.5 m ahead: the full δ + margin leaves it
+        // shut (the robot has room behind, so the ladder does not step down); δ and half the
+        // margin (`narrow`, for a gap the robot has driven) open it.
+        let mut world = open_room();
+        world.push(Seg(Vec2::new(-5.0, 1.0), Vec2::new(-0.35, 1.0)));
+        world.push(Seg(Vec2::new(0.35, 1.0), Vec2::new(5.0, 1.0)));
+        let cfg = Config::default();
+        let start = Pose::new(0.0, 0.5, FRAC_PI_2);
+        let scan = scan_of(&cfg, start, &world);
+        let beyond = Vec2::new(0.0, 1.6);
+        let reachable = |narrow: bool| {
+            let mut grid = Grid::new(cfg.cell_m).unwrap();
+            let mut masks = Masks::new();
+            let input = PlanInput {
+                narrow,
+                ..PlanInput::new(&scan, &cfg, start.position, beyond, cfg.goal_tolerance_m)
+            };
+            Planner::prepare(&mut grid, &mut masks, &input);
+            grid.cell_at(beyond).is_some_and(|c| masks.is_reachable(c))
+        };
+        assert!(!reachable(false));
+        assert!(reachable(true));
     }
 
     #[test]
