@@ -33,8 +33,9 @@ pub const RATIO: f32 = 1.5;
 /// follower's business, not a loop.
 pub const SLACK_M: f32 = 0.5;
 
-/// Most half-cell moves walked along chords for one streamline (about 0.15 M instructions
-/// on a Cortex-M4F).
+/// Most half-cell moves walked along chords for one streamline. On the emulated Cortex-M4F
+/// the search costs about 45 k instructions a trace on the paper scenario, where it cuts
+/// nothing (the trace phase's worst 132 k → 178 k): the pairs' arithmetic, not the walks.
 pub const MAX_STEPS: usize = 4096;
 
 /// Cuts the detours of `points` (a streamline traced on `grid`, first point q_s): from each
