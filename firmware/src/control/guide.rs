@@ -84,9 +84,6 @@ pub(super) struct Guidance {
     /// Whether the plan being set up routes through walls seen only from afar (nothing
     /// believed led on).
     pub(super) relaxed: bool,
-    /// Whether the plan being decided has been drawn again with half the margin for a gap
-    /// the robot has driven through (`plan.rs`).
-    pub(super) narrowed: bool,
     /// Where the last plans were made from, and how many in a row from there.
     pub(super) place_plans: (Vec2, u32),
 }
@@ -171,7 +168,6 @@ impl Guidance {
             overhead: 1.0,
             last_stop: None,
             relaxed: false,
-            narrowed: false,
             place_plans: (Vec2::new(f32::NAN, f32::NAN), 0),
         }
     }
@@ -200,7 +196,6 @@ impl Guidance {
         self.blocked_legs = 0;
         self.last_stop = None;
         self.relaxed = false;
-        self.narrowed = false;
         self.place_plans = (Vec2::new(f32::NAN, f32::NAN), 0);
     }
 

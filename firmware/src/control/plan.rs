@@ -21,7 +21,6 @@ use crate::config::{Config, PlannerMode};
 use crate::field::{self, TraceOutcome};
 use crate::geometry::{Pose, Vec2, distance, polyline_length, wrap_angle};
 use crate::grid::{GridError, LocalGrid};
-use crate::memory::PathPoint;
 use crate::planner::{Choice, Decision, Leg, Masks, PlanCase, PlanInput, Planner};
 use crate::route::RouteStatus;
 use crate::sensing::{RasterReport, Scan};
@@ -186,7 +185,6 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
         if decision == Decision::Tighten {
             decision = self.decide_tight(q_s, aim, extra);
         }
-        self.guidance.narrowed = false;
         if let Decision::Plan(c) = decision {
             let plans = self.count_plan_from(q_s);
             let routed = self.guided() && c.case == PlanCase::Route;
@@ -261,27 +259,21 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
                 Event::WaypointPassed
             }
             Decision::Plan(c) => self.start_plan(c, q_s, aim.position, raster).unwrap_or(event),
-            Decision::Close(gap) if !self.guidance.narrowed && self.drove_through(gap) => {
+            Decision::Close(gap) if self.drove_through(gap) => {
                 // The robot has stood in the gap: it fits. Drawn again with half the margin
-                // (and none of the extra after a too-close stop) before it is closed.
+                // (and none of the extra after a too-close stop) before it is closed; a gap
+                // still shut then is closed (no second retry).
                 log::info!(
                     "route crosses ({:.2}, {:.2}), where the robot has driven: half the margin",
                     gap.x,
                     gap.y
                 );
-                self.guidance.narrowed = true;
-                let decision = self.decide_narrow(q_s, aim);
-                self.act_on(decision, prepared, aim, pose)
-            }
-            Decision::Close(gap) => {
-                if self.close_gap(gap) {
-                    self.mode = Mode::Plan;
-                    event
-                } else {
-                    let again = self.planner.no_exit(self.scan.len());
-                    self.conclude_no_way(again, pose)
+                match self.decide_narrow(q_s, aim) {
+                    Decision::Close(gap) => self.close_or_conclude(gap, pose, event),
+                    decision => self.act_on(decision, prepared, aim, pose),
                 }
             }
+            Decision::Close(gap) => self.close_or_conclude(gap, pose, event),
             Decision::Tighten => {
                 let again = self.planner.no_exit(self.scan.len());
                 self.conclude_no_way(again, pose)
@@ -292,6 +284,18 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
                 self.mode = Mode::Plan;
                 event
             }
+        }
+    }
+
+    /// Closes `gap` to the route and plans again, or, if it was closed already, concludes
+    /// that this view has no way on; `event` is what happened while preparing.
+    fn close_or_conclude(&mut self, gap: Vec2, pose: Pose, event: Event) -> Event {
+        if self.close_gap(gap) {
+            self.mode = Mode::Plan;
+            event
+        } else {
+            let again = self.planner.no_exit(self.scan.len());
+            self.conclude_no_way(again, pose)
         }
     }
 
@@ -342,12 +346,13 @@ impl<const W: usize, const H: usize> ControlLoop<W, H> {
     }
 
     /// Whether the robot's centre has passed within a memory cell of `gap` (a memory cell's
-    /// centre), on this attempt's path or an earlier one's.
+    /// centre), on any stored attempt's path, this one's included.
     pub(super) fn drove_through(&self, gap: Vec2) -> bool {
         let cell = self.cfg.memory_cell_m;
-        let inside = |p: &PathPoint| distance(p.position, gap) <= cell;
-        let earlier = (0..self.memory.attempts()).filter_map(|i| self.memory.attempt(i));
-        self.memory.current().iter().any(inside) || earlier.flatten().any(inside)
+        (0..self.memory.attempts())
+            .filter_map(|i| self.memory.attempt(i))
+            .flatten()
+            .any(|p| distance(p.position, gap) <= cell)
     }
 
     /// A view without a way on: turn to look again, or end the attempt unreachable.
