@@ -81,11 +81,8 @@ pub fn cut_detours<const W: usize, const H: usize, const N: usize>(
                 break;
             }
         }
-        let (Some(&q), Some(&s_a), Some(&s_b)) = (points.get(next), arc.get(i), arc.get(next))
-        else {
-            break;
-        };
-        kept_m += if next == i + 1 { s_b - s_a } else { distance(p, q) };
+        let (Some(&q), Some(&s_next)) = (points.get(next), arc.get(next)) else { break };
+        kept_m += if next == i + 1 { s_next - s_i } else { distance(p, q) };
         // `write` ≤ i + 1 ≤ next: nothing still to be read is overwritten.
         if let Some(slot) = points.get_mut(write) {
             *slot = q;
@@ -182,26 +179,28 @@ mod tests {
         assert_eq!(line.last(), Some(&corners[4]));
     }
 
-    #[test]
-    fn an_arc_round_an_obstacle_is_kept() {
-        // A wall between the ends: the arc round it has no open chord.
-        let g = grid(&[(Vec2::new(1.75, 0.5), Vec2::new(2.25, 3.0))]);
-        let corners =
-            [Vec2::new(1.2, 2.0), Vec2::new(1.2, 3.5), Vec2::new(2.8, 3.5), Vec2::new(2.8, 2.0)];
-        let mut line = polyline::<128>(&corners);
+    /// The line through `corners` on `g` comes out of the cut point for point, nothing cut.
+    fn assert_kept(g: &LocalGrid<40, 40>, corners: &[Vec2]) {
+        let mut line = polyline::<128>(corners);
         let before = line.clone();
-        assert_eq!(cut_detours(&g, &mut line), 0.0);
+        assert_eq!(cut_detours(g, &mut line), 0.0);
         assert_eq!(line, before);
     }
 
     #[test]
+    fn an_arc_round_an_obstacle_is_kept() {
+        // A wall between the ends: the arc round it has no open chord.
+        let g = grid(&[(Vec2::new(1.75, 0.5), Vec2::new(2.25, 3.0))]);
+        assert_kept(
+            &g,
+            &[Vec2::new(1.2, 2.0), Vec2::new(1.2, 3.5), Vec2::new(2.8, 3.5), Vec2::new(2.8, 2.0)],
+        );
+    }
+
+    #[test]
     fn a_gentle_bend_is_kept_point_for_point() {
-        let g = grid(&[]);
         let corners = [Vec2::new(0.5, 0.5), Vec2::new(2.0, 1.5), Vec2::new(3.5, 1.0)];
-        let mut line = polyline::<128>(&corners);
-        let before = line.clone();
-        assert_eq!(cut_detours(&g, &mut line), 0.0);
-        assert_eq!(line, before);
+        assert_kept(&grid(&[]), &corners);
     }
 
     #[test]
