@@ -388,22 +388,80 @@ impl<const W: usize, const H: usize> LocalGrid<W, H> {
     /// edge of the sensed region) and fixed cells stay fixed. The radius is clamped to
     /// [`MAX_INFLATE_CELLS`] cells. Returns how many cells it converted.
     ///
-    /// Out of line: its ring of pending rows (1 KB for a 64-wide grid) would otherwise sit
-    /// in its caller's frame, under the reachability fill that a plan's set-up runs next —
-    /// the deepest stack of a cycle.
+    /// Grids up to 64 columns wide (the control loop's) grow whole rows as bit masks
+    /// ([`inflate_rows`](Self::inflate_rows)), wider ones cell by cell
+    /// ([`inflate_cells`](Self::inflate_cells)); the two convert the same cells.
+    ///
+    /// Out of line: its row masks (512 bytes for a 64-row grid) would otherwise sit in its
+    /// caller's frame, under the reachability fill that a plan's set-up runs next — the
+    /// deepest stack of a cycle.
     #[inline(never)]
     pub fn inflate_obstacles(&mut self, radius_m: f32) -> usize {
+        let Some((reach, reach2)) = self.inflation_reach(radius_m) else { return 0 };
+        if W <= 64 { self.inflate_rows(reach, reach2) } else { self.inflate_cells(reach, reach2) }
+    }
+
+    /// An inflation radius in cells: whole cells of reach (at most [`MAX_INFLATE_CELLS`]) and
+    /// the squared radius a cell offset is held to; none for a radius that is not above 0.
+    fn inflation_reach(&self, radius_m: f32) -> Option<(usize, f32)> {
         if !(radius_m.is_finite() && radius_m > 0.0) {
-            return 0;
+            return None;
         }
         let reach_cells = radius_m / self.cell_m;
-        let (reach, reach2) = if reach_cells >= MAX_INFLATE_CELLS as f32 {
+        Some(if reach_cells >= MAX_INFLATE_CELLS as f32 {
             (MAX_INFLATE_CELLS, (MAX_INFLATE_CELLS * MAX_INFLATE_CELLS) as f32)
         } else {
             (libm::floorf(reach_cells) as usize, reach_cells * reach_cells)
-        };
-        // Stamps of original obstacles go to a ring of pending rows, so cells converted here
-        // never seed further growth: row q is final once rows up to q + reach are stamped.
+        })
+    }
+
+    /// [`inflate_obstacles`](Self::inflate_obstacles) on rows as bit masks (W ≤ 64): the
+    /// disc of squared radius `reach2` cells is a half-width per row offset, so a row's
+    /// growth is the OR over the rows within `reach` of their obstacle masks widened by that
+    /// half-width. A few word operations per row and offset instead of a disc stamped per
+    /// obstacle cell.
+    fn inflate_rows(&mut self, reach: usize, reach2: f32) -> usize {
+        let full = if W >= 64 { u64::MAX } else { (1u64 << W) - 1 };
+        // Half-width of the disc `dr` rows off its centre (None: the row lies outside it).
+        let mut half = [None; MAX_INFLATE_CELLS + 1];
+        for (dr, h) in half.iter_mut().enumerate().take(reach + 1) {
+            let dr2 = (dr * dr) as f32;
+            *h = (0..=reach).rev().find(|&dc| dr2 + (dc * dc) as f32 <= reach2);
+        }
+        // The obstacles before any growth: converted cells never seed further growth.
+        let mut obstacles = [0u64; H];
+        for (m, row) in obstacles.iter_mut().zip(self.kinds.iter()) {
+            *m = RowPlanes::of(row).mask(CellKind::Obstacle, full);
+        }
+        let mut converted = 0;
+        for (r, kinds) in self.kinds.iter_mut().enumerate() {
+            let mut grown = 0u64;
+            for (dr, h) in half.iter().enumerate().take(reach + 1) {
+                let Some(h) = *h else { continue };
+                let near =
+                    |q: Option<usize>| q.and_then(|q| obstacles.get(q)).copied().unwrap_or(0);
+                let rows = near(r.checked_sub(dr)) | if dr > 0 { near(Some(r + dr)) } else { 0 };
+                grown |= widen(rows, h);
+            }
+            let mut hits = grown & RowPlanes::of(kinds).mask(CellKind::Free, full);
+            converted += hits.count_ones() as usize;
+            // Bounded by the row's 64 bits.
+            while hits != 0 {
+                let col = hits.trailing_zeros() as usize;
+                hits &= hits - 1;
+                if let Some(k) = kinds.get_mut(col) {
+                    *k = CellKind::Obstacle;
+                }
+            }
+        }
+        converted
+    }
+
+    /// [`inflate_obstacles`](Self::inflate_obstacles) cell by cell, for grids wider than a
+    /// row mask: stamps of original obstacles go to a ring of pending rows, so cells
+    /// converted here never seed further growth: row q is final once rows up to q + reach
+    /// are stamped.
+    fn inflate_cells(&mut self, reach: usize, reach2: f32) -> usize {
         const RING: usize = 2 * MAX_INFLATE_CELLS + 1;
         let mut pending = [[false; W]; RING];
         let mut converted = 0;
@@ -432,6 +490,12 @@ impl<const W: usize, const H: usize> LocalGrid<W, H> {
             }
         }
         converted
+    }
+
+    /// The kinds of `row` as bit planes (the first 64 columns), or none outside the grid.
+    #[inline]
+    pub fn row_planes(&self, row: usize) -> RowPlanes {
+        self.kinds.get(row).map_or(RowPlanes::default(), RowPlanes::of)
     }
 
     /// How many cells are `k`.
@@ -597,6 +661,65 @@ fn clip_to_box(ax: f32, ay: f32, bx: f32, by: f32, w: f32, h: f32) -> Option<(f3
         }
     }
     if t0 <= t1 { Some((t0, t1)) } else { None }
+}
+
+/// One grid row's kinds as two bit planes: bit i of `lo` and `hi` are bits 0 and 1 of
+/// column i's [`CellKind`] (the first 64 columns; beyond them the row reads unknown). One pass
+/// over the row gives every kind's mask, where a mask per kind would read it once each.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct RowPlanes {
+    lo: u64,
+    hi: u64,
+}
+
+impl RowPlanes {
+    /// The planes of `row`.
+    ///
+    /// Four cells a step: their kinds' low (high) bits, one a byte, are gathered into four
+    /// bits by one multiplication — a few instructions per cell on a 32-bit core.
+    #[inline]
+    pub fn of<const W: usize>(row: &[CellKind; W]) -> Self {
+        // Bit 8j of a word times this lands in bit 24 + j, and no two products collide there.
+        const GATHER: u32 = 1 << 24 | 1 << 17 | 1 << 10 | 1 << 3;
+        let gather = |x: u32| u64::from((x & 0x0101_0101).wrapping_mul(GATHER) >> 24);
+        let cols = row.get(..W.min(64)).unwrap_or(&[]);
+        let chunks = cols.chunks_exact(4);
+        // The last columns first, so each chunk shifts in below those after it.
+        let (mut lo, mut hi) = (0u64, 0u64);
+        for &k in chunks.remainder().iter().rev() {
+            lo = lo << 1 | u64::from(k as u8 & 1);
+            hi = hi << 1 | u64::from(k as u8 >> 1);
+        }
+        for c in chunks.rev() {
+            let Ok(four) = <[CellKind; 4]>::try_from(c) else { continue };
+            let x = u32::from_le_bytes(four.map(|k| k as u8));
+            lo = lo << 4 | gather(x);
+            hi = hi << 4 | gather(x >> 1);
+        }
+        Self { lo, hi }
+    }
+
+    /// The columns of kind `k`, within `full` (the row's columns).
+    #[inline]
+    pub fn mask(self, k: CellKind, full: u64) -> u64 {
+        let (lo, hi) = (self.lo, self.hi);
+        full & match k {
+            CellKind::Unknown => !(lo | hi),
+            CellKind::Free => lo & !hi,
+            CellKind::Obstacle => !lo & hi,
+            CellKind::Fixed => lo & hi,
+        }
+    }
+}
+
+/// `m` grown by `h` columns each way (bits shifted past either end are dropped).
+#[inline]
+fn widen(m: u64, h: usize) -> u64 {
+    let mut out = m;
+    for k in 1..=h.min(63) {
+        out |= m << k | m >> k;
+    }
+    out
 }
 
 /// Flags, in the pending ring, every cell of the disc of `reach` cells around (row, col).
@@ -969,6 +1092,38 @@ mod tests {
             let before = g.count(CellKind::Free);
             let grown = g.inflate_obstacles(inflate);
             prop_assert_eq!(g.count(CellKind::Free), before - grown);
+        }
+
+        /// A row's planes give every kind's columns, at any width up to a word.
+        #[test]
+        fn row_planes_give_each_kinds_columns(kinds in proptest::collection::vec(0u8..4, 64)) {
+            let kind = |k: u8| [CellKind::Unknown, CellKind::Free, CellKind::Obstacle, CellKind::Fixed][usize::from(k)];
+            let row: [CellKind; 64] = core::array::from_fn(|i| kind(kinds[i]));
+            let narrow: [CellKind; 39] = core::array::from_fn(|i| kind(kinds[i]));
+            for k in [CellKind::Unknown, CellKind::Free, CellKind::Obstacle, CellKind::Fixed] {
+                let want = |n: usize| (0..n).filter(|&i| row[i] == k).fold(0u64, |m, i| m | 1 << i);
+                prop_assert_eq!(RowPlanes::of(&row).mask(k, u64::MAX), want(64));
+                prop_assert_eq!(RowPlanes::of(&narrow).mask(k, (1 << 39) - 1), want(39));
+            }
+        }
+
+        /// Rows grown as bit masks convert exactly the cells that discs stamped cell by cell
+        /// do, whatever the kinds around them and the radius.
+        #[test]
+        fn row_inflation_converts_the_cells_stamping_does(
+            kinds in proptest::collection::vec(0u8..4, 40 * 30),
+            radius in 0.0f32..1.2,
+        ) {
+            let mut rows = LocalGrid::<40, 30>::new(0.1).unwrap();
+            for (i, &k) in kinds.iter().enumerate() {
+                let kind = [CellKind::Unknown, CellKind::Free, CellKind::Obstacle, CellKind::Fixed];
+                rows.set_kind(rows.cell(i % 40, i / 40).unwrap(), kind[usize::from(k)]);
+            }
+            let mut cells = rows.clone();
+            let grown = rows.inflate_obstacles(radius);
+            let stamped = cells.inflation_reach(radius).map_or(0, |(n, r2)| cells.inflate_cells(n, r2));
+            prop_assert_eq!(grown, stamped);
+            prop_assert_eq!(rows.kinds(), cells.kinds());
         }
 
         /// A sector marks exactly the cells the plain test over the whole grid picks, cones

@@ -107,12 +107,7 @@ fn kind_word<const W: usize, const H: usize>(
     row: usize,
     k: CellKind,
 ) -> u64 {
-    grid.kinds().get(row).map_or(0, |r| {
-        r.iter()
-            .take(64)
-            .enumerate()
-            .fold(0u64, |m, (i, &x)| if x == k { m | 1u64 << i } else { m })
-    })
+    grid.row_planes(row).mask(k, full_row::<W>())
 }
 
 /// Every bit of `free` connected to `seed` within the word (occluded fill both ways).
@@ -210,8 +205,9 @@ impl<const H: usize> Masks<H> {
                     }
                 }
             }
-            let free_now = kind_word(grid, row, CellKind::Free);
-            let blocked_now = kind_word(grid, row, CellKind::Obstacle);
+            let planes = grid.row_planes(row);
+            let free_now = planes.mask(CellKind::Free, full);
+            let blocked_now = planes.mask(CellKind::Obstacle, full);
             if let (Some(f), Some(b)) = (self.seen.get_mut(row), self.blocked.get_mut(row)) {
                 *f |= free_now;
                 *b = (*b | blocked_now) & !*f;
@@ -311,9 +307,12 @@ impl<const H: usize> Masks<H> {
     pub fn build<const W: usize>(&mut self, grid: &LocalGrid<W, H>, seed: Cell, pull_cells: usize) {
         const { assert!(W <= 64, "fix: the planner's row masks hold at most 64 grid columns") };
         let full = full_row::<W>();
-        // Free (and fixed) cells, borrowed into `interior` as scratch.
-        for (row, w) in self.interior.iter_mut().enumerate() {
-            *w = kind_word(grid, row, CellKind::Free) | kind_word(grid, row, CellKind::Fixed);
+        // Free (and fixed) cells, borrowed into `interior` as scratch; unknown space in `band`
+        // (grown below), from one read of each row.
+        for (row, (i, b)) in self.interior.iter_mut().zip(self.band.iter_mut()).enumerate() {
+            let planes = grid.row_planes(row);
+            *i = planes.mask(CellKind::Free, full) | planes.mask(CellKind::Fixed, full);
+            *b = planes.mask(CellKind::Unknown, full);
         }
         flood::<H>(&self.interior, &mut self.reach, seed);
         // Optimistic reach: cells seen free and not next to a sensed obstacle, i.e. without
@@ -330,9 +329,6 @@ impl<const H: usize> Masks<H> {
         }
         flood::<H>(&scratch, &mut self.probe, seed);
         // Unknown space, grown by `pull_cells` through free cells (band: one more).
-        for (row, w) in self.band.iter_mut().enumerate() {
-            *w = kind_word(grid, row, CellKind::Unknown);
-        }
         for _ in 0..pull_cells {
             dilate::<W, H>(&mut self.band, &self.interior, full);
         }
