@@ -7,6 +7,8 @@
 //! same bits; sine and cosine are this module's own [`sincos`], in `f32` (libm's run in
 //! software double precision on the chip).
 
+use core::cmp::Ordering;
+
 /// A point or vector in the plane, metres.
 pub type Vec2 = nalgebra::Vector2<f32>;
 
@@ -113,11 +115,59 @@ pub fn distance(a: Vec2, b: Vec2) -> f32 {
 
 /// Distance from `p` to the segment `a`–`b`.
 pub fn point_segment_distance(p: Vec2, a: Vec2, b: Vec2) -> f32 {
+    libm::sqrtf(point_segment_distance2(p, a, b))
+}
+
+/// The square of [`point_segment_distance`], before its square root.
+fn point_segment_distance2(p: Vec2, a: Vec2, b: Vec2) -> f32 {
     let ab = b - a;
     let l2 = ab.dot(&ab);
     let t = if l2 > 0.0 { within((p - a).dot(&ab) / l2, 0.0, 1.0) } else { 0.0 };
-    distance(p, a + ab * t)
+    let v = p - (a + ab * t);
+    v.x * v.x + v.y * v.y
 }
+
+/// `point_segment_distance(p, a, b) <= r`, decided without the square root but within a hair
+/// of r ([`cmp_root`]).
+pub fn within_segment(p: Vec2, a: Vec2, b: Vec2, r: f32) -> bool {
+    matches!(cmp_root(point_segment_distance2(p, a, b), r), Some(Ordering::Less | Ordering::Equal))
+}
+
+/// Whether `distance(a, b) >= r`, decided without the square root but within a hair of r
+/// ([`cmp_root`]).
+pub fn at_least_apart(a: Vec2, b: Vec2, r: f32) -> bool {
+    let v = b - a;
+    matches!(cmp_root(v.x * v.x + v.y * v.y, r), Some(Ordering::Greater | Ordering::Equal))
+}
+
+/// Whether `distance(a, b) < r`, decided without the square root but within a hair of r
+/// ([`cmp_root`]).
+pub fn closer_than(a: Vec2, b: Vec2, r: f32) -> bool {
+    let v = b - a;
+    cmp_root(v.x * v.x + v.y * v.y, r) == Some(Ordering::Less)
+}
+
+/// `libm::sqrtf(x).partial_cmp(&r)`, exactly, from `x` against r² where it is far from it (a
+/// few instructions against ~70 for the square root in software on the chip), by the root
+/// itself within [`NEAR_SQUARE`] of r², where r² is not a normal float and for x < 0.
+pub fn cmp_root(x: f32, r: f32) -> Option<Ordering> {
+    let r2 = r * r;
+    if r >= 0.0 && r2 >= f32::MIN_POSITIVE {
+        // Outside the band the root lies more than NEAR_SQUARE / 3 from r, far beyond the
+        // rounding of the square, the band's ends and the root (a few 2⁻²⁴ each).
+        if x >= 0.0 && x < r2 * (1.0 - NEAR_SQUARE) {
+            return Some(Ordering::Less);
+        }
+        if x > r2 * (1.0 + NEAR_SQUARE) {
+            return Some(Ordering::Greater);
+        }
+    }
+    libm::sqrtf(x).partial_cmp(&r)
+}
+
+/// Relative band around r² inside which [`cmp_root`] takes the square root: far wider than
+/// the rounding of a square (2⁻²³), far narrower than any distance that matters.
+const NEAR_SQUARE: f32 = 1e-4;
 
 /// Length of the polyline through `points`, in order; 0 for fewer than two points.
 pub fn polyline_length(points: &[Vec2]) -> f32 {
@@ -245,6 +295,36 @@ mod tests {
         assert_eq!(point_segment_distance(Vec2::new(1.0, 0.5), a, b), 0.5);
         assert_eq!(point_segment_distance(Vec2::new(3.0, 0.0), a, b), 1.0);
         assert_eq!(point_segment_distance(Vec2::new(0.0, 1.0), a, a), 1.0, "a point segment");
+    }
+
+    proptest::proptest! {
+        /// Within r of a segment is exactly the distance's own answer, at any r, even 0 or
+        /// negative, and on the boundary.
+        #[test]
+        fn within_segment_is_the_distances_answer(
+            px in -3.0f32..3.0, py in -3.0f32..3.0, ax in -3.0f32..3.0, ay in -3.0f32..3.0,
+            bx in -3.0f32..3.0, by in -3.0f32..3.0, r in -0.5f32..4.0, snap in proptest::bool::ANY,
+        ) {
+            let (p, a, b) = (Vec2::new(px, py), Vec2::new(ax, ay), Vec2::new(bx, by));
+            // Half the cases on the boundary itself.
+            let r = if snap { point_segment_distance(p, a, b) } else { r };
+            proptest::prop_assert_eq!(within_segment(p, a, b, r), point_segment_distance(p, a, b) <= r);
+            proptest::prop_assert_eq!(at_least_apart(p, a, r), distance(p, a) >= r);
+            proptest::prop_assert_eq!(closer_than(p, b, r), distance(p, b) < r);
+        }
+
+        /// The comparison of a root is the root's own, at every scale, near the boundary,
+        /// for negative, subnormal, huge and not-a-number bounds.
+        #[test]
+        fn cmp_root_is_the_roots_comparison(
+            x in proptest::num::f32::ANY, r in proptest::num::f32::ANY, near in -64i32..64,
+        ) {
+            proptest::prop_assert_eq!(cmp_root(x, r), libm::sqrtf(x).partial_cmp(&r));
+            // x a few ulps from r².
+            let r = r.abs();
+            let x = f32::from_bits((r * r).to_bits().wrapping_add_signed(near));
+            proptest::prop_assert_eq!(cmp_root(x, r), libm::sqrtf(x).partial_cmp(&r));
+        }
     }
 
     #[test]

@@ -16,7 +16,9 @@
 
 use super::reach::Masks;
 use super::{Choice, Decision, MAX_RAY_STEPS, PlanCase, PlanInput, Planner};
-use crate::geometry::{Vec2, distance, point_segment_distance, steps_along, within};
+use crate::geometry::{
+    Vec2, distance, point_segment_distance, steps_along, within, within_segment,
+};
 use crate::grid::{CellKind, LocalGrid};
 use crate::occupancy::{Belief, NEAR_ECHO_M, Occupancy};
 
@@ -98,9 +100,12 @@ pub fn apply_corridor<const W: usize, const H: usize>(
 ) -> usize {
     let mut free = 0;
     for row in 0..H {
+        // Only the row's cells near the corridor need the distance test; the rest are out.
+        let near = row_near_corridor(grid, row, from, to, half_width_m);
         for col in 0..W {
             let Some(c) = grid.cell(col, row) else { continue };
-            let inside = point_segment_distance(grid.centre(c), from, to) <= half_width_m;
+            let inside =
+                near.contains(&col) && within_segment(grid.centre(c), from, to, half_width_m);
             let k = grid.kind(c);
             if inside && k != CellKind::Obstacle {
                 grid.set_kind(c, CellKind::Free);
@@ -111,6 +116,42 @@ pub fn apply_corridor<const W: usize, const H: usize>(
         }
     }
     free
+}
+
+/// The columns of `row` that may hold a cell centre within `half_width_m` of the segment
+/// `from`–`to`, a cell to spare each side; every column if the sums are not finite. A centre
+/// (x, y) that near has a nearest segment point s with |s.y − y| ≤ h and |s.x − x| ≤ h: s is
+/// on the piece of the segment within h of the row's height, whose x extent, widened by h,
+/// holds x.
+fn row_near_corridor<const W: usize, const H: usize>(
+    grid: &LocalGrid<W, H>,
+    row: usize,
+    from: Vec2,
+    to: Vec2,
+    half_width_m: f32,
+) -> core::ops::Range<usize> {
+    let (Some(c), h) = (grid.cell(0, row), half_width_m) else { return 0..0 };
+    let y = grid.centre(c).y;
+    let d = to - from;
+    // The parameters t ∈ [0, 1] of the segment's points within h of height y.
+    let (t0, t1) = if d.y.abs() > 1e-6 {
+        let (a, b) = ((y - h - from.y) / d.y, (y + h - from.y) / d.y);
+        (a.min(b).max(0.0), a.max(b).min(1.0))
+    } else if (from.y - y).abs() <= h {
+        (0.0, 1.0)
+    } else {
+        (1.0, 0.0)
+    };
+    if !(t0.is_finite() && t1.is_finite() && h.is_finite()) {
+        return 0..W;
+    }
+    if t0 > t1 {
+        return 0..0;
+    }
+    let (x0, x1) = (from.x + d.x * t0, from.x + d.x * t1);
+    let spare = h + grid.cell_m();
+    let (lo, hi) = (Vec2::new(x0.min(x1) - spare, y), Vec2::new(x0.max(x1) + spare, y));
+    grid.box_cells(lo, hi).0
 }
 
 /// In the corridor of `half_width_m` around `from`–`to`, frees the obstacle cells farther
@@ -136,7 +177,7 @@ fn trust_memory_far<const W: usize, const H: usize>(
             }
             let p = grid.centre(c);
             if distance(p, q_s) <= NEAR_ECHO_M
-                || point_segment_distance(p, from, to) > half_width_m
+                || !within_segment(p, from, to, half_width_m)
                 || memory.belief_at(p) != Some(Belief::Free)
             {
                 continue;
@@ -245,5 +286,31 @@ mod tests {
         );
         let far = corridor_target(&grid, Vec2::zeros(), Vec2::new(9.0, 0.0)).unwrap();
         assert!(far.x < 3.2 && far.x > 2.8, "{far:?}");
+    }
+
+    proptest::proptest! {
+        /// Only the cells near the corridor are tested, and the corridor is exactly the cells
+        /// whose centres lie within the half width of its segment.
+        #[test]
+        fn the_corridor_is_the_cells_within_its_half_width(
+            ax in -4.0f32..4.0, ay in -4.0f32..4.0, bx in -4.0f32..4.0, by in -4.0f32..4.0,
+            half in 0.0f32..0.6, flat in proptest::bool::ANY,
+        ) {
+            let (from, to) = (Vec2::new(ax, ay), Vec2::new(bx, if flat { ay } else { by }));
+            let mut grid = Grid::new(0.1).unwrap();
+            grid.recentre(Vec2::new(0.03, -0.02));
+            let free = apply_corridor(&mut grid, from, to, half);
+            let mut want = 0;
+            for row in 0..64 {
+                for col in 0..64 {
+                    let c = grid.cell(col, row).unwrap();
+                    let inside = point_segment_distance(grid.centre(c), from, to) <= half;
+                    want += usize::from(inside);
+                    let kind = if inside { CellKind::Free } else { CellKind::Unknown };
+                    proptest::prop_assert_eq!(grid.kind(c), kind, "cell {:?}", c);
+                }
+            }
+            proptest::prop_assert_eq!(free, want);
+        }
     }
 }
