@@ -33,9 +33,9 @@
 
 use super::{Choice, Decision, Masks, PlanCase, PlanInput, Planner};
 use crate::config::Config;
-use crate::geometry::{Vec2, distance};
+use crate::geometry::{Vec2, at_least_apart, closer_than, distance};
 use crate::grid::{Cell, LocalGrid};
-use crate::route::{ORTH_COST, ROUTE_WINDOW, RouteField};
+use crate::route::{GridRoute, ORTH_COST, ROUTE_WINDOW, RouteField};
 
 /// Route lengths this close to the shortest count as equally short, units.
 pub const TIE_UNITS: u32 = 2;
@@ -173,19 +173,20 @@ fn choose<const W: usize, const H: usize>(
     q_s: Vec2,
     aim: Vec2,
 ) -> Guided {
+    let lookup = route.on_grid(grid);
     let here = route.length_units(q_s).or_else(|| {
         masks
             .reach_cells(grid)
-            .filter(|&c| distance(grid.centre(c), q_s) < cfg.min_segment_m)
-            .filter_map(|c| route.length_units(grid.centre(c)))
+            .filter(|&c| closer_than(grid.centre(c), q_s, cfg.min_segment_m))
+            .filter_map(|c| lookup.length_units(c))
             .min()
     });
-    let pick = best_of(masks.interior_cells(grid), grid, route, cfg, q_s, aim, here)
-        .or_else(|| best_of(masks.reach_cells(grid), grid, route, cfg, q_s, aim, here));
+    let pick = best_of(masks.interior_cells(grid), grid, &lookup, cfg, q_s, aim, here)
+        .or_else(|| best_of(masks.reach_cells(grid), grid, &lookup, cfg, q_s, aim, here));
     if let Some(p) = pick {
         return Guided::Target(p);
     }
-    let any_route = masks.reach_cells(grid).any(|c| route.length_units(grid.centre(c)).is_some());
+    let any_route = masks.reach_cells(grid).any(|c| lookup.length_units(c).is_some());
     if any_route { stalled(grid, masks, route, q_s) } else { Guided::NoRoute }
 }
 
@@ -194,22 +195,22 @@ fn choose<const W: usize, const H: usize>(
 fn best_of<const W: usize, const H: usize>(
     cells: impl Iterator<Item = Cell> + Clone,
     grid: &LocalGrid<W, H>,
-    route: &RouteField,
+    lookup: &GridRoute<'_, W, H>,
     cfg: &Config,
     q_s: Vec2,
     aim: Vec2,
     here: Option<u32>,
 ) -> Option<Vec2> {
-    let far = |c: &Cell| distance(grid.centre(*c), q_s) >= cfg.min_segment_m;
-    let length = |c: Cell| route.length_units(grid.centre(c));
+    let far = |c: &Cell| at_least_apart(grid.centre(*c), q_s, cfg.min_segment_m);
+    let length = |c: Cell| lookup.length_units(c);
     let shortest = cells.clone().filter(far).filter_map(length).min()?;
     if here.is_some_and(|h| shortest.saturating_add(PROGRESS_UNITS) > h) {
         return None;
     }
     let tied = |c: &Cell| length(*c).is_some_and(|r| r <= shortest.saturating_add(TIE_UNITS));
     cells
-        .filter(far)
         .filter(tied)
+        .filter(far)
         .map(|c| grid.centre(c))
         .min_by(|a, b| distance(*a, aim).total_cmp(&distance(*b, aim)))
 }

@@ -51,6 +51,7 @@
 //! every other loop is bounded by [`MEMORY_SIDE`], [`ROUTE_WINDOW`] or [`MAX_CLOSED`].
 
 use crate::geometry::Vec2;
+use crate::grid::{Cell, LocalGrid};
 use crate::occupancy::{
     Belief, CONFIRMED_EVIDENCE, MEMORY_SIDE, MemCell, Occupancy, ROW_BYTES, belief_of,
 };
@@ -138,6 +139,27 @@ pub enum RouteStatus {
     Running,
     /// Finished: the window's route lengths are final.
     Done,
+}
+
+/// The route field's lengths by cell of a local grid: each grid column's and row's window
+/// index worked out once, so a cell's length is two table reads and no float arithmetic —
+/// [`RouteField::length_units`] of the cell's centre, exactly.
+#[derive(Clone, Debug)]
+pub struct GridRoute<'a, const W: usize, const H: usize> {
+    route: &'a RouteField,
+    cols: [Option<u8>; W],
+    rows: [Option<u8>; H],
+}
+
+impl<const W: usize, const H: usize> GridRoute<'_, W, H> {
+    /// Route length from the memory cell holding `c`'s centre to the goal, units, if it lies
+    /// in the window and a route exists.
+    pub fn length_units(&self, c: Cell) -> Option<u32> {
+        let wc = (*self.cols.get(c.col())?)?;
+        let wr = (*self.rows.get(c.row())?)?;
+        let v = *self.route.window.get(usize::from(wr))?.get(usize::from(wc))?;
+        (v != NO_ROUTE).then_some(u32::from(v))
+    }
 }
 
 /// The route field (see the module docs).
@@ -646,6 +668,30 @@ impl RouteField {
         let wr = usize::try_from(y - self.window_origin.1).ok()?;
         let v = *self.window.get(wr)?.get(wc)?;
         (v != NO_ROUTE).then_some(u32::from(v))
+    }
+
+    /// The window's route lengths looked up by cell of `grid` ([`GridRoute`]).
+    pub fn on_grid<const W: usize, const H: usize>(
+        &self,
+        grid: &LocalGrid<W, H>,
+    ) -> GridRoute<'_, W, H> {
+        let cell = self.cell_m;
+        // The window index of a centre's coordinate, as `length_units` works it out.
+        let index = |x: f32, origin: i32| {
+            let v = libm::floorf(x / cell);
+            let v = (v.is_finite() && v.abs() < 1e8).then_some(v as i32);
+            v.and_then(|v| u8::try_from(v - origin).ok()).filter(|&i| usize::from(i) < ROUTE_WINDOW)
+        };
+        let centre = |col: usize, row: usize| grid.cell(col, row).map(|c| grid.centre(c));
+        let mut cols = [None; W];
+        for (col, slot) in cols.iter_mut().enumerate() {
+            *slot = centre(col, 0).and_then(|p| index(p.x, self.window_origin.0));
+        }
+        let mut rows = [None; H];
+        for (row, slot) in rows.iter_mut().enumerate() {
+            *slot = centre(0, row).and_then(|p| index(p.y, self.window_origin.1));
+        }
+        GridRoute { route: self, cols, rows }
     }
 
     /// Route length from the memory cell holding `p` to the goal, metres (see
