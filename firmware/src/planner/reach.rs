@@ -110,19 +110,14 @@ fn kind_word<const W: usize, const H: usize>(
     grid.row_planes(row).mask(k, full_row::<W>())
 }
 
-/// Every bit of `free` connected to `seed` within the word (occluded fill both ways).
+/// Every bit of `free` connected to `seed` within the word: the runs of `free` that hold a
+/// seed bit, by carries. Adding the seeds to `free` carries from each seed up through its
+/// run and clears it (a second seed in the run stays set, hence the OR); bit-reversed, the
+/// same fills down. A few word operations, where doubling shifts take a dozen each way.
 fn spread(seed: u64, free: u64) -> u64 {
-    let (mut up, mut p) = (seed & free, free);
-    for shift in [1u32, 2, 4, 8, 16, 32] {
-        up |= p & (up << shift);
-        p &= p << shift;
-    }
-    let (mut dn, mut p) = (seed & free, free);
-    for shift in [1u32, 2, 4, 8, 16, 32] {
-        dn |= p & (dn >> shift);
-        p &= p >> shift;
-    }
-    up | dn
+    let up = |s: u64, x: u64| (x.wrapping_add(s) ^ x | s) & x;
+    let s = seed & free;
+    up(s, free) | up(s.reverse_bits(), free.reverse_bits()).reverse_bits()
 }
 
 impl<const H: usize> Masks<H> {
@@ -591,6 +586,32 @@ mod tests {
             near: &[],
         };
         Planner::prepare(grid, masks, &input);
+    }
+
+    proptest::proptest! {
+        /// A row fill holds exactly the free bits joined to a seed by free bits.
+        #[test]
+        fn spread_fills_the_free_runs_that_hold_a_seed(seed: u64, free: u64) {
+            let s = seed & free;
+            let mut want = 0u64;
+            // Each run of free bits, bottom to top: kept whole if it holds a seed bit.
+            let mut col = 0;
+            while col < 64 {
+                if free >> col & 1 == 0 {
+                    col += 1;
+                    continue;
+                }
+                let start = col;
+                while col < 64 && free >> col & 1 == 1 {
+                    col += 1;
+                }
+                let run = run_bits(start..col);
+                if s & run != 0 {
+                    want |= run;
+                }
+            }
+            proptest::prop_assert_eq!(spread(seed, free), want);
+        }
     }
 
     #[test]
