@@ -332,7 +332,9 @@ impl<const W: usize, const H: usize> LocalGrid<W, H> {
     /// Sets to `k` every cell whose centre lies in the circular sector at `apex` of
     /// `radius_m`, counter-clockwise from `from_rad` to `to_rad` (as in
     /// [`mark_arc`](Self::mark_arc)); with `only = Some(kind)` just the cells that are
-    /// `kind` now. Returns how many cells it set; it visits at most W·H cells.
+    /// `kind` now. Returns how many cells it set; it visits at most W·H cells. A sector
+    /// narrower than a half turn (a sonar cone) is convex, so each row's cells are the run
+    /// between the first and the last that pass the test, looked for from the row's ends.
     pub fn mark_sector(
         &mut self,
         apex: Vec2,
@@ -356,20 +358,29 @@ impl<const W: usize, const H: usize> LocalGrid<W, H> {
         let cone = (span < core::f32::consts::PI)
             .then(|| Sector::new(apex, radius_m, from_rad + 0.5 * span, 0.5 * span))
             .flatten();
+        let inside = |g: &Self, col: usize, row: usize| {
+            g.cell(col, row).is_some_and(|c| {
+                let d = g.centre(c) - apex;
+                d.x * d.x + d.y * d.y <= r2 && (full || in_sector(d, from_dir, to_dir, span))
+            })
+        };
         let mut count = 0;
         for row in rows {
             let y = self.origin.y + (row as f32 + 0.5) * self.cell_m;
-            let cols = match &cone {
-                Some(s) => s.row_candidates(cols.clone(), |x| (x - self.origin.x) / self.cell_m, y),
+            let run = match &cone {
+                // A cone is convex: its cells in a row are one run, found from both ends.
+                Some(s) => {
+                    let cols =
+                        s.row_candidates(cols.clone(), |x| (x - self.origin.x) / self.cell_m, y);
+                    let lo = cols.clone().find(|&col| inside(self, col, row));
+                    let hi = cols.rev().find(|&col| inside(self, col, row));
+                    lo.zip(hi).map_or(0..0, |(lo, hi)| lo..hi + 1)
+                }
                 None => cols.clone(),
             };
-            for col in cols {
+            for col in run {
                 let Some(c) = self.cell(col, row) else { continue };
-                let d = self.centre(c) - apex;
-                if d.x * d.x + d.y * d.y > r2 {
-                    continue;
-                }
-                if !(full || in_sector(d, from_dir, to_dir, span)) {
+                if cone.is_none() && !inside(self, col, row) {
                     continue;
                 }
                 if only.is_some_and(|o| o != self.kind(c)) {
