@@ -147,6 +147,20 @@ pub fn closer_than(a: Vec2, b: Vec2, r: f32) -> bool {
     cmp_root(v.x * v.x + v.y * v.y, r) == Some(Ordering::Less)
 }
 
+/// Whether `distance(a, b) > r`, decided without the square root but within a hair of r
+/// ([`cmp_root`]).
+pub fn farther_than(a: Vec2, b: Vec2, r: f32) -> bool {
+    let v = b - a;
+    cmp_root(v.x * v.x + v.y * v.y, r) == Some(Ordering::Greater)
+}
+
+/// Whether `distance(a, b) <= r` (false if it is not a number), decided without the square
+/// root but within a hair of r ([`cmp_root`]).
+pub fn within_distance(a: Vec2, b: Vec2, r: f32) -> bool {
+    let v = b - a;
+    matches!(cmp_root(v.x * v.x + v.y * v.y, r), Some(Ordering::Less | Ordering::Equal))
+}
+
 /// `libm::sqrtf(x).partial_cmp(&r)`, exactly, from `x` against r² where it is far from it (a
 /// few instructions against ~70 for the square root in software on the chip), by the root
 /// itself within [`NEAR_SQUARE`] of r², where r² is not a normal float and for x < 0.
@@ -311,6 +325,8 @@ mod tests {
             proptest::prop_assert_eq!(within_segment(p, a, b, r), point_segment_distance(p, a, b) <= r);
             proptest::prop_assert_eq!(at_least_apart(p, a, r), distance(p, a) >= r);
             proptest::prop_assert_eq!(closer_than(p, b, r), distance(p, b) < r);
+            proptest::prop_assert_eq!(farther_than(a, b, r), distance(a, b) > r);
+            proptest::prop_assert_eq!(within_distance(b, p, r), distance(b, p) <= r);
         }
 
         /// The comparison of a root is the root's own, at every scale, near the boundary,

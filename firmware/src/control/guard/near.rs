@@ -14,7 +14,10 @@
 #![allow(clippy::doc_markdown)]
 
 use crate::drivers::sonar::Reading;
-use crate::geometry::{Pose, Vec2, centimetres, distance, norm, sincos, unit, within};
+use crate::geometry::{
+    Pose, Vec2, at_least_apart, centimetres, closer_than, distance, farther_than, norm, sincos,
+    unit, within, within_distance,
+};
 use crate::sensing::Scan;
 
 /// Most echo points kept near the body.
@@ -148,13 +151,13 @@ impl NearEchoes {
             let in_drawn = c.dot(&u) >= cos_half * dc;
             let mut m = m;
             let from = Vec2::new(f32::from(m.from_cm[0]), f32::from(m.from_cm[1])) * 0.01;
-            let other_view = usize::from(m.k) != k || distance(from, at) >= DEDUPE_M;
+            let other_view = usize::from(m.k) != k || at_least_apart(from, at, DEDUPE_M);
             if echo.is_some_and(|r| in_cone && (d - r).abs() <= CONFIRM_TOL_M) && other_view {
                 m.confirmed = true;
             }
             let seen_through = (in_cone && d < free_m - CLEAR_TOL_M)
                 || (!m.confirmed && in_drawn && dc < free_m + mount - CLEAR_TOL_M);
-            if distance(q, at) > KEEP_M || seen_through {
+            if farther_than(q, at, KEEP_M) || seen_through {
                 continue;
             }
             if let (Some(pq), Some(pm)) = (self.points.get_mut(kept), self.marks.get_mut(kept)) {
@@ -172,8 +175,9 @@ impl NearEchoes {
         for i in 0..ARC_SAMPLES {
             let a = axis - half + 2.0 * half * (i as f32 / (ARC_SAMPLES - 1) as f32);
             let e = o + unit(a) * r;
-            let d = distance(e, at);
-            if d.is_nan() || d > KEEP_M || self.points.iter().any(|q| distance(*q, e) < DEDUPE_M) {
+            if !within_distance(e, at, KEEP_M)
+                || self.points.iter().any(|q| closer_than(*q, e, DEDUPE_M))
+            {
                 continue;
             }
             if self.points.len() < NEAR_CAPACITY {
@@ -182,6 +186,7 @@ impl NearEchoes {
                 continue;
             }
             // Full: the new point replaces the farthest, if that is farther.
+            let d = distance(e, at);
             let mut far = (0, d);
             for (j, q) in self.points.iter().enumerate() {
                 let dq = distance(*q, at);
