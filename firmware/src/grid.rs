@@ -367,23 +367,19 @@ impl<const W: usize, const H: usize> LocalGrid<W, H> {
         let mut count = 0;
         for row in rows {
             let y = self.origin.y + (row as f32 + 0.5) * self.cell_m;
-            let run = match &cone {
+            if let Some(s) = &cone {
                 // A cone is convex: its cells in a row are one run, found from both ends.
-                Some(s) => {
-                    let cols =
-                        s.row_candidates(cols.clone(), |x| (x - self.origin.x) / self.cell_m, y);
-                    let lo = cols.clone().find(|&col| inside(self, col, row));
-                    let hi = cols.rev().find(|&col| inside(self, col, row));
-                    lo.zip(hi).map_or(0..0, |(lo, hi)| lo..hi + 1)
+                let cols = s.row_candidates(cols.clone(), |x| (x - self.origin.x) / self.cell_m, y);
+                let lo = cols.clone().find(|&col| inside(self, col, row));
+                let hi = cols.rev().find(|&col| inside(self, col, row));
+                if let Some((lo, hi)) = lo.zip(hi) {
+                    count += self.fill_run(row, lo..hi + 1, k, only);
                 }
-                None => cols.clone(),
-            };
-            for col in run {
+                continue;
+            }
+            for col in cols.clone() {
                 let Some(c) = self.cell(col, row) else { continue };
-                if cone.is_none() && !inside(self, col, row) {
-                    continue;
-                }
-                if only.is_some_and(|o| o != self.kind(c)) {
+                if !inside(self, col, row) || only.is_some_and(|o| o != self.kind(c)) {
                     continue;
                 }
                 self.set_kind(c, k);
@@ -391,6 +387,25 @@ impl<const W: usize, const H: usize> LocalGrid<W, H> {
             }
         }
         count
+    }
+
+    /// Sets the cells of `row` in `cols` to `k` (with `only = Some(kind)` just those that are
+    /// `kind` now); returns how many it set. Nothing outside the grid.
+    pub fn fill_run(
+        &mut self,
+        row: usize,
+        cols: Range<usize>,
+        k: CellKind,
+        only: Option<CellKind>,
+    ) -> usize {
+        let Some(cells) = self.kinds.get_mut(row).and_then(|r| r.get_mut(cols)) else { return 0 };
+        match only {
+            None => {
+                cells.fill(k);
+                cells.len()
+            }
+            Some(o) => cells.iter_mut().filter(|c| **c == o).map(|c| *c = k).count(),
+        }
     }
 
     /// Grows obstacles by `radius_m` (configuration space for a robot of radius δ): every

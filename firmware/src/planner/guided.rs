@@ -201,7 +201,15 @@ fn best_of<const W: usize, const H: usize>(
     aim: Vec2,
     here: Option<u32>,
 ) -> Option<Vec2> {
-    let far = |c: &Cell| at_least_apart(grid.centre(*c), q_s, cfg.min_segment_m);
+    // Only cells in the box around q_s can be nearer than a segment: the rest are far
+    // without a test.
+    let m = cfg.min_segment_m;
+    let reach = Vec2::new(m, m) + Vec2::new(grid.cell_m(), grid.cell_m());
+    let (cols, rows) = grid.box_cells(q_s - reach, q_s + reach);
+    let far = |c: &Cell| {
+        !(cols.contains(&c.col()) && rows.contains(&c.row()))
+            || at_least_apart(grid.centre(*c), q_s, m)
+    };
     let length = |c: Cell| lookup.length_units(c);
     let shortest = cells.clone().filter(far).filter_map(length).min()?;
     if here.is_some_and(|h| shortest.saturating_add(PROGRESS_UNITS) > h) {
