@@ -22,7 +22,7 @@
 //! follows with [`FINE_SWEEPS`] red-black sweeps of the fine grid.
 
 use super::{Budget, Solver};
-use crate::grid::CellKind;
+use crate::grid::{CellKind, RowPlanes};
 
 /// Most coarse levels below the fine grid.
 pub const MAX_COARSE_LEVELS: usize = 8;
@@ -133,33 +133,10 @@ impl<const W: usize, const H: usize> Solver<W, H> {
             // panic.
             return;
         }
-        let free = |col: usize, row: usize| {
-            kinds.get(row).and_then(|r| r.get(col)) == Some(&CellKind::Free)
-        };
-        let fixed = |col: Option<usize>, row: Option<usize>| match (col, row) {
-            (Some(c), Some(r)) => kinds.get(r).and_then(|k| k.get(c)) == Some(&CellKind::Fixed),
-            _ => false,
-        };
-        for (y, code_row) in codes.chunks_exact_mut(first.w).enumerate() {
-            for (x, code) in code_row.iter_mut().enumerate() {
-                let mut dirichlet = 0u8;
-                for (dx, dy) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
-                    let (c, r) = (2 * x + dx, 2 * y + dy);
-                    if !free(c, r) {
-                        continue;
-                    }
-                    let (sc, sr) = (Some(c), Some(r));
-                    dirichlet += u8::from(fixed(c.checked_add(1), sr))
-                        + u8::from(fixed(c.checked_sub(1), sr))
-                        + u8::from(fixed(sc, r.checked_add(1)))
-                        + u8::from(fixed(sc, r.checked_sub(1)));
-                }
-                let east =
-                    (0..2).any(|dy| free(2 * x + 1, 2 * y + dy) && free(2 * x + 2, 2 * y + dy));
-                let north =
-                    (0..2).any(|dx| free(2 * x + dx, 2 * y + 1) && free(2 * x + dx, 2 * y + 2));
-                *code = pack(east, north, dirichlet);
-            }
+        if W <= 64 {
+            first_codes_by_rows(kinds, codes, first.w);
+        } else {
+            first_codes_by_cells(kinds, codes, first.w);
         }
     }
 
@@ -403,6 +380,94 @@ fn prolong_fine<const W: usize, const H: usize>(
     }
 }
 
+/// [`first_codes_by_cells`] with the kinds as row masks (W ≤ 64): a coarse row's faces and
+/// Dirichlet edges from the free and fixed masks of the four fine rows around it, a few word
+/// operations a coarse cell, and the Dirichlet count only where a fixed cell lies next to a
+/// free one (beside q_s and q_p: most rows have none).
+fn first_codes_by_rows<const W: usize, const H: usize>(
+    kinds: &[[CellKind; W]; H],
+    codes: &mut [u8],
+    w: usize,
+) {
+    let full = if W >= 64 { u64::MAX } else { (1u64 << W) - 1 };
+    let planes =
+        |r: Option<usize>| r.and_then(|r| kinds.get(r)).map_or(RowPlanes::default(), RowPlanes::of);
+    for (y, code_row) in codes.chunks_exact_mut(w).enumerate() {
+        let (r0, r1) = (2 * y, 2 * y + 1);
+        let [below, p0, p1, above] =
+            [r0.checked_sub(1), Some(r0), Some(r1), Some(r1 + 1)].map(planes);
+        let free = |p: RowPlanes| p.mask(CellKind::Free, full);
+        let fixed = |p: RowPlanes| p.mask(CellKind::Fixed, full);
+        let (f0, f1) = (free(p0), free(p1));
+        let east = (f0 & f0 >> 1) | (f1 & f1 >> 1);
+        let north = f1 & free(above);
+        // A fine row's free cells beside a fixed one: east, west, north, south of them.
+        let beside =
+            |f: u64, x: u64, up: u64, down: u64| [f & x >> 1, f & x << 1, f & up, f & down];
+        let edges = [
+            beside(f0, fixed(p0), fixed(p1), fixed(below)),
+            beside(f1, fixed(p1), fixed(above), fixed(p0)),
+        ];
+        // Per coarse cell, one count per such fine edge: bit b of a mask is fine column b,
+        // in coarse column b / 2. Few bits are set (none in most rows).
+        let mut dirichlet = [0u8; 32];
+        for &m in edges.iter().flatten() {
+            let mut bits = m;
+            // Bounded by the word's 64 bits.
+            while bits != 0 {
+                let b = bits.trailing_zeros() as usize;
+                bits &= bits - 1;
+                if let Some(d) = dirichlet.get_mut(b / 2) {
+                    *d = d.saturating_add(1);
+                }
+            }
+        }
+        for (x, code) in code_row.iter_mut().enumerate() {
+            let bit = 2 * x;
+            let east_open = bit + 1 < 64 && east >> (bit + 1) & 1 == 1;
+            let north_open = bit < 64 && north >> bit & 0b11 != 0;
+            let d = dirichlet.get(x).copied().unwrap_or(0);
+            *code = pack(east_open, north_open, d);
+        }
+    }
+}
+
+/// The first coarse level's codes (`w` cells a row) from the fine kinds, cell by cell (for
+/// grids wider than a row mask): a coarse cell's east (north) face is open if a fine pair of
+/// free cells straddles it, and its Dirichlet count is the fine edges from its free cells to
+/// fixed cells.
+fn first_codes_by_cells<const W: usize, const H: usize>(
+    kinds: &[[CellKind; W]; H],
+    codes: &mut [u8],
+    w: usize,
+) {
+    let free =
+        |col: usize, row: usize| kinds.get(row).and_then(|r| r.get(col)) == Some(&CellKind::Free);
+    let fixed = |col: Option<usize>, row: Option<usize>| match (col, row) {
+        (Some(c), Some(r)) => kinds.get(r).and_then(|k| k.get(c)) == Some(&CellKind::Fixed),
+        _ => false,
+    };
+    for (y, code_row) in codes.chunks_exact_mut(w).enumerate() {
+        for (x, code) in code_row.iter_mut().enumerate() {
+            let mut dirichlet = 0u8;
+            for (dx, dy) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
+                let (c, r) = (2 * x + dx, 2 * y + dy);
+                if !free(c, r) {
+                    continue;
+                }
+                let (sc, sr) = (Some(c), Some(r));
+                dirichlet += u8::from(fixed(c.checked_add(1), sr))
+                    + u8::from(fixed(c.checked_sub(1), sr))
+                    + u8::from(fixed(sc, r.checked_add(1)))
+                    + u8::from(fixed(sc, r.checked_sub(1)));
+            }
+            let east = (0..2).any(|dy| free(2 * x + 1, 2 * y + dy) && free(2 * x + 2, 2 * y + dy));
+            let north = (0..2).any(|dx| free(2 * x + dx, 2 * y + 1) && free(2 * x + dx, 2 * y + 2));
+            *code = pack(east, north, dirichlet);
+        }
+    }
+}
+
 /// Packs a coarse code.
 fn pack(east: bool, north: bool, dirichlet: u8) -> u8 {
     u8::from(east) | (u8::from(north) << 1) | (dirichlet.min(MAX_DIRICHLET_EDGES) << 2)
@@ -524,5 +589,35 @@ mod tests {
         solver.reset();
         assert_eq!(solver.coarse_levels(), levels);
         assert_eq!(solver.levels, Solver::<64, 64>::new().levels);
+    }
+
+    proptest::proptest! {
+        /// From the row masks, the first coarse level's codes are what reading the kinds cell
+        /// by cell gives, with fixed cells anywhere (odd sizes too: the last coarse column
+        /// and row have half a block).
+        #[test]
+        fn codes_from_row_masks_are_the_cell_by_cell_codes(
+            kinds in proptest::collection::vec(0u8..4, 64 * 64),
+        ) {
+            fn check<const W: usize, const H: usize>(kinds: &[u8]) -> Result<(), proptest::test_runner::TestCaseError> {
+                // Mostly free and walls, fixed cells rare, as in a plan.
+                let kind = |i: usize| match (kinds[i], i % 5) {
+                    (3, 0) => CellKind::Fixed,
+                    (1 | 3, _) => CellKind::Free,
+                    (2, _) => CellKind::Obstacle,
+                    _ => CellKind::Unknown,
+                };
+                let grid: [[CellKind; W]; H] = core::array::from_fn(|r| core::array::from_fn(|c| kind(r * 64 + c)));
+                let w = W.div_ceil(2);
+                let cells = w * H.div_ceil(2);
+                let (mut by_rows, mut by_cells) = ([0u8; 1024], [0u8; 1024]);
+                first_codes_by_rows(&grid, &mut by_rows[..cells], w);
+                first_codes_by_cells(&grid, &mut by_cells[..cells], w);
+                proptest::prop_assert_eq!(&by_rows[..cells], &by_cells[..cells]);
+                Ok(())
+            }
+            check::<64, 64>(&kinds)?;
+            check::<15, 9>(&kinds)?;
+        }
     }
 }

@@ -102,6 +102,12 @@ fn row_residuals<const W: usize>(
 
 /// Open-neighbour count n (free or fixed) of every cell of a row, with the rows above and
 /// below (walls beyond the grid edge).
+///
+/// Four cells a step: CellKind's discriminant has bit 0 set exactly for the open kinds (Free,
+/// Fixed), so a word of four kinds masked to its low bits holds four 0/1 counts, one a byte;
+/// the row's own word shifted a byte either way (with the neighbouring columns shifted in)
+/// gives the west and east neighbours, and the four words add without carries (at most 4 a
+/// byte). The columns past the last whole word one by one.
 #[inline]
 pub(super) fn row_counts<const W: usize>(
     km: &[CellKind; W],
@@ -109,20 +115,26 @@ pub(super) fn row_counts<const W: usize>(
     kd: &[CellKind; W],
     counts: &mut [u8; W],
 ) {
-    // CellKind's discriminant has bit 0 set exactly for the open kinds (Free, Fixed).
+    const LOW: u32 = 0x0101_0101;
     let open = |k: Option<&CellKind>| k.map_or(0, |k| *k as u8 & 1);
-    // One pass, the interior columns first (both horizontal neighbours in the row), so
-    // each count is stored once rather than read and written back by three loops.
-    for c in 1..W - 1 {
+    let bits = |c: &[CellKind]| {
+        <[CellKind; 4]>::try_from(c).map_or(0, |f| u32::from_le_bytes(f.map(|k| k as u8))) & LOW
+    };
+    // The open bit of the column west of the current word (the grid's edge first).
+    let mut west = 0u32;
+    let rows = km.chunks_exact(4).zip(ku.chunks_exact(4)).zip(kd.chunks_exact(4));
+    for (i, (((m, u), d), out)) in rows.zip(counts.chunks_exact_mut(4)).enumerate() {
+        let mid = bits(m);
+        let east = u32::from(open(km.get(4 * i + 4)));
+        let sum = bits(u) + bits(d) + (mid << 8 | west) + (mid >> 8 | east << 24);
+        out.copy_from_slice(&sum.to_le_bytes());
+        west = mid >> 24;
+    }
+    for c in W - W % 4..W {
         if let Some(n) = counts.get_mut(c) {
-            *n = open(ku.get(c)) + open(kd.get(c)) + open(km.get(c + 1)) + open(km.get(c - 1));
+            let west = c.checked_sub(1).and_then(|w| km.get(w));
+            *n = open(ku.get(c)) + open(kd.get(c)) + open(km.get(c + 1)) + open(west);
         }
-    }
-    if let Some(n) = counts.first_mut() {
-        *n = open(ku.first()) + open(kd.first()) + open(km.get(1));
-    }
-    if let Some(n) = counts.last_mut() {
-        *n = open(ku.last()) + open(kd.last()) + open(km.get(W - 2));
     }
 }
 
@@ -195,6 +207,31 @@ mod tests {
                 want += nbrs.iter().flatten().sum::<f64>() - n * v;
             }
             assert!((f64::from(*got) - want).abs() < 1e-5, "block {bx},{by}: {got} vs {want}");
+        }
+    }
+
+    proptest::proptest! {
+        /// Counted four cells a word, every cell's open neighbours are what counting them one
+        /// by one gives, at widths that do and do not fill the last word.
+        #[test]
+        fn row_counts_are_the_open_neighbours(kinds in proptest::collection::vec(0u8..4, 3 * 64)) {
+            fn check<const W: usize>(kinds: &[u8]) -> Result<(), proptest::test_runner::TestCaseError> {
+                let kind = |i: usize| [CellKind::Unknown, CellKind::Free, CellKind::Obstacle, CellKind::Fixed][usize::from(kinds[i])];
+                let row = |r: usize| -> [CellKind; W] { core::array::from_fn(|c| kind(r * 64 + c)) };
+                let (km, ku, kd) = (row(0), row(1), row(2));
+                let mut counts = [0u8; W];
+                row_counts(&km, &ku, &kd, &mut counts);
+                let open = |k: CellKind| u8::from(matches!(k, CellKind::Free | CellKind::Fixed));
+                for c in 0..W {
+                    let west = if c > 0 { open(km[c - 1]) } else { 0 };
+                    let east = if c + 1 < W { open(km[c + 1]) } else { 0 };
+                    proptest::prop_assert_eq!(counts[c], open(ku[c]) + open(kd[c]) + west + east, "column {}", c);
+                }
+                Ok(())
+            }
+            check::<64>(&kinds)?;
+            check::<10>(&kinds)?;
+            check::<3>(&kinds)?;
         }
     }
 }
