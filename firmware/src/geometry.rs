@@ -213,7 +213,21 @@ pub fn centimetres(m: f32) -> i16 {
 /// `x` limited to [lo, hi] by `max`/`min` (never panics, unlike `clamp`; NaN gives `lo`).
 #[inline]
 pub fn within(x: f32, lo: f32, hi: f32) -> f32 {
-    x.max(lo).min(hi)
+    fmin(fmax(x, lo), hi)
+}
+
+/// `a.max(b)`, inline: the larger, or the number if one is not (`fmaxf`'s own choice, tie and
+/// all). On a core without `VMAXNM` (the Cortex-M4F) `f32::max` is a call to that software
+/// `fmaxf`, ~15 instructions with the call against ~5.
+#[inline(always)]
+pub fn fmax(a: f32, b: f32) -> f32 {
+    if a < b || a.is_nan() { b } else { a }
+}
+
+/// `a.min(b)`, inline, as [`fmax`] is `f32::max` (`fminf`'s own choice, tie and all).
+#[inline(always)]
+pub fn fmin(a: f32, b: f32) -> f32 {
+    if a < b || b.is_nan() { a } else { b }
 }
 
 /// Steps of `step_m` that cover `len_m` (rounded up), at most `max_steps`; 0 if that is not a
@@ -327,6 +341,16 @@ mod tests {
             proptest::prop_assert_eq!(closer_than(p, b, r), distance(p, b) < r);
             proptest::prop_assert_eq!(farther_than(a, b, r), distance(a, b) > r);
             proptest::prop_assert_eq!(within_distance(b, p, r), distance(b, p) <= r);
+        }
+
+        /// The inline max and min are `f32::max` and `f32::min`, NaNs and infinities too.
+        #[test]
+        fn fmax_and_fmin_are_the_library_ones(
+            a in proptest::num::f32::ANY, b in proptest::num::f32::ANY,
+        ) {
+            let same = |x: f32, y: f32| x.to_bits() == y.to_bits() || (x == y) || (x.is_nan() && y.is_nan());
+            proptest::prop_assert!(same(fmax(a, b), a.max(b)), "{} {}", a, b);
+            proptest::prop_assert!(same(fmin(a, b), a.min(b)), "{} {}", a, b);
         }
 
         /// The comparison of a root is the root's own, at every scale, near the boundary,

@@ -19,7 +19,7 @@
 
 use core::ops::Range;
 
-use crate::geometry::{Vec2, unit, within, wrap_angle};
+use crate::geometry::{Vec2, fmax, fmin, unit, within, wrap_angle};
 use crate::sector::Sector;
 
 /// Default cell size, metres: a 64×64 grid then covers a 3 m sonar range in every direction.
@@ -680,9 +680,9 @@ fn clip_to_box(ax: f32, ay: f32, bx: f32, by: f32, w: f32, h: f32) -> Option<(f3
         } else {
             let t = q / p;
             if p < 0.0 {
-                t0 = t0.max(t);
+                t0 = fmax(t0, t);
             } else {
-                t1 = t1.min(t);
+                t1 = fmin(t1, t);
             }
         }
     }

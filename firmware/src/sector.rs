@@ -27,7 +27,7 @@
 //! Nothing here panics: [`Sector::row_run`] looks at most two cells past each end of the
 //! chord, and every index is clamped into the caller's range.
 
-use crate::geometry::{Vec2, unit};
+use crate::geometry::{Vec2, fmax, fmin, unit};
 use core::ops::Range;
 
 /// Cells [`Sector::row_run`] looks past each end of the row's chord, for rounding.
@@ -129,7 +129,7 @@ impl Sector {
         let (a, r) = (self.apex.y, self.radius);
         let [e1, e2] = self.edges;
         let (mut lo, mut hi) =
-            (a.min(a + r * e1.y).min(a + r * e2.y), a.max(a + r * e1.y).max(a + r * e2.y));
+            (fmin(fmin(a, a + r * e1.y), a + r * e2.y), fmax(fmax(a, a + r * e1.y), a + r * e2.y));
         let up = |uy: f32| uy >= 0.0 && uy * uy >= self.cos2;
         if up(self.u.y) {
             hi = a + r;
@@ -156,9 +156,9 @@ impl Sector {
         for (e, sign) in self.edges.iter().zip([1.0f32, -1.0]) {
             let (a, b) = (-sign * e.y, sign * e.x * dy);
             if a > 0.0 {
-                lo = lo.max(-b / a);
+                lo = fmax(lo, -b / a);
             } else if a < 0.0 {
-                hi = hi.min(-b / a);
+                hi = fmin(hi, -b / a);
             } else if b < 0.0 {
                 return None;
             }

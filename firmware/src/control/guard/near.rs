@@ -15,8 +15,8 @@
 
 use crate::drivers::sonar::Reading;
 use crate::geometry::{
-    Pose, Vec2, at_least_apart, centimetres, closer_than, distance, farther_than, norm, sincos,
-    unit, within, within_distance,
+    Pose, Vec2, at_least_apart, centimetres, closer_than, distance, farther_than, fmin, norm,
+    sincos, unit, within, within_distance,
 };
 use crate::sensing::Scan;
 
@@ -227,9 +227,9 @@ impl NearEchoes {
             }
             let y = fwd.x * d.y - fwd.y * d.x;
             if y > 0.0 {
-                left = left.min(y);
+                left = fmin(left, y);
             } else {
-                right = right.min(-y);
+                right = fmin(right, -y);
             }
         }
         (left + right < width_m).then(|| within(0.5 * (left - right), -CENTRE_MAX_M, CENTRE_MAX_M))
