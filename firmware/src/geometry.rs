@@ -216,6 +216,21 @@ pub fn within(x: f32, lo: f32, hi: f32) -> f32 {
     fmin(fmax(x, lo), hi)
 }
 
+/// `libm::floorf(x)`, bit for bit, inline: truncation by the float-to-integer conversion and a
+/// step down for negatives with a fraction (the Cortex-M4F has no `VRINTM`, and `floorf` in
+/// software is a call of ~40 instructions). Every float of magnitude 2²³ or more is whole
+/// already, and so are infinities and NaNs; zeros keep their sign. Out of line: inlined into
+/// its callers it made the route wave's loop longer on the chip (worst cycle 6.17 M against
+/// 6.33 M), the call itself is a few instructions.
+#[inline(never)]
+pub fn floor(x: f32) -> f32 {
+    if !(x.abs() < 8_388_608.0) || x == 0.0 {
+        return x;
+    }
+    let t = x as i32 as f32;
+    if t > x { t - 1.0 } else { t }
+}
+
 /// `a.max(b)`, inline: the larger, or the number if one is not (`fmaxf`'s own choice, tie and
 /// all). On a core without `VMAXNM` (the Cortex-M4F) `f32::max` is a call to that software
 /// `fmaxf`, ~15 instructions with the call against ~5.
@@ -341,6 +356,15 @@ mod tests {
             proptest::prop_assert_eq!(closer_than(p, b, r), distance(p, b) < r);
             proptest::prop_assert_eq!(farther_than(a, b, r), distance(a, b) > r);
             proptest::prop_assert_eq!(within_distance(b, p, r), distance(b, p) <= r);
+        }
+
+        /// The inline floor is libm's, bit for bit, for every float.
+        #[test]
+        fn floor_is_libms(x in proptest::num::f32::ANY, near in -2.0e7f32..2.0e7) {
+            for v in [x, near, near / 1024.0] {
+                let (got, want) = (floor(v), libm::floorf(v));
+                proptest::prop_assert!(got.to_bits() == want.to_bits() || (got.is_nan() && want.is_nan()), "{} {} {}", v, got, want);
+            }
         }
 
         /// The inline max and min are `f32::max` and `f32::min`, NaNs and infinities too.

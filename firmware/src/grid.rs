@@ -437,7 +437,7 @@ impl<const W: usize, const H: usize> LocalGrid<W, H> {
         Some(if reach_cells >= MAX_INFLATE_CELLS as f32 {
             (MAX_INFLATE_CELLS, (MAX_INFLATE_CELLS * MAX_INFLATE_CELLS) as f32)
         } else {
-            (libm::floorf(reach_cells) as usize, reach_cells * reach_cells)
+            (crate::geometry::floor(reach_cells) as usize, reach_cells * reach_cells)
         })
     }
 
@@ -576,7 +576,8 @@ impl<const W: usize, const H: usize> LocalGrid<W, H> {
         let (dx, dy) = (bx - ax, by - ay);
         let (sx, sy) = (ax + t0 * dx, ay + t0 * dy);
         let (ex, ey) = (ax + t1 * dx, ay + t1 * dy);
-        let clampc = |v: f32, n: usize| libm::floorf(v).clamp(0.0, (n - 1) as f32) as usize;
+        let clampc =
+            |v: f32, n: usize| crate::geometry::floor(v).clamp(0.0, (n - 1) as f32) as usize;
         let (mut col, mut row) = (clampc(sx, W), clampc(sy, H));
         let (end_col, end_row) = (clampc(ex, W), clampc(ey, H));
         let (step_c, step_r): (isize, isize) =
@@ -634,8 +635,8 @@ impl<const W: usize, const H: usize> LocalGrid<W, H> {
 
 /// The indices of the cells from cell coordinate `lo` to `hi`, clipped to 0..`n`.
 fn cell_span(lo: f32, hi: f32, n: usize) -> Range<usize> {
-    let lo = within(libm::floorf(lo), 0.0, n as f32) as usize;
-    let hi = within(libm::floorf(hi) + 1.0, 0.0, n as f32) as usize;
+    let lo = within(crate::geometry::floor(lo), 0.0, n as f32) as usize;
+    let hi = within(crate::geometry::floor(hi) + 1.0, 0.0, n as f32) as usize;
     lo..hi.max(lo)
 }
 

@@ -198,7 +198,7 @@ impl Default for Occupancy {
 
 /// World-lattice index of the cell of size `cell_m` holding coordinate `x`, if representable.
 fn lattice(x: f32, cell_m: f32) -> Option<i32> {
-    let v = libm::floorf(x / cell_m);
+    let v = crate::geometry::floor(x / cell_m);
     (v.is_finite() && v.abs() < 1e8).then_some(v as i32)
 }
 
@@ -553,8 +553,9 @@ impl Occupancy {
         let o = self.origin_m();
         let cell = self.cell_m;
         let span = |a: f32, b: f32| {
-            let a = within(libm::floorf(a / cell), 0.0, MEMORY_SIDE as f32) as usize;
-            let b = within(libm::floorf(b / cell) + 1.0, 0.0, MEMORY_SIDE as f32) as usize;
+            let a = within(crate::geometry::floor(a / cell), 0.0, MEMORY_SIDE as f32) as usize;
+            let b =
+                within(crate::geometry::floor(b / cell) + 1.0, 0.0, MEMORY_SIDE as f32) as usize;
             a..b.max(a)
         };
         (span(lo.x - o.x, hi.x - o.x), span(lo.y - o.y, hi.y - o.y))

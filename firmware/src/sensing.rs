@@ -388,7 +388,7 @@ pub fn draw<const W: usize, const H: usize, const N: usize>(
 /// cells on one world lattice (origin a whole number of cells), so what was seen free
 /// earlier can be carried from grid to grid ([`crate::planner::Masks::remember`]).
 pub fn lattice_centre(q_s: Vec2, cell_m: f32) -> Vec2 {
-    let snap = |x: f32| (libm::floorf(x / cell_m) + 0.5) * cell_m;
+    let snap = |x: f32| (crate::geometry::floor(x / cell_m) + 0.5) * cell_m;
     Vec2::new(snap(q_s.x), snap(q_s.y))
 }
 

@@ -339,7 +339,7 @@ fn sample<const W: usize, const H: usize>(grid: &LocalGrid<W, H>, p: Vec2) -> Op
     grid.cell_at(p)?;
     let (x, y) = grid.to_cells(p);
     let (fx, fy) = (x - 0.5, y - 0.5);
-    let (x0, y0) = (libm::floorf(fx), libm::floorf(fy));
+    let (x0, y0) = (crate::geometry::floor(fx), crate::geometry::floor(fy));
     let (tx, ty) = (fx - x0, fy - y0);
     let mut weight = 0.0f32;
     let mut value = 0.0f32;

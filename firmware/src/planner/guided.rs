@@ -251,7 +251,7 @@ fn stalled<const W: usize, const H: usize>(
 /// Offsets from a memory cell's centre to the centres of the grid cells it covers (at most
 /// 5 × 5).
 fn covered(mem_cell_m: f32, cell_m: f32) -> impl Iterator<Item = Vec2> {
-    let n = libm::floorf(0.5 * mem_cell_m / cell_m);
+    let n = crate::geometry::floor(0.5 * mem_cell_m / cell_m);
     let n = if n.is_finite() { (n as i32).clamp(0, 2) } else { 0 };
     (-n..=n).flat_map(move |i| (-n..=n).map(move |j| Vec2::new(i as f32, j as f32) * cell_m))
 }

@@ -78,7 +78,7 @@ impl Visited {
 
     fn key(p: Vec2, size_m: f32) -> (i16, i16) {
         let q = |x: f32| {
-            let v = libm::floorf(x / size_m);
+            let v = crate::geometry::floor(x / size_m);
             if v.is_finite() { within(v, i16::MIN as f32, i16::MAX as f32) as i16 } else { 0 }
         };
         (q(p.x), q(p.y))

@@ -660,7 +660,7 @@ impl RouteField {
     pub fn length_units(&self, p: Vec2) -> Option<u32> {
         let cell = self.cell_m;
         let to = |x: f32| {
-            let v = libm::floorf(x / cell);
+            let v = crate::geometry::floor(x / cell);
             (v.is_finite() && v.abs() < 1e8).then_some(v as i32)
         };
         let (x, y) = (to(p.x)?, to(p.y)?);
@@ -678,7 +678,7 @@ impl RouteField {
         let cell = self.cell_m;
         // The window index of a centre's coordinate, as `length_units` works it out.
         let index = |x: f32, origin: i32| {
-            let v = libm::floorf(x / cell);
+            let v = crate::geometry::floor(x / cell);
             let v = (v.is_finite() && v.abs() < 1e8).then_some(v as i32);
             v.and_then(|v| u8::try_from(v - origin).ok()).filter(|&i| usize::from(i) < ROUTE_WINDOW)
         };
@@ -716,7 +716,7 @@ impl RouteField {
     pub fn downhill(&self, p: Vec2) -> Option<(Vec2, u32)> {
         let cell = self.cell_m;
         let to = |x: f32| {
-            let v = libm::floorf(x / cell);
+            let v = crate::geometry::floor(x / cell);
             (v.is_finite() && v.abs() < 1e8).then_some(v as i32)
         };
         let (x, y) = (to(p.x)?, to(p.y)?);

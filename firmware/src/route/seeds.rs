@@ -71,7 +71,7 @@ impl EdgeSeeds {
             let (along, offset) =
                 if side < 2 { (from.x - origin.x, 0.0) } else { (from.y - origin.y, 1.0) };
             let len = side_len(side);
-            let f = libm::floorf(along / cell) - offset;
+            let f = crate::geometry::floor(along / cell) - offset;
             let foot = if f.is_finite() { f.clamp(0.0, (len - 1) as f32) as i16 } else { 0 };
             *down = foot;
             *up = foot + 1;
