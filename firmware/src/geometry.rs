@@ -224,7 +224,8 @@ pub fn within(x: f32, lo: f32, hi: f32) -> f32 {
 /// 6.33 M), the call itself is a few instructions.
 #[inline(never)]
 pub fn floor(x: f32) -> f32 {
-    if !(x.abs() < 8_388_608.0) || x == 0.0 {
+    // Whole already (NaN too: it is not below), or a zero.
+    if x.abs() >= 8_388_608.0 || x.is_nan() || x == 0.0 {
         return x;
     }
     let t = x as i32 as f32;
