@@ -40,7 +40,7 @@
 
 use crate::config::MAX_SONARS;
 use crate::drivers::sonar::Reading;
-use crate::geometry::{Pose, Vec2, distance, within, wrap_angle};
+use crate::geometry::{Pose, Vec2, distance, fmax, fmin, within, wrap_angle};
 use crate::grid::{CellKind, LocalGrid};
 use crate::sector::{Sector, arc_points};
 use crate::sensing::Scan;
@@ -767,6 +767,15 @@ fn seen_through<const N: usize>(
     shy_m: f32,
 ) -> u64 {
     let Some(half) = scan.half_angle() else { return 0 };
+    // A disc round the points (their box's centre, half its width plus half its height):
+    // a cone clear of it sees through none of them.
+    let (mut lo, mut hi) =
+        (Vec2::new(f32::INFINITY, f32::INFINITY), -Vec2::new(f32::INFINITY, f32::INFINITY));
+    for p in points.clone().take(64) {
+        lo = Vec2::new(fmin(lo.x, p.x), fmin(lo.y, p.y));
+        hi = Vec2::new(fmax(hi.x, p.x), fmax(hi.y, p.y));
+    }
+    let (centre, rho) = (0.5 * (lo + hi), 0.5 * ((hi.x - lo.x) + (hi.y - lo.y)));
     let mut through = 0u64;
     for j in (0..scan.len()).filter(|&j| j != k) {
         let (Some(s), Some(dir), Some(free)) =
@@ -777,6 +786,9 @@ fn seen_through<const N: usize>(
         let radius = free + scan.mount_radius_m() - shy_m;
         let cone = Sector::with_dir(s.pose.position, radius, dir, half);
         let Some(cone) = cone.filter(|_| radius > 0.0) else { continue };
+        if !cone.may_meet_disc(centre, rho) {
+            continue;
+        }
         for (i, p) in points.clone().enumerate().take(64) {
             if cone.contains(p) {
                 through |= 1 << i;

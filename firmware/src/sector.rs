@@ -30,6 +30,10 @@
 use crate::geometry::{Vec2, fmax, fmin, unit};
 use core::ops::Range;
 
+/// How far a disc must be clear of a sector for [`Sector::may_meet_disc`] to rule it out,
+/// metres: a millimetre, where the rounding of a containment test is below a micrometre.
+pub const DISC_MARGIN_M: f32 = 1e-3;
+
 /// Cells [`Sector::row_run`] looks past each end of the row's chord, for rounding.
 const ROUNDING_CELLS: f32 = 1.0;
 
@@ -121,6 +125,24 @@ impl Sector {
         let d2 = d.dot(&d);
         let t = d.dot(&self.u);
         d2 <= self.r2 && t >= 0.0 && t * t >= self.cos2 * d2
+    }
+
+    /// Whether a point within `rho` of `c` may lie in the sector: false only where the whole
+    /// disc is clear of it (beyond the radius, or outside an edge's half-plane, which for a
+    /// half-angle below π/2 bound the cone between them) by [`DISC_MARGIN_M`], far beyond
+    /// the rounding of [`contains`](Self::contains) — so a caller may skip testing the
+    /// disc's points one by one. True if anything is not a number.
+    pub fn may_meet_disc(&self, c: Vec2, rho: f32) -> bool {
+        let d = c - self.apex;
+        let reach = self.radius + rho + DISC_MARGIN_M;
+        if d.dot(&d) > reach * reach {
+            return false;
+        }
+        let out = rho + DISC_MARGIN_M;
+        let cross = |a: Vec2, b: Vec2| a.x * b.y - a.y * b.x;
+        let [cw, ccw] = self.edges;
+        // Inside the clockwise edge e: e × d ≥ 0; inside the counter-clockwise one: d × e ≥ 0.
+        !(cross(cw, d) < -out || cross(d, ccw) < -out)
     }
 
     /// The lowest and highest y of the sector: the apex, the ends of its edges, and the top
@@ -364,6 +386,24 @@ mod tests {
                     let edge = (d.dot(&d) - radius * radius).abs() < 1e-4
                         || (d.dot(&unit(axis)) - libm::cosf(half) * libm::sqrtf(d.dot(&d))).abs() < 1e-4;
                     prop_assert!(edge, "column {} disagrees off the boundary", c);
+                }
+            }
+        }
+
+        /// A disc the sector is said not to meet holds no point the sector contains.
+        #[test]
+        fn a_disc_ruled_out_holds_no_contained_point(
+            ax in -1.0f32..1.0, ay in -1.0f32..1.0, radius in 0.0f32..3.5,
+            axis in -7.0f32..7.0, half in 0.0f32..1.5,
+            cx in -4.0f32..4.0, cy in -4.0f32..4.0, rho in 0.0f32..0.5,
+            at in proptest::collection::vec((0.0f32..1.0, 0.0f32..core::f32::consts::TAU), 32),
+        ) {
+            let s = Sector::new(Vec2::new(ax, ay), radius, axis, half).unwrap();
+            let c = Vec2::new(cx, cy);
+            if !s.may_meet_disc(c, rho) {
+                for &(f, a) in &at {
+                    let p = c + unit(a) * (f * rho);
+                    prop_assert!(!s.contains(p), "{:?} in the sector", p);
                 }
             }
         }

@@ -52,7 +52,7 @@
 
 use crate::config::{Config, MAX_SONARS};
 use crate::drivers::sonar::Reading;
-use crate::geometry::{Pose, Vec2, distance, unit, wrap_angle};
+use crate::geometry::{Pose, Vec2, distance, fmax, fmin, unit, wrap_angle};
 use crate::grid::{CellKind, LocalGrid};
 use crate::sector::{HalfAngle, Sector};
 
@@ -285,9 +285,9 @@ impl<const N: usize> Scan<N> {
                 }
                 None => self.mount_radius_m,
             };
-            clear = clear.min(known);
+            clear = fmin(clear, known);
         }
-        if clear.is_finite() { clear.max(0.0) } else { 0.0 }
+        if clear.is_finite() { fmax(clear, 0.0) } else { 0.0 }
     }
 
     /// Distance from `at` to the nearest echo (on its transducer's axis); ∞ with no echo.

@@ -143,12 +143,19 @@ impl NearEchoes {
             let (Some(&q), Some(&m)) = (self.points.get(i), self.marks.get(i)) else { break };
             // In the transducer's own cone (from its face), and in the cone as drawn from the
             // robot's centre.
-            let v = q - o;
-            let d = norm(v);
-            let in_cone = v.dot(&u) >= cos_half * d;
-            let c = q - at;
-            let dc = norm(c);
-            let in_drawn = c.dot(&u) >= cos_half * dc;
+            // Behind a face a point is in neither cone, and its distances are not wanted: no
+            // square roots for it (with cos(half) ≥ 0, t < 0 is never ≥ cos(half)·|v|).
+            let cone_test = |v: Vec2| {
+                let t = v.dot(&u);
+                if t >= 0.0 || cos_half < 0.0 || cos_half.is_nan() {
+                    let d = norm(v);
+                    (t >= cos_half * d, d)
+                } else {
+                    (false, f32::NAN)
+                }
+            };
+            let (in_cone, d) = cone_test(q - o);
+            let (in_drawn, dc) = cone_test(q - at);
             let mut m = m;
             let from = Vec2::new(f32::from(m.from_cm[0]), f32::from(m.from_cm[1])) * 0.01;
             let other_view = usize::from(m.k) != k || at_least_apart(from, at, DEDUPE_M);
