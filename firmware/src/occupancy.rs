@@ -430,10 +430,11 @@ impl Occupancy {
     /// The robot stands at `p` with radius `radius_m`: the cell under it and every cell whose
     /// centre its body covers are certainly free.
     pub fn note_body(&mut self, p: Vec2, radius_m: f32) {
-        let r = radius_m.max(0.0);
+        let r = fmax(radius_m, 0.0);
+        let own = self.cell_at(p);
         for c in self.box_cells(p - Vec2::new(r, r), p + Vec2::new(r, r)) {
             let d = self.centre(c) - p;
-            if d.dot(&d) <= r * r || self.cell_at(p) == Some(c) {
+            if d.dot(&d) <= r * r || own == Some(c) {
                 self.set_evidence(c, EVIDENCE_MIN);
             }
         }
@@ -569,7 +570,6 @@ impl Occupancy {
     pub fn follow(&mut self, p: Vec2, goal: Vec2) -> Option<Scroll> {
         let (x, y) = (lattice(p.x, self.cell_m)?, lattice(p.y, self.cell_m)?);
         let goal_at = (lattice(goal.x, self.cell_m), lattice(goal.y, self.cell_m));
-        let (mut cols, mut rows) = ([0u16; MEMORY_SIDE], [0u16; MEMORY_SIDE]);
         let (rel_x, rel_y) = (x.saturating_sub(self.origin.0), y.saturating_sub(self.origin.1));
         let near = |rel: i32| {
             !(SCROLL_MARGIN_CELLS..MEMORY_SIDE as i32 - SCROLL_MARGIN_CELLS).contains(&rel)
@@ -577,6 +577,8 @@ impl Occupancy {
         if !near(rel_x) && !near(rel_y) {
             return None;
         }
+        // Cells with evidence per column and per row, only when a scroll is due.
+        let (mut cols, mut rows) = ([0u16; MEMORY_SIDE], [0u16; MEMORY_SIDE]);
         for (r, bytes) in self.cells.iter().enumerate() {
             for (b, &byte) in bytes.iter().enumerate() {
                 for (half, n) in [(0, byte & 0x0f), (1, byte >> 4)] {
