@@ -31,6 +31,7 @@
 //!
 //! [`MAX_ENCLOSED_PLANS`]: super::MAX_ENCLOSED_PLANS
 
+use super::reach::Set;
 use super::{Choice, Decision, Masks, PlanCase, PlanInput, Planner};
 use crate::config::Config;
 use crate::geometry::{Vec2, at_least_apart, closer_than, distance};
@@ -181,8 +182,9 @@ fn choose<const W: usize, const H: usize>(
             .filter_map(|c| lookup.length_units(c))
             .min()
     });
-    let pick = best_of(masks.interior_cells(grid), grid, &lookup, cfg, q_s, aim, here)
-        .or_else(|| best_of(masks.reach_cells(grid), grid, &lookup, cfg, q_s, aim, here));
+    let on =
+        Candidates { masks, grid, lookup: &lookup, q_s, aim, min_segment_m: cfg.min_segment_m };
+    let pick = best_of(&on, Set::Interior, here).or_else(|| best_of(&on, Set::Reach, here));
     if let Some(p) = pick {
         return Guided::Target(p);
     }
@@ -190,37 +192,72 @@ fn choose<const W: usize, const H: usize>(
     if any_route { stalled(grid, masks, route, q_s) } else { Guided::NoRoute }
 }
 
-/// The cell of `cells` at least `min_segment_m` from q_s with the shortest route, if that makes
-/// route progress from `here`; among the nearly shortest, the one nearest the aim.
-fn best_of<const W: usize, const H: usize>(
-    cells: impl Iterator<Item = Cell> + Clone,
-    grid: &LocalGrid<W, H>,
-    lookup: &GridRoute<'_, W, H>,
-    cfg: &Config,
+/// What guided Step 3 picks q_p among: the prepared grid and its masks, the route's lengths
+/// on the grid, q_s, the aim and the shortest segment worth a plan.
+#[derive(Clone, Copy)]
+struct Candidates<'a, const W: usize, const H: usize> {
+    masks: &'a Masks<H>,
+    grid: &'a LocalGrid<W, H>,
+    lookup: &'a GridRoute<'a, W, H>,
     q_s: Vec2,
     aim: Vec2,
+    min_segment_m: f32,
+}
+
+/// The cell of `set` at least `min_segment_m` from q_s with the shortest route, if that makes
+/// route progress from `here`; among the nearly shortest, the one nearest the aim (the first
+/// in row order of equally near ones).
+///
+/// Two passes over the set's row words: the shortest route, then the nearest tied cell.
+fn best_of<const W: usize, const H: usize>(
+    on: &Candidates<'_, W, H>,
+    set: Set,
     here: Option<u32>,
 ) -> Option<Vec2> {
+    let Candidates { masks, grid, lookup, q_s, aim, min_segment_m: m } = *on;
     // Only cells in the box around q_s can be nearer than a segment: the rest are far
     // without a test.
-    let m = cfg.min_segment_m;
     let reach = Vec2::new(m, m) + Vec2::new(grid.cell_m(), grid.cell_m());
     let (cols, rows) = grid.box_cells(q_s - reach, q_s + reach);
-    let far = |c: &Cell| {
+    let far = |c: Cell| {
         !(cols.contains(&c.col()) && rows.contains(&c.row()))
-            || at_least_apart(grid.centre(*c), q_s, m)
+            || at_least_apart(grid.centre(c), q_s, m)
     };
-    let length = |c: Cell| lookup.length_units(c);
-    let shortest = cells.clone().filter(far).filter_map(length).min()?;
+    let each = |f: &mut dyn FnMut(Cell)| {
+        for (row, &word) in masks.words(set).iter().enumerate() {
+            let mut bits = word;
+            // Bounded by the word's 64 bits.
+            while bits != 0 {
+                let col = bits.trailing_zeros() as usize;
+                bits &= bits - 1;
+                if let Some(c) = grid.cell(col, row) {
+                    f(c);
+                }
+            }
+        }
+    };
+    let mut shortest: Option<u32> = None;
+    each(&mut |c| {
+        if let Some(r) = lookup.length_units(c).filter(|_| far(c)) {
+            shortest = Some(shortest.map_or(r, |s| s.min(r)));
+        }
+    });
+    let shortest = shortest?;
     if here.is_some_and(|h| shortest.saturating_add(PROGRESS_UNITS) > h) {
         return None;
     }
-    let tied = |c: &Cell| length(*c).is_some_and(|r| r <= shortest.saturating_add(TIE_UNITS));
-    cells
-        .filter(tied)
-        .filter(far)
-        .map(|c| grid.centre(c))
-        .min_by(|a, b| distance(*a, aim).total_cmp(&distance(*b, aim)))
+    let mut best: Option<(Vec2, f32)> = None;
+    each(&mut |c| {
+        let tied = lookup.length_units(c).is_some_and(|r| r <= shortest.saturating_add(TIE_UNITS));
+        if tied && far(c) {
+            let p = grid.centre(c);
+            let d = distance(p, aim);
+            if best.is_none_or(|(_, b)| d.total_cmp(&b) == core::cmp::Ordering::Less) {
+                best = Some((p, d));
+            }
+        }
+    });
+    best.map(|(p, _)| p)
 }
 
 /// The route's way on from `q_s` that the robot cannot reach: walks the route downhill from

@@ -346,7 +346,16 @@ impl<const H: usize> Masks<H> {
         }
     }
 
-    /// The cells of `set`, in row order.
+    /// The row words of `set` (bit `col` of word `row`).
+    pub(super) fn words(&self, set: Set) -> &[u64; H] {
+        match set {
+            Set::Reach => &self.reach,
+            Set::Band => &self.band,
+            Set::Interior => &self.interior,
+            Set::Probe => &self.probe,
+        }
+    }
+
     /// The reachable cells, in row order.
     pub(super) fn reach_cells<'a, const W: usize>(
         &'a self,
@@ -355,25 +364,12 @@ impl<const H: usize> Masks<H> {
         self.cells(Set::Reach, grid)
     }
 
-    /// The reachable interior cells (clear of unknown space by δ + margin), in row order.
-    pub(super) fn interior_cells<'a, const W: usize>(
-        &'a self,
-        grid: &'a LocalGrid<W, H>,
-    ) -> impl Iterator<Item = Cell> + Clone + 'a {
-        self.cells(Set::Interior, grid)
-    }
-
     pub(super) fn cells<'a, const W: usize>(
         &'a self,
         set: Set,
         grid: &'a LocalGrid<W, H>,
     ) -> impl Iterator<Item = Cell> + Clone + 'a {
-        let m = match set {
-            Set::Reach => &self.reach,
-            Set::Band => &self.band,
-            Set::Interior => &self.interior,
-            Set::Probe => &self.probe,
-        };
+        let m = self.words(set);
         m.iter().enumerate().flat_map(move |(row, &w)| {
             let mut bits = w;
             core::iter::from_fn(move || {
