@@ -28,14 +28,19 @@ use crate::route::RouteStatus;
 use crate::solver::Start;
 
 /// Work of drawing one plan's grid (rasterising the scan and the memory, the flood fills;
-/// paper Step 1), counted against the cycle's budget in SOR sweep equivalents: measured on
-/// the emulated Cortex-M4F at up to ~5.9 M instructions, against ~0.17 M for one sweep of
-/// the 64 × 64 multigrid. A set-up costing the whole budget or more gets a cycle of its own.
+/// paper Step 1), counted against the cycle's budget in SOR sweep equivalents. Measured on
+/// the emulated Cortex-M4F at up to ~5.9 M instructions when this was set, ~0.95 M now
+/// (row masks, runs and carries instead of cell-by-cell tests), against ~0.15 M for one
+/// sweep-equivalent of the 64 × 64 multigrid. The count is kept: a lower one lets a plan's
+/// solve start in its set-up's cycle, which changes every path (and, tried at 8 with the
+/// decision at 4, made the worst cycle longer: 8.3 M). A set-up costing the whole budget or
+/// more gets a cycle of its own.
 pub const SETUP_COST_SWEEPS: u32 = 32;
 
 /// Work of deciding on a drawn grid (Steps 2–4: the candidates, q_p, the wall case), in
 /// SOR sweep equivalents; with [`SETUP_COST_SWEEPS`] it makes one default cycle (measured:
-/// set-up and decision together up to ~7.1 M instructions on the emulated Cortex-M4F).
+/// set-up and decision together up to ~7.1 M instructions on the emulated Cortex-M4F when
+/// this was set, ~1.1 M now; a decision alone up to ~0.37 M).
 pub const DECIDE_COST_SWEEPS: u32 = 8;
 
 /// Route-field work (cells settled or rows searched, [`crate::route::RouteField::step`])

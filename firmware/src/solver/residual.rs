@@ -103,13 +103,32 @@ fn row_residuals<const W: usize>(
 /// Open-neighbour count n (free or fixed) of every cell of a row, with the rows above and
 /// below (walls beyond the grid edge).
 ///
-/// Four cells a step: CellKind's discriminant has bit 0 set exactly for the open kinds (Free,
-/// Fixed), so a word of four kinds masked to its low bits holds four 0/1 counts, one a byte;
-/// the row's own word shifted a byte either way (with the neighbouring columns shifted in)
-/// gives the west and east neighbours, and the four words add without carries (at most 4 a
-/// byte). The columns past the last whole word one by one.
+/// Two forms, the same counts (integers: host and chip agree whichever runs): on a 32-bit
+/// core [`row_counts_by_words`], four cells a step; elsewhere [`row_counts_by_cells`], which
+/// the compiler vectorises on a 64-bit host (the word form there is ~8 % slower on a whole
+/// solve).
 #[inline]
 pub(super) fn row_counts<const W: usize>(
+    km: &[CellKind; W],
+    ku: &[CellKind; W],
+    kd: &[CellKind; W],
+    counts: &mut [u8; W],
+) {
+    if cfg!(target_pointer_width = "32") {
+        row_counts_by_words(km, ku, kd, counts);
+    } else {
+        row_counts_by_cells(km, ku, kd, counts);
+    }
+}
+
+/// [`row_counts`] four cells a step: CellKind's discriminant has bit 0 set exactly for the
+/// open kinds (Free, Fixed), so a word of four kinds masked to its low bits holds four 0/1
+/// counts, one a byte; the row's own word shifted a byte either way (with the neighbouring
+/// columns shifted in) gives the west and east neighbours, and the four words add without
+/// carries (at most 4 a byte). The columns past the last whole word one by one. ~3
+/// instructions a cell on the Cortex-M4F, against ~15 cell by cell.
+#[inline]
+fn row_counts_by_words<const W: usize>(
     km: &[CellKind; W],
     ku: &[CellKind; W],
     kd: &[CellKind; W],
@@ -135,6 +154,31 @@ pub(super) fn row_counts<const W: usize>(
             let west = c.checked_sub(1).and_then(|w| km.get(w));
             *n = open(ku.get(c)) + open(kd.get(c)) + open(km.get(c + 1)) + open(west);
         }
+    }
+}
+
+/// [`row_counts`] cell by cell.
+#[inline]
+fn row_counts_by_cells<const W: usize>(
+    km: &[CellKind; W],
+    ku: &[CellKind; W],
+    kd: &[CellKind; W],
+    counts: &mut [u8; W],
+) {
+    // CellKind's discriminant has bit 0 set exactly for the open kinds (Free, Fixed).
+    let open = |k: Option<&CellKind>| k.map_or(0, |k| *k as u8 & 1);
+    // One pass, the interior columns first (both horizontal neighbours in the row), so
+    // each count is stored once rather than read and written back by three loops.
+    for c in 1..W - 1 {
+        if let Some(n) = counts.get_mut(c) {
+            *n = open(ku.get(c)) + open(kd.get(c)) + open(km.get(c + 1)) + open(km.get(c - 1));
+        }
+    }
+    if let Some(n) = counts.first_mut() {
+        *n = open(ku.first()) + open(kd.first()) + open(km.get(1));
+    }
+    if let Some(n) = counts.last_mut() {
+        *n = open(ku.last()) + open(kd.last()) + open(km.get(W - 2));
     }
 }
 
@@ -219,13 +263,16 @@ mod tests {
                 let kind = |i: usize| [CellKind::Unknown, CellKind::Free, CellKind::Obstacle, CellKind::Fixed][usize::from(kinds[i])];
                 let row = |r: usize| -> [CellKind; W] { core::array::from_fn(|c| kind(r * 64 + c)) };
                 let (km, ku, kd) = (row(0), row(1), row(2));
-                let mut counts = [0u8; W];
-                row_counts(&km, &ku, &kd, &mut counts);
+                let (mut words, mut cells) = ([0u8; W], [0u8; W]);
+                row_counts_by_words(&km, &ku, &kd, &mut words);
+                row_counts_by_cells(&km, &ku, &kd, &mut cells);
                 let open = |k: CellKind| u8::from(matches!(k, CellKind::Free | CellKind::Fixed));
                 for c in 0..W {
                     let west = if c > 0 { open(km[c - 1]) } else { 0 };
                     let east = if c + 1 < W { open(km[c + 1]) } else { 0 };
-                    proptest::prop_assert_eq!(counts[c], open(ku[c]) + open(kd[c]) + west + east, "column {}", c);
+                    let want = open(ku[c]) + open(kd[c]) + west + east;
+                    proptest::prop_assert_eq!(words[c], want, "column {}", c);
+                    proptest::prop_assert_eq!(cells[c], want, "column {}", c);
                 }
                 Ok(())
             }
