@@ -518,7 +518,8 @@ impl<const W: usize, const H: usize> LocalGrid<W, H> {
         converted
     }
 
-    /// The kinds of `row` as bit planes (the first 64 columns), or none outside the grid.
+    /// The kinds of `row` as bit planes (the first 64 columns); a row outside the grid reads
+    /// all unknown.
     #[inline]
     pub fn row_planes(&self, row: usize) -> RowPlanes {
         self.kinds.get(row).map_or(RowPlanes::default(), RowPlanes::of)

@@ -851,6 +851,31 @@ mod tests {
     }
 
     #[test]
+    fn lengths_on_a_grid_are_the_lengths_at_its_cell_centres() {
+        // A wall, so that lengths differ and some window cells have none; grids off the
+        // memory's lattice and partly outside the window.
+        let mut mem = memory();
+        wall(&mut mem, Vec2::new(6.0, 2.0), Vec2::new(6.0, 8.0));
+        let mut r = RouteField::new();
+        solve(&mut r, &mem, Vec2::new(8.0, 5.0), Vec2::new(5.0, 5.0), Passage::Believed);
+        for centre in [Vec2::new(5.0, 5.0), Vec2::new(4.93, 6.71), Vec2::new(7.3, 2.05)] {
+            let mut grid = crate::grid::LocalGrid::<64, 64>::new(0.1).unwrap();
+            grid.recentre(centre);
+            let on = r.on_grid(&grid);
+            let mut with_length = 0;
+            for row in 0..64 {
+                for col in 0..64 {
+                    let c = grid.cell(col, row).unwrap();
+                    let want = r.length_units(grid.centre(c));
+                    assert_eq!(on.length_units(c), want, "{centre:?} {c:?}");
+                    with_length += usize::from(want.is_some());
+                }
+            }
+            assert!(with_length > 1000, "{with_length}");
+        }
+    }
+
+    #[test]
     fn a_whole_path_walks_back_round_a_wall_to_the_goal() {
         let mut mem = memory();
         wall(&mut mem, Vec2::new(6.0, 2.0), Vec2::new(6.0, 8.0));
