@@ -17,7 +17,7 @@
 use super::reach::Masks;
 use super::{Choice, Decision, MAX_RAY_STEPS, PlanCase, PlanInput, Planner};
 use crate::geometry::{
-    Vec2, distance, point_segment_distance, steps_along, within, within_segment,
+    Vec2, distance, fmax, fmin, point_segment_distance, steps_along, within, within_segment,
 };
 use crate::grid::{CellKind, LocalGrid};
 use crate::occupancy::{Belief, NEAR_ECHO_M, Occupancy};
@@ -119,10 +119,11 @@ pub fn apply_corridor<const W: usize, const H: usize>(
 }
 
 /// The columns of `row` that may hold a cell centre within `half_width_m` of the segment
-/// `from`–`to`, a cell to spare each side; every column if the sums are not finite. A centre
-/// (x, y) that near has a nearest segment point s with |s.y − y| ≤ h and |s.x − x| ≤ h: s is
-/// on the piece of the segment within h of the row's height, whose x extent, widened by h,
-/// holds x.
+/// `from`–`to`; every column if the sums are not finite. A centre (x, y) that near has a
+/// nearest segment point s with |s.y − y| ≤ h and |s.x − x| ≤ h: s is on the piece of the
+/// segment within h of the row's height, whose x extent, widened by h, holds x. Both bounds
+/// get a cell to spare, far beyond the rounding of the sums (and of the test the caller makes
+/// of each column), so no centre within h is left out.
 fn row_near_corridor<const W: usize, const H: usize>(
     grid: &LocalGrid<W, H>,
     row: usize,
@@ -130,27 +131,27 @@ fn row_near_corridor<const W: usize, const H: usize>(
     to: Vec2,
     half_width_m: f32,
 ) -> core::ops::Range<usize> {
-    let (Some(c), h) = (grid.cell(0, row), half_width_m) else { return 0..0 };
+    let Some(c) = grid.cell(0, row) else { return 0..0 };
     let y = grid.centre(c).y;
-    let d = to - from;
-    // The parameters t ∈ [0, 1] of the segment's points within h of height y.
+    let (d, reach) = (to - from, half_width_m + grid.cell_m());
+    // The parameters t ∈ [0, 1] of the segment's points within h and a cell of height y (a
+    // segment this flat: all of it, or none, by its start, with its rise added).
     let (t0, t1) = if d.y.abs() > 1e-6 {
-        let (a, b) = ((y - h - from.y) / d.y, (y + h - from.y) / d.y);
-        (a.min(b).max(0.0), a.max(b).min(1.0))
-    } else if (from.y - y).abs() <= h {
+        let (a, b) = ((y - reach - from.y) / d.y, (y + reach - from.y) / d.y);
+        (fmax(fmin(a, b), 0.0), fmin(fmax(a, b), 1.0))
+    } else if (from.y - y).abs() <= reach + d.y.abs() {
         (0.0, 1.0)
     } else {
         (1.0, 0.0)
     };
-    if !(t0.is_finite() && t1.is_finite() && h.is_finite()) {
+    if !(t0.is_finite() && t1.is_finite() && reach.is_finite()) {
         return 0..W;
     }
     if t0 > t1 {
         return 0..0;
     }
     let (x0, x1) = (from.x + d.x * t0, from.x + d.x * t1);
-    let spare = h + grid.cell_m();
-    let (lo, hi) = (Vec2::new(x0.min(x1) - spare, y), Vec2::new(x0.max(x1) + spare, y));
+    let (lo, hi) = (Vec2::new(fmin(x0, x1) - reach, y), Vec2::new(fmax(x0, x1) + reach, y));
     grid.box_cells(lo, hi).0
 }
 
