@@ -487,6 +487,12 @@ fn coarse_diag(code_row: &[u8], code_down: Option<&[u8]>, x: usize) -> u32 {
         + u32::from(here >> 2)
 }
 
+/// The Dirichlet edges in the code of cell `x` of a row.
+#[inline]
+fn dirichlet_edges(code_row: &[u8], x: usize) -> u32 {
+    u32::from(code_row.get(x).copied().unwrap_or(0) >> 2)
+}
+
 /// Residual `b + Σ_open u_J − diag·u` of the coarse correction equation at `x`.
 #[inline]
 fn coarse_residual(
@@ -498,12 +504,14 @@ fn coarse_residual(
     code_down: Option<&[u8]>,
     x: usize,
 ) -> f32 {
-    let diag = coarse_diag(code_row, code_down, x);
+    // The diagonal is the open faces the sum crossed plus the Dirichlet edges: the
+    // neighbours' codes are decoded once, for both.
+    let (sum, faces) = coarse_open_sum(u_row, code_row, up, down, code_down, x);
+    let diag = faces + dirichlet_edges(code_row, x);
     let b = b_row.get(x).copied().unwrap_or(0.0);
     if diag == 0 {
         return b;
     }
-    let (sum, _) = coarse_open_sum(u_row, code_row, up, down, code_down, x);
     let u = u_row.get(x).copied().unwrap_or(0.0);
     b + sum - diag as f32 * u
 }
@@ -562,9 +570,10 @@ fn coarse_half_sweep(u: &mut [f32], b: &[f32], code: &[u8], w: usize, colour: us
         let code_down = y.checked_sub(1).and_then(|d| code.get(d * w..(d + 1) * w));
         let mut x = (colour + y) & 1;
         while x < w {
-            let diag = coarse_diag(code_row, code_down, x);
+            // As in `coarse_residual`: one decode of the neighbours for the sum and diagonal.
+            let (sum, faces) = coarse_open_sum(mid, code_row, up, down, code_down, x);
+            let diag = faces + dirichlet_edges(code_row, x);
             if diag > 0 {
-                let (sum, _) = coarse_open_sum(mid, code_row, up, down, code_down, x);
                 let bx = b_row.get(x).copied().unwrap_or(0.0);
                 if let Some(v) = mid.get_mut(x) {
                     *v += omega * ((bx + sum) / diag as f32 - *v);
