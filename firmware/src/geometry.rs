@@ -105,7 +105,13 @@ pub fn angle_of(v: Vec2) -> f32 {
 
 /// Euclidean length of `v`.
 pub fn norm(v: Vec2) -> f32 {
-    libm::sqrtf(v.x * v.x + v.y * v.y)
+    libm::sqrtf(norm2(v))
+}
+
+/// The squared length of `v`, `x² + y²` (what [`norm`] takes the root of).
+#[inline]
+pub fn norm2(v: Vec2) -> f32 {
+    v.x * v.x + v.y * v.y
 }
 
 /// Distance between two points.
@@ -123,8 +129,7 @@ fn point_segment_distance2(p: Vec2, a: Vec2, b: Vec2) -> f32 {
     let ab = b - a;
     let l2 = ab.dot(&ab);
     let t = if l2 > 0.0 { within((p - a).dot(&ab) / l2, 0.0, 1.0) } else { 0.0 };
-    let v = p - (a + ab * t);
-    v.x * v.x + v.y * v.y
+    norm2(p - (a + ab * t))
 }
 
 /// `point_segment_distance(p, a, b) <= r`, decided without the square root but within a hair
@@ -136,29 +141,25 @@ pub fn within_segment(p: Vec2, a: Vec2, b: Vec2, r: f32) -> bool {
 /// Whether `distance(a, b) >= r`, decided without the square root but within a hair of r
 /// ([`cmp_root`]).
 pub fn at_least_apart(a: Vec2, b: Vec2, r: f32) -> bool {
-    let v = b - a;
-    matches!(cmp_root(v.x * v.x + v.y * v.y, r), Some(Ordering::Greater | Ordering::Equal))
+    matches!(cmp_root(norm2(b - a), r), Some(Ordering::Greater | Ordering::Equal))
 }
 
 /// Whether `distance(a, b) < r`, decided without the square root but within a hair of r
 /// ([`cmp_root`]).
 pub fn closer_than(a: Vec2, b: Vec2, r: f32) -> bool {
-    let v = b - a;
-    cmp_root(v.x * v.x + v.y * v.y, r) == Some(Ordering::Less)
+    cmp_root(norm2(b - a), r) == Some(Ordering::Less)
 }
 
 /// Whether `distance(a, b) > r`, decided without the square root but within a hair of r
 /// ([`cmp_root`]).
 pub fn farther_than(a: Vec2, b: Vec2, r: f32) -> bool {
-    let v = b - a;
-    cmp_root(v.x * v.x + v.y * v.y, r) == Some(Ordering::Greater)
+    cmp_root(norm2(b - a), r) == Some(Ordering::Greater)
 }
 
 /// Whether `distance(a, b) <= r` (false if it is not a number), decided without the square
 /// root but within a hair of r ([`cmp_root`]).
 pub fn within_distance(a: Vec2, b: Vec2, r: f32) -> bool {
-    let v = b - a;
-    matches!(cmp_root(v.x * v.x + v.y * v.y, r), Some(Ordering::Less | Ordering::Equal))
+    matches!(cmp_root(norm2(b - a), r), Some(Ordering::Less | Ordering::Equal))
 }
 
 /// `libm::sqrtf(x).partial_cmp(&r)`, exactly, from `x` against r² where it is far from it (a
