@@ -447,7 +447,7 @@ impl<const W: usize, const H: usize> LocalGrid<W, H> {
     /// half-width. A few word operations per row and offset instead of a disc stamped per
     /// obstacle cell.
     fn inflate_rows(&mut self, reach: usize, reach2: f32) -> usize {
-        let full = if W >= 64 { u64::MAX } else { (1u64 << W) - 1 };
+        let full = full_row::<W>();
         // Half-width of the disc `dr` rows off its centre (None: the row lies outside it).
         let mut half = [None; MAX_INFLATE_CELLS + 1];
         for (dr, h) in half.iter_mut().enumerate().take(reach + 1) {
@@ -469,12 +469,9 @@ impl<const W: usize, const H: usize> LocalGrid<W, H> {
                 let rows = near(r.checked_sub(dr)) | if dr > 0 { near(Some(r + dr)) } else { 0 };
                 grown |= widen(rows, h);
             }
-            let mut hits = grown & RowPlanes::of(kinds).mask(CellKind::Free, full);
+            let hits = grown & RowPlanes::of(kinds).mask(CellKind::Free, full);
             converted += hits.count_ones() as usize;
-            // Bounded by the row's 64 bits.
-            while hits != 0 {
-                let col = hits.trailing_zeros() as usize;
-                hits &= hits - 1;
+            for col in bits_of(hits) {
                 if let Some(k) = kinds.get_mut(col) {
                     *k = CellKind::Obstacle;
                 }
@@ -689,6 +686,25 @@ fn clip_to_box(ax: f32, ay: f32, bx: f32, by: f32, w: f32, h: f32) -> Option<(f3
         }
     }
     if t0 <= t1 { Some((t0, t1)) } else { None }
+}
+
+/// The set bits of a row mask, lowest first: the columns it holds (at most 64).
+#[inline]
+pub(crate) fn bits_of(word: u64) -> impl Iterator<Item = usize> + Clone {
+    let mut bits = word;
+    core::iter::from_fn(move || {
+        if bits == 0 {
+            return None;
+        }
+        let col = bits.trailing_zeros() as usize;
+        bits &= bits - 1;
+        Some(col)
+    })
+}
+
+/// Mask of the `W` columns of a row mask (every bit for 64 columns or more).
+pub(crate) const fn full_row<const W: usize>() -> u64 {
+    if W >= 64 { u64::MAX } else { (1u64 << W) - 1 }
 }
 
 /// One grid row's kinds as two bit planes: bit i of `lo` and `hi` are bits 0 and 1 of

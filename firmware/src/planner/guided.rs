@@ -35,7 +35,7 @@ use super::reach::Set;
 use super::{Choice, Decision, Masks, PlanCase, PlanInput, Planner};
 use crate::config::Config;
 use crate::geometry::{Vec2, at_least_apart, closer_than, distance};
-use crate::grid::{Cell, LocalGrid};
+use crate::grid::{Cell, LocalGrid, bits_of};
 use crate::route::{GridRoute, ORTH_COST, ROUTE_WINDOW, RouteField};
 
 /// Route lengths this close to the shortest count as equally short, units.
@@ -225,11 +225,7 @@ fn best_of<const W: usize, const H: usize>(
     };
     let each = |f: &mut dyn FnMut(Cell)| {
         for (row, &word) in masks.words(set).iter().enumerate() {
-            let mut bits = word;
-            // Bounded by the word's 64 bits.
-            while bits != 0 {
-                let col = bits.trailing_zeros() as usize;
-                bits &= bits - 1;
+            for col in bits_of(word) {
                 if let Some(c) = grid.cell(col, row) {
                     f(c);
                 }

@@ -33,7 +33,7 @@
 use super::{MAX_RAY_STEPS, PlanInput, Planner};
 use crate::config::Config;
 use crate::geometry::{Vec2, steps_along, within};
-use crate::grid::{Cell, CellKind, LocalGrid};
+use crate::grid::{Cell, CellKind, LocalGrid, bits_of, full_row};
 use crate::sector::{Sector, arc_points};
 use crate::sensing::{RasterReport, Scan, draw, finish};
 
@@ -94,11 +94,6 @@ fn bit<const H: usize>(m: &[u64; H], c: Cell) -> bool {
 /// Word `row` of `m` (0 outside).
 fn word<const H: usize>(m: &[u64; H], row: usize) -> u64 {
     m.get(row).copied().unwrap_or(0)
-}
-
-/// Mask of the `W` columns of a row.
-const fn full_row<const W: usize>() -> u64 {
-    if W >= 64 { u64::MAX } else { (1u64 << W) - 1 }
 }
 
 /// Cells of `row` whose kind is `k`.
@@ -184,10 +179,7 @@ impl<const H: usize> Masks<H> {
             let (free, blocked) =
                 (word(&self.seen, row), word(&self.blocked, row) & !word(&self.seen, row));
             for (bits, kind) in [(free, CellKind::Free), (blocked, CellKind::Obstacle)] {
-                let mut bits = bits;
-                while bits != 0 {
-                    let col = bits.trailing_zeros() as usize;
-                    bits &= bits - 1;
+                for col in bits_of(bits) {
                     let Some(c) = grid.cell(col, row) else { continue };
                     let now = grid.kind(c);
                     let change = match kind {
@@ -370,18 +362,9 @@ impl<const H: usize> Masks<H> {
         grid: &'a LocalGrid<W, H>,
     ) -> impl Iterator<Item = Cell> + Clone + 'a {
         let m = self.words(set);
-        m.iter().enumerate().flat_map(move |(row, &w)| {
-            let mut bits = w;
-            core::iter::from_fn(move || {
-                if bits == 0 {
-                    return None;
-                }
-                let col = bits.trailing_zeros() as usize;
-                bits &= bits - 1;
-                Some((col, row))
-            })
-            .filter_map(|(col, row)| grid.cell(col, row))
-        })
+        m.iter()
+            .enumerate()
+            .flat_map(move |(row, &w)| bits_of(w).filter_map(move |col| grid.cell(col, row)))
     }
 }
 

@@ -22,7 +22,7 @@
 //! follows with [`FINE_SWEEPS`] red-black sweeps of the fine grid.
 
 use super::{Budget, Solver};
-use crate::grid::{CellKind, RowPlanes};
+use crate::grid::{CellKind, RowPlanes, bits_of, full_row};
 
 /// Most coarse levels below the fine grid.
 pub const MAX_COARSE_LEVELS: usize = 8;
@@ -389,7 +389,7 @@ fn first_codes_by_rows<const W: usize, const H: usize>(
     codes: &mut [u8],
     w: usize,
 ) {
-    let full = if W >= 64 { u64::MAX } else { (1u64 << W) - 1 };
+    let full = full_row::<W>();
     let planes =
         |r: Option<usize>| r.and_then(|r| kinds.get(r)).map_or(RowPlanes::default(), RowPlanes::of);
     for (y, code_row) in codes.chunks_exact_mut(w).enumerate() {
@@ -412,11 +412,7 @@ fn first_codes_by_rows<const W: usize, const H: usize>(
         // in coarse column b / 2. Few bits are set (none in most rows).
         let mut dirichlet = [0u8; 32];
         for &m in edges.iter().flatten() {
-            let mut bits = m;
-            // Bounded by the word's 64 bits.
-            while bits != 0 {
-                let b = bits.trailing_zeros() as usize;
-                bits &= bits - 1;
+            for b in bits_of(m) {
                 if let Some(d) = dirichlet.get_mut(b / 2) {
                     *d = d.saturating_add(1);
                 }
